@@ -1,0 +1,86 @@
+# movingmass_ros: the rig and its controller, as a ROS 2 parameter file.
+#
+# Every node reads the "/**" section (the physical description is shared); node-specific settings
+# follow in sections named after the node. SI units throughout (REP 103). "Paper" is
+# Stancioiu et al., "Active vibration control of a small-scale flexible structure subject to
+# moving-loads and experimental validation" (shared/reference/paper.txt); a value the paper does
+# not give says why it was chosen. Floats are written with a decimal point: rcl's YAML parser
+# types 1000 as an integer and 1000.0 as a double.
+/**:
+  ros__parameters:
+    beam:
+      length_m: 0.6                     # span L, simply supported (paper 5.1)
+      mass_per_length_kg_m: 0.535       # rho*A of the aluminium beam with its polymer guide rails (paper 5.1)
+      flexural_rigidity_n_m2: 11.68     # EI with the guide rails (paper 5.1)
+      damping_ratio: 0.03               # constant modal damping ratio zeta of every mode (paper 5.1)
+      gravity_m_s2: 9.81                # standard gravity; the paper's load term is -m g psi(vt)
+
+    sensors:
+      positions_m: [0.15, 0.25, 0.35]   # laser sensors x_s1..x_s3 (paper 5.1)
+      evaluation_position_m: 0.25       # x_s2, where the paper reports peak deflection (paper 5.2)
+
+    shaker:
+      position_m: 0.5                   # actuator x_a (paper 5.2)
+      stiffness_n_m: 3500.0             # k_a of the powered shaker (paper 5.1, "active shaker")
+      damping_n_s_m: 80.0               # c_a (paper 5.1)
+      passive_stiffness_n_m: 12000.0    # k_a of the unpowered shaker, used with powered: false (paper 5.1)
+      force_constant: 4.6               # gamma in f = gamma z, N per unit z (paper 5.1)
+      pole_rad_s: 10000.0               # alpha in dz/dt = -alpha z + beta u: the actuator pole at -10^4 1/s (paper 5.2, Fig. 10 text)
+      input_gain: 10000.0               # beta, 1/s. Not in the paper. beta = alpha gives unit static gain, so z is an
+                                        # "effective voltage" and gamma = 4.6 N/V the static force per volt
+      voltage_limit_v: 4.0              # u_0 of |u| <= u_0. Not in the paper: +-4 V gives +-18.4 N at 4.6 N/V, the rated
+                                        # force class of a 4 lbf (17.8 N) shaker such as the Data Physics V4 of the rig
+      powered: true                     # "no control" is the powered shaker at u = 0 (k_a = 3500); the paper's
+                                        # validation without the amplifier used passive_stiffness_n_m
+
+    controller:
+      period_s: 0.015                   # control and sampling period, 66.7 Hz (paper 5.1)
+      n_modes: 3                        # modes of the controller's model: three sensors give three modes (paper 4)
+      # Q = diag(1000, 100, 10, 0.1, 0.01, 0.01, 0.01, 0) is printed with 8 entries (paper 5.2) for a 7-state
+      # vector [q1 q2 q3 qdot1 qdot2 qdot3 z] (k4 is the gain of qdot1, paper 5.2). We read the first six as the
+      # q and qdot weights and the last (0) as the weight of the actuator state z; the seventh printed value
+      # (0.01) has no state in this model. See docs/model.md for the effect of z_weight = 0.01 instead.
+      q_weights: [1000.0, 100.0, 10.0]  # weights of q1..q3, 1/m^2 (paper 5.2)
+      qdot_weights: [0.1, 0.01, 0.01]   # weights of qdot1..qdot3, s^2/m^2 (paper 5.2)
+      z_weight: 0.0                     # weight of the actuator state z (paper 5.2, last printed entry)
+      r_weight: 0.00009                 # R, 1/V^2 (paper 5.2)
+      terminal_weight: Q                # F = Q (paper 5.2); "ARE": F = the time-invariant Riccati solution instead
+      states: [q1, q2, q1dot]           # fed-back states (paper 5.2); "all" for full state (z from the actuator model)
+      design: discrete                  # discrete: exact ZOH model at period_s (correct for the sampled loop);
+                                        # continuous: Riccati ODE, gains sampled (the paper's MATLAB way). docs/model.md
+      mode: tv                          # off | ti | tv at start-up; changeable at run time
+      post_passage: ti                  # law between passages and after t_f: ti | off
+      schedule_masses_kg: [0.261, 0.322, 0.371, 0.509]  # gain schedule k(m): the paper's masses m1..m4 (paper 5.3)
+      schedule_speeds_m_s: [0.55]       # nominal speed(s) of the schedule; gains are time-stretched to the
+                                        # measured speed (paper 5.3). 0.55 m/s: the faster of the paper's speeds
+      schedule_points: 2001             # samples of the normalised time grid tau = t/t_f in [0, 1] per schedule entry
+                                        # (0.5 ms at 0.55 m/s: resolves the gain's rise in the last 20-30 ms)
+
+    estimator:
+      lowpass_order: 10                 # Butterworth low-pass on the deflection derivative: 10th order (paper 5.1)
+      lowpass_cutoff_hz: 10.0           # f_3dB = 10 Hz (paper 5.1)
+      max_condition_number: 1000.0      # refuse a sensor layout whose Psi is worse conditioned. Not in the paper:
+                                        # the rig's layout gives 3.0; noise is amplified by up to cond(Psi)
+
+    loads:                              # the paper's experiments (paper 5.2, Tables 1-2)
+      masses_kg: [0.261, 0.371, 0.509]  # steel balls
+      speeds_m_s: [0.3, 0.55]
+
+    light_gates:
+      spacing_m: 0.1                    # distance between the two gates. Not in the paper ("two induction sensors
+                                        # before the mass enters the structure"): 0.1 m gives 100 ms at 1 m/s
+      distance_to_beam_m: 0.05          # from the second gate to the left support (x = 0). Not in the paper: short,
+                                        # so the speed measured is the speed on the beam
+      min_speed_m_s: 0.15               # reject slower passages: below the paper's range (0.22-0.95 m/s, Fig. 16)
+      max_speed_m_s: 1.5                # reject faster passages; the schedule is not valid far from 1 m/s
+      dead_time_s: 0.02                 # a second pulse of the same gate within this time is a bounce, not a load
+
+    simulation:
+      n_modes: 8                        # modes of the "truth" plant (the controller uses 3): spillover to
+                                        # modes 4-8 (327-1305 Hz) is part of the test. Paper: 3 suffice for the response
+      max_step_s: 0.0005                # longest sub-step of the piecewise-exponential integration of the
+                                        # time-varying plant (exact for the stiff actuator pole)
+      t_after_s: 1.0                    # simulated time after the last load leaves the beam
+      t_before_s: 0.1                   # simulated time before the first load enters
+      sensor_noise_m: 0.0               # std of white sensor noise per tick (0 = ideal). The ILD1700 resolves ~1 um
+      seed: 1                           # seed of the noise generator: runs are deterministic

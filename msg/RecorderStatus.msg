@@ -1,0 +1,9 @@
+# Health of the bag recorder, published once per second (the controller copies faults to its diagnostics).
+
+std_msgs/Header header        # stamp: time of the report
+string bag_path               # directory of the bag being written (empty when idle)
+uint64 messages_written       # messages written to the current bag
+uint64 messages_dropped       # messages lost (queue overflow or write error) since start
+uint64 bytes_written          # bytes of the current bag's .mcap file on disk
+bool ok                       # false when writing failed (see error)
+string error                  # e.g. "No space left on device: runs/..."

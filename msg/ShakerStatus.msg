@@ -1,0 +1,18 @@
+# What the shaker driver applied. Published by shaker_driver every period; in simulation sim_plant
+# integrates "voltage" as the actuator input.
+
+std_msgs/Header header        # stamp: time the voltage was applied (the tick's sample time in lockstep)
+uint64 tick                   # tick of the command applied (or of the last one, when stale)
+float64 voltage               # V, output voltage applied to the amplifier input
+float64 commanded_voltage     # V, voltage of the last command received
+float64 command_age           # s, age of the last command when this output was computed
+uint8 WATCHDOG_OK = 0         # fresh commands
+uint8 WATCHDOG_RAMPING = 1    # command stale: ramping the output to 0 V
+uint8 WATCHDOG_TRIPPED = 2    # command stale: output held at 0 V until fresh commands return
+uint8 watchdog
+uint32 FAULT_STALE_COMMAND = 1     # no fresh command within the watchdog timeout
+uint32 FAULT_SATURATED = 2         # command outside +-u_max, clipped
+uint32 FAULT_NONFINITE_COMMAND = 4 # NaN or inf command, replaced by 0 V
+uint32 FAULT_BACKEND = 8           # the output device reported an error
+uint32 faults                 # bit set of FAULT_* active in this period
+string backend                # "sim" or "nidaqmx"
