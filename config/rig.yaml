@@ -36,13 +36,13 @@
     controller:
       period_s: 0.015                   # control and sampling period, 66.7 Hz (paper 5.1)
       n_modes: 3                        # modes of the controller's model: three sensors give three modes (paper 4)
-      # Q = diag(1000, 100, 10, 0.1, 0.01, 0.01, 0.01, 0) is printed with 8 entries (paper 5.2) for a 7-state
-      # vector [q1 q2 q3 qdot1 qdot2 qdot3 z] (k4 is the gain of qdot1, paper 5.2). We read the first six as the
-      # q and qdot weights and the last (0) as the weight of the actuator state z; the seventh printed value
-      # (0.01) has no state in this model. See docs/model.md for the effect of z_weight = 0.01 instead.
+      # Q = diag(1000, 100, 10, 0.1, 0.01, 0.01, 0.01, 0) is printed with 8 entries (paper 5.2) for the 7-state
+      # vector [q1 q2 q3 qdot1 qdot2 qdot3 z] (k4 is the gain of qdot1, paper 5.2). Read in order, the first seven
+      # weight the seven states and the trailing 0 has no state. docs/model.md compares the other reading
+      # (z weight 0): it makes the time-invariant law far stronger than the paper observed.
       q_weights: [1000.0, 100.0, 10.0]  # weights of q1..q3, 1/m^2 (paper 5.2)
       qdot_weights: [0.1, 0.01, 0.01]   # weights of qdot1..qdot3, s^2/m^2 (paper 5.2)
-      z_weight: 0.0                     # weight of the actuator state z (paper 5.2, last printed entry)
+      z_weight: 0.01                    # weight of the actuator state z (paper 5.2, 7th entry)
       r_weight: 0.00009                 # R, 1/V^2 (paper 5.2)
       terminal_weight: Q                # F = Q (paper 5.2); "ARE": F = the time-invariant Riccati solution instead
       states: [q1, q2, q1dot]           # fed-back states (paper 5.2); "all" for full state (z from the actuator model)
@@ -60,7 +60,7 @@
       lowpass_order: 10                 # Butterworth low-pass on the deflection derivative: 10th order (paper 5.1)
       lowpass_cutoff_hz: 10.0           # f_3dB = 10 Hz (paper 5.1)
       max_condition_number: 1000.0      # refuse a sensor layout whose Psi is worse conditioned. Not in the paper:
-                                        # the rig's layout gives 3.0; noise is amplified by up to cond(Psi)
+                                        # the rig's layout gives 3.7; noise is amplified by up to cond(Psi)
 
     loads:                              # the paper's experiments (paper 5.2, Tables 1-2)
       masses_kg: [0.261, 0.371, 0.509]  # steel balls

@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from movingmass_ros import __version__
+from movingmass_ros.commands import gains, simulate, stability, table
 from movingmass_ros.errors import MovingMassError
 
 
@@ -21,7 +22,9 @@ def build_parser() -> argparse.ArgumentParser:
         description='Active vibration control of a beam under moving masses: simulate, synthesise '
                     'gains, run the ROS 2 graph, replay and report on bags.')
     parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
-    parser.add_subparsers(dest='command', metavar='COMMAND')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND')
+    for module in (simulate, table, gains, stability):
+        module.add_parser(sub)
     return parser
 
 

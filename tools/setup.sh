@@ -55,8 +55,8 @@ if ! stamp_ok interfaces "$if_hash"; then
   stamp_set interfaces "$if_hash"
 fi
 
-# 4. this package, editable: code changes need no re-install; metadata, config and launch files do
-pkg_hash=$(hash_of setup.py setup.cfg package.xml resource/movingmass_ros config/*.yaml launch/*.py)
+# 4. this package, editable: code, config and launch edits need no re-install; metadata changes do
+pkg_hash=$(hash_of setup.py setup.cfg package.xml resource/movingmass_ros)
 if ! stamp_ok package "$pkg_hash"; then
   say "installing movingmass_ros (editable) ..."
   "$VENV/bin/python" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation \

@@ -7,13 +7,12 @@ import sys
 import time
 from pathlib import Path
 
+import movingmass_interfaces.msg as mmsg
 import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sample_messages import MESSAGE_TYPES, sample, tick_of  # test/graph/conftest.py puts it on the path
-
-import movingmass_interfaces.msg as mmsg
 
 pytestmark = pytest.mark.integration
 

@@ -1,0 +1,1 @@
+"""Offline analysis of runs and bags: figures (matplotlib lives here only)."""

@@ -1,0 +1,187 @@
+"""Figures in the style of the paper. matplotlib is imported here only (Agg backend, files only)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+_STYLE = {'none': ('no control', 'tab:gray', '-'), 'ti': ('time-invariant', 'tab:blue', '-'),
+          'tv': ('time-varying', 'tab:red', '-')}
+
+
+def _save(fig: plt.Figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_gains(t: Mapping[str, Array], gains: Mapping[str, Array], state_names: Sequence[str], path: str | Path,
+               title: str = '', body: float = 0.95) -> Path:
+    """k(t) of each fed-back state (paper Fig. 8): one panel per state, one line per label (e.g. mass).
+
+    The y range covers the first ``body`` of each passage; the rise just before t_f (up to two
+    orders of magnitude with F = Q) would flatten everything else, so it is clipped and its extreme
+    written on the panel.
+
+    Args:
+        t: label -> times (s).
+        gains: label -> gains (len(t), len(state_names)).
+        state_names: names of the gain columns (e.g. q1, q2, q1dot).
+    """
+    units = {'q': 'V/m', 'd': 'V s/m', 'z': 'V'}
+    fig, axes = plt.subplots(len(state_names), 1, figsize=(8, 2.4 * len(state_names)), sharex=True, squeeze=False)
+    for j, name in enumerate(state_names):
+        ax = axes[j, 0]
+        lo, hi, extreme = np.inf, -np.inf, 0.0
+        for label in t:
+            tt, k = t[label], gains[label][:, j]
+            ax.plot(tt, k, label=label)
+            inside = tt <= tt[0] + body * (tt[-1] - tt[0])
+            lo, hi = min(lo, k[inside].min()), max(hi, k[inside].max())
+            extreme = max(extreme, float(np.abs(k).max()), key=abs)
+        pad = 0.1 * (hi - lo) if hi > lo else 1.0
+        ax.set_ylim(lo - pad, hi + pad)
+        unit = units['z'] if name == 'z' else units['d'] if name.endswith('dot') else units['q']
+        ax.set_ylabel(f'k for {name} ({unit})')
+        if abs(extreme) > hi + pad or -abs(extreme) < lo - pad:
+            ax.text(0.99, 0.95, f'terminal rise clipped: |k| up to {abs(extreme):.3g}', transform=ax.transAxes,
+                    ha='right', va='top', fontsize=8, color='0.3')
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc='best', fontsize=8)
+    axes[-1, 0].set_xlabel('time since the load entered the beam (s)')
+    if title:
+        axes[0, 0].set_title(title)
+    return _save(fig, path)
+
+
+def plot_poles(poles: Array, path: str | Path, reference: Array | None = None, title: str = '',
+               max_abs_real: float = 5000.0) -> Path:
+    """Frozen-time closed-loop poles along a passage in the complex plane (paper Fig. 9-10).
+
+    Args:
+        poles: (K, N) poles, 1/s; poles with |Re| > max_abs_real (the actuator pole) are left out.
+        reference: time-invariant poles to mark with crosses.
+    """
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    keep = np.abs(poles.real) <= max_abs_real
+    sc = ax.scatter(poles.real[keep], poles.imag[keep], c=np.broadcast_to(np.arange(poles.shape[0])[:, None],
+                    poles.shape)[keep], cmap='viridis', s=6)
+    if reference is not None:
+        r = reference[np.abs(reference.real) <= max_abs_real]
+        ax.plot(r.real, r.imag, 'kx', markersize=8, label='time-invariant loop')
+        ax.legend(loc='upper left', fontsize=8)
+    ax.axvline(0.0, color='k', lw=0.8)
+    unstable = poles[keep & (poles.real > 0)]
+    if unstable.size:
+        ax.plot(unstable.real, unstable.imag, 'k*', markersize=5, label='unstable')
+    ax.set_xlabel('real part (1/s)')
+    ax.set_ylabel('imaginary part (rad/s)')
+    cbar = fig.colorbar(sc, ax=ax)
+    cbar.set_label('sample along the passage (entry -> exit)')
+    ax.grid(alpha=0.3)
+    ax.set_title(title or 'closed-loop poles along the passage')
+    return _save(fig, path)
+
+
+def plot_stability_map(masses: Array, speeds: Array, max_real: Array, growth: Array, path: str | Path,
+                       title: str = '') -> Path:
+    """Where the loop goes unstable over mass x speed, one cell per designed point with its value:
+    the continuous loop's largest pole real part (left) and the sampled loop's growth per tick (right).
+    Red cells are unstable (> 0 and >= 1 respectively)."""
+    panels = [('continuous loop: max Re of the poles (1/s)', max_real, 0.0, '{:.0f}', max_real > 0.0)]
+    if np.isfinite(growth).any():
+        panels.append(('sampled loop: mean growth of the state per tick', growth, 1.0, '{:.3f}', growth >= 1.0))
+    fig, axes = plt.subplots(1, len(panels), figsize=(1.2 * speeds.size * len(panels) + 3, 0.55 * masses.size + 2.2),
+                             squeeze=False)
+    for ax, (label, data, limit, fmt, unstable) in zip(axes[0], panels, strict=True):
+        # Colour by side of the limit first, then by the margin on a log scale (the values span decades).
+        margin = np.where(np.isfinite(data), data - limit, np.nan)
+        big = float(np.nanmax(np.abs(margin))) or 1.0
+        small = big / 1000.0
+        shade = np.log1p(np.abs(margin) / small) / np.log1p(big / small)
+        colour = np.where(unstable, 1.0, -1.0) * (0.3 + 0.7 * shade)
+        ax.imshow(colour, cmap='RdYlGn_r', vmin=-1, vmax=1, origin='lower', aspect='auto')
+        for i in range(masses.size):
+            for j in range(speeds.size):
+                text = fmt.format(data[i, j]) if np.isfinite(data[i, j]) else '-'
+                ax.text(j, i, text, ha='center', va='center', fontsize=8,
+                        fontweight='bold' if unstable[i, j] else 'normal')
+        ax.set_xticks(range(speeds.size), [f'{v:g}' for v in speeds])
+        ax.set_yticks(range(masses.size), [f'{m:g}' for m in masses])
+        ax.set_xlabel('speed v (m/s)')
+        ax.set_ylabel('mass m (kg)')
+        ax.set_title(f'{label}\nred: unstable ({">" if limit == 0 else ">="} {limit:g}), green: stable', fontsize=10)
+    if title:
+        fig.suptitle(title)
+    return _save(fig, path)
+
+
+def plot_sampled_rho(t: Array, rho: Array, path: str | Path, title: str = '') -> Path:
+    """Spectral radius of the sampled loop's map per tick along the passage."""
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, rho, '.-')
+    ax.axhline(1.0, color='k', lw=0.8, ls='--', label='stability limit')
+    ax.set_xlabel('tick time since entry (s)')
+    ax.set_ylabel('spectral radius of the tick map')
+    ax.legend(loc='best', fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.set_title(title or 'sampled loop along the passage')
+    return _save(fig, path)
+
+
+def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel: str, title: str = '',
+              scale: float = 1e3, vlines: Sequence[float] = ()) -> Path:
+    """Several runs' signals over time on one axis (paper Fig. 11-13 style).
+
+    Args:
+        runs: label ('none', 'ti', 'tv' or free text) -> (t in s, values).
+        scale: factor applied to the values (1e3: m -> mm).
+        vlines: times to mark (load entry and exit).
+    """
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for label, (t, y) in runs.items():
+        name, color, ls = _STYLE.get(label, (label, None, '-'))
+        ax.plot(t, np.asarray(y) * scale, ls, color=color, label=name, lw=1.2)
+    for x in vlines:
+        ax.axvline(x, color='k', lw=0.6, ls=':')
+    ax.set_xlabel('time (s)')
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(loc='best', fontsize=8)
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)
+
+
+def plot_simulation(result: object, path: str | Path) -> Path:
+    """Deflection at every sensor and the voltage of one simulated run."""
+    r = result  # a core.simulate.SimResult (not imported: keeps this module free of the core)
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for j, x in enumerate(r.cfg.sensors.positions_m):
+        ax1.plot(r.t_fine, r.w_fine[:, j] * 1e3, label=f'x = {x:g} m')
+    ax1.set_ylabel('deflection w (mm)')
+    ax1.legend(loc='best', fontsize=8)
+    ax1.grid(alpha=0.3)
+    ax2.step(r.t, r.u, where='post', color='tab:red')
+    ax2.set_ylabel('shaker voltage u (V)')
+    ax2.set_xlabel('time (s)')
+    ax2.grid(alpha=0.3)
+    L = r.cfg.beam.length_m
+    for ld in r.scenario.loads:
+        for ax in (ax1, ax2):
+            ax.axvspan(ld.entry_s, ld.exit_s(L), color='0.9', zorder=0)
+    ax1.set_title(f'{r.control}: ' + ', '.join(f'{ld.mass_kg:g} kg at {ld.speed_m_s:g} m/s' for ld in r.scenario.loads)
+                  + ' (grey: load on the beam)')
+    return _save(fig, path)

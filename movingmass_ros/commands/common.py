@@ -1,0 +1,101 @@
+"""Arguments and outputs that several subcommands share."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from movingmass_ros import params
+from movingmass_ros.core.design import Design
+from movingmass_ros.params import RigConfig
+
+
+def positive(text: str) -> float:
+    """argparse type of a value that must be a finite number > 0 (masses, speeds)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f'{text} is not > 0')
+    return value
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """--params FILE and --set NAME=VALUE (repeatable)."""
+    parser.add_argument('--params', metavar='FILE', help='ROS 2 parameter file (default: config/rig.yaml)')
+    parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
+                        help='override one parameter, e.g. --set controller.r_weight=1e-4 (repeatable)')
+
+
+def add_controller_arguments(parser: argparse.ArgumentParser) -> None:
+    """--states and --design, overriding controller.states and controller.design."""
+    parser.add_argument('--states', metavar='LIST',
+                        help='fed-back states, comma separated (q1,q2,q1dot) or "all" (default: controller.states)')
+    parser.add_argument('--design', choices=('continuous', 'discrete'),
+                        help='gain design for the sampled loop (default: controller.design)')
+
+
+def load_config(args: argparse.Namespace) -> RigConfig:
+    """The configuration from --params, --set, --states and --design.
+
+    Raises:
+        ConfigError: a bad file or value.
+    """
+    overrides: dict[str, Any] = dict(params.parse_override(text) for text in args.set)
+    if getattr(args, 'states', None):
+        overrides['controller.states'] = [s.strip() for s in args.states.split(',') if s.strip()]
+    if getattr(args, 'design', None):
+        overrides['controller.design'] = args.design
+    return params.load(args.params, overrides)
+
+
+def effective_params(cfg: RigConfig) -> dict[str, Any]:
+    """The model values a run used, under the names of the paper (SI units)."""
+    d = Design(cfg)
+    w = d.weights()
+    sh = cfg.shaker
+    return {
+        'L': cfg.beam.length_m, 'rhoA': cfg.beam.mass_per_length_kg_m, 'EI': cfg.beam.flexural_rigidity_n_m2,
+        'zeta': cfg.beam.damping_ratio, 'n_modes': cfg.controller.n_modes, 'n_modes_truth': cfg.simulation.n_modes,
+        'x_sensors': list(cfg.sensors.positions_m), 'x_a': sh.position_m,
+        'k_a': sh.stiffness_n_m if sh.powered else sh.passive_stiffness_n_m, 'c_a': sh.damping_n_s_m,
+        'alpha': sh.pole_rad_s, 'beta': sh.input_gain, 'gamma': sh.force_constant,
+        'Q': w.Q.tolist(), 'R': w.R, 'F': w.F.tolist(), 'dt': cfg.controller.period_s,
+        'u_max': sh.voltage_limit_v, 't_after': cfg.simulation.t_after_s,
+    }
+
+
+def controller_info(cfg: RigConfig, gains: str | None = None) -> dict[str, Any]:
+    """What the controller was: design, fed-back states, and the source of the time-varying gains."""
+    mask = Design(cfg).mask
+    names = params.state_names(cfg.controller.n_modes)
+    fed_back = [name for name, used in zip(names, mask, strict=True) if used]
+    info: dict[str, Any] = {'design': cfg.controller.design, 'states': fed_back}
+    if gains is not None:
+        info['gains'] = gains
+    return info
+
+
+def _plain(value: Any) -> Any:
+    """numpy values to Python ones, NaN and inf to None (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def to_json(obj: Any) -> str:
+    """JSON with numpy values converted and NaN written as null."""
+    return json.dumps(_plain(obj), indent=2, allow_nan=False)

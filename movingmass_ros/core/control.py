@@ -1,0 +1,183 @@
+"""The control law of one tick: modal estimate + known passages -> shaker voltage.
+
+Used unchanged by the offline simulator and the controller node. Modes (paper 5.2-5.3):
+
+- ``off``: 0 V.
+- ``ti``: u = -k_TI x.
+- ``tv``: while a passage is on the beam, u = -k(m, v, tau) x from the gain schedule, time-stretched
+  to the passage's measured speed; otherwise the post-passage law (``ti`` or ``off``).
+
+x = [q_1..q_n, qdot_1..qdot_n, z]: q and qdot from the estimator, z from the actuator model
+(dz/dt = -alpha z + beta u integrated exactly over each held period), since no sensor measures it.
+Only the fed-back states' gains are non-zero. The loop fails safe: an invalid estimate, a needed
+state that is NaN or a non-finite result commands 0 V, with the reason in the command.
+
+The last tick before t_f: with the continuous design the Riccati gain rises steeply in the last
+20-30 ms (F = Q) and a 15 ms hold would apply that short-horizon gain for a whole period, most of
+it after the load has left. By default (``controller.final_tick: post_passage``) a tick whose hold
+would outlast t_f uses the post-passage law; ``sample`` applies the sampled gain anyway. The
+discrete design needs no such rule: its gain for that tick is the exact one for a hold cut at t_f.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros.core.estimator import ModalEstimate
+from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.params import RigConfig
+
+Array = NDArray[np.float64]
+
+MODES = ('off', 'ti', 'tv')
+
+
+@dataclass(frozen=True)
+class Passage:
+    """A load passage as the light gates predict it.
+
+    Attributes:
+        passage_id: running number (from 1).
+        entry_s: predicted time the load reaches x = 0.
+        speed_m_s: measured speed.
+        mass_kg: mass, NaN when unknown.
+        length_m: beam length, for t_f = L / v.
+    """
+
+    passage_id: int
+    entry_s: float
+    speed_m_s: float
+    mass_kg: float
+    length_m: float
+
+    @property
+    def traverse_s(self) -> float:
+        return self.length_m / self.speed_m_s
+
+    @property
+    def exit_s(self) -> float:
+        return self.entry_s + self.traverse_s
+
+    def on_beam(self, t_s: float) -> bool:
+        return self.entry_s <= t_s < self.exit_s
+
+
+@dataclass(frozen=True)
+class Command:
+    """The output of one tick. ``mode`` is the law applied; ``reason`` says why it differs from
+    ``requested_mode`` (empty otherwise). NaN marks schedule fields that do not apply."""
+
+    voltage: float
+    voltage_unsaturated: float
+    requested_mode: str
+    mode: str
+    reason: str
+    passage_id: int
+    schedule_mass_kg: float
+    schedule_speed_m_s: float
+    load_position_m: float
+    gain: Array
+
+
+class ControlLaw:
+    """Stateful control law (the actuator-model state z between ticks).
+
+    Args:
+        cfg: the configuration (period, saturation, actuator, post-passage law, final-tick rule).
+        schedule: the gain schedule (its ``ti_gain`` is the time-invariant law).
+    """
+
+    def __init__(self, cfg: RigConfig, schedule: GainSchedule) -> None:
+        ctl, shaker = cfg.controller, cfg.shaker
+        self.schedule = schedule
+        self.n = ctl.n_modes
+        self.period = ctl.period_s
+        self.u_max = shaker.voltage_limit_v
+        self.post_passage = ctl.post_passage
+        self.final_tick_post = ctl.design == 'continuous' and ctl.final_tick == 'post_passage'
+        self.mode = ctl.mode
+        self.length = cfg.beam.length_m
+        # Exact update of the actuator model over one held period.
+        decay = np.exp(-shaker.pole_rad_s * self.period)
+        self._z_decay = decay
+        self._z_gain = shaker.input_gain / shaker.pole_rad_s * (1.0 - decay)
+        self._zero = np.zeros(2 * self.n + 1)
+        self.z = 0.0
+
+    def reset(self) -> None:
+        """Forget the actuator state (the shaker is at rest)."""
+        self.z = 0.0
+
+    def set_mode(self, mode: str) -> None:
+        """Switch the requested mode (off, ti, tv) at run time.
+
+        Raises:
+            ValueError: an unknown mode.
+        """
+        if mode not in MODES:
+            raise ValueError(f'mode {mode!r}: expected one of {", ".join(MODES)}')
+        self.mode = mode
+
+    def _active(self, t_s: float, passages: Sequence[Passage]) -> Passage | None:
+        on = [p for p in passages if p.on_beam(t_s)]
+        return min(on, key=lambda p: p.entry_s) if on else None
+
+    def law_at(self, t_s: float, passages: Sequence[Passage]) -> tuple[str, str, Array, Passage | None, float]:
+        """The law of the tick at t_s before the state is looked at: (mode, reason, gain, passage, tau).
+
+        ``gain`` is the masked gain the tick applies (zeros for off); the stability analysis uses
+        this too, so it analyses exactly the gains the loop runs with.
+        """
+        requested = self.mode
+        if requested == 'off':
+            return 'off', '', self._zero, None, np.nan
+        if requested == 'ti':
+            return 'ti', '', self.schedule.ti_gain, None, np.nan
+        passage = self._active(t_s, passages)
+        reason = ''
+        if passage is None:
+            reason = 'no load on the beam'
+        elif not np.isfinite(passage.mass_kg):
+            reason = f'passage {passage.passage_id}: mass unknown'
+        elif not self.schedule.covers(passage.mass_kg):
+            s = self.schedule
+            reason = (f'passage {passage.passage_id}: mass {passage.mass_kg:g} kg outside the gain schedule '
+                      f'({s.masses[0]:g}-{s.masses[-1]:g} kg)')
+        elif self.final_tick_post and t_s + self.period > passage.exit_s + 1e-12:
+            reason = f'passage {passage.passage_id}: hold of the last tick outlasts t_f'
+        else:
+            tau = (t_s - passage.entry_s) / passage.traverse_s
+            return 'tv', '', self.schedule.gain(passage.mass_kg, passage.speed_m_s, tau), passage, tau
+        fallback = self.post_passage
+        gain = self.schedule.ti_gain if fallback == 'ti' else self._zero
+        return fallback, reason, gain, passage, np.nan
+
+    def step(self, t_s: float, estimate: ModalEstimate | None, passages: Sequence[Passage] = ()) -> Command:
+        """The command for the tick at time t_s (the sample time of ``estimate``)."""
+        mode, reason, gain, passage, tau = self.law_at(t_s, passages)
+        x = np.concatenate([estimate.q, estimate.qdot, [self.z]]) if estimate is not None else None
+        used = np.nonzero(gain)[0]
+        if mode != 'off':
+            if x is None or not estimate.valid:
+                status = estimate.status if estimate is not None else 'no estimate'
+                mode, reason, gain = 'off', f'state invalid: {status}', self._zero
+            elif not np.all(np.isfinite(x[used])):
+                mode, reason, gain = 'off', f'state invalid: {estimate.status or "needed state is NaN"}', self._zero
+        u_raw = -float(gain[used] @ x[used]) if mode != 'off' else 0.0
+        if not np.isfinite(u_raw):
+            mode, reason, gain, u_raw = 'off', 'non-finite control value', self._zero, 0.0
+        u = float(np.clip(u_raw, -self.u_max, self.u_max))
+        self.z = self._z_decay * self.z + self._z_gain * u
+        p = passage
+        return Command(
+            voltage=u, voltage_unsaturated=u_raw, requested_mode=self.mode, mode=mode, reason=reason,
+            passage_id=p.passage_id if p is not None else 0,
+            schedule_mass_kg=p.mass_kg if p is not None and mode == 'tv' else np.nan,
+            schedule_speed_m_s=p.speed_m_s if p is not None and mode == 'tv' else np.nan,
+            load_position_m=tau * self.length if mode == 'tv' else (
+                (t_s - p.entry_s) * p.speed_m_s if p is not None else np.nan),
+            gain=np.array(gain, dtype=float))

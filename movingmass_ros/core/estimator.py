@@ -1,0 +1,139 @@
+"""Modal state from the laser sensors (paper sec. 4, eq. 14-15): q = Psi^-1 w, qdot = Psi^-1 wdot.
+
+wdot is the backward difference of the sampled deflection through a causal low-pass filter
+(paper 5.1: 10th-order, f_3dB = 10 Hz), one filter channel per sensor. When sensors drop out
+(invalid, NaN), the remaining ones estimate fewer modes, by least squares over the sensors that
+are valid and whose derivative filter has settled; a sensor that returns is used again once its
+restarted filter has settled. Modes that cannot be estimated are NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros.core.lowpass import LowPass
+from movingmass_ros.errors import ModelError
+from movingmass_ros.params import RigConfig
+
+Array = NDArray[np.float64]
+
+
+def mode_shape_matrix(positions_m: Sequence[float], length_m: float, n_modes: int) -> Array:
+    """Psi(x_s) of eq. 15: Psi[i, j] = psi_j(x_si) = sin(j pi x_si / L); shape (len(positions), n)."""
+    x = np.asarray(positions_m, dtype=float)
+    return np.sin(np.outer(x, np.arange(1, n_modes + 1) * np.pi / length_m))
+
+
+@dataclass(frozen=True)
+class ModalEstimate:
+    """One estimate. ``q`` (m) and ``qdot`` (m/s) have n entries, NaN for modes not estimated."""
+
+    q: Array
+    qdot: Array
+    valid: bool
+    sensors: tuple[int, ...]
+    status: str
+
+
+class ModalEstimator:
+    """Streaming estimator of the modal state from ``len(positions_m)`` deflection sensors.
+
+    Args:
+        positions_m: sensor positions x_s, m.
+        length_m: beam length L, m.
+        n_modes: modes estimated (at most the number of sensors).
+        period_s: sampling period T, s.
+        lowpass_order, lowpass_cutoff_hz: the derivative's Butterworth low-pass.
+        max_condition_number: largest accepted cond(Psi).
+
+    Raises:
+        ModelError: the full sensor layout gives an ill-conditioned Psi.
+    """
+
+    def __init__(self, positions_m: Sequence[float], length_m: float, n_modes: int, period_s: float,
+                 lowpass_order: int, lowpass_cutoff_hz: float, max_condition_number: float) -> None:
+        self.positions = tuple(float(x) for x in positions_m)
+        self.n = int(n_modes)
+        self.period = float(period_s)
+        self.max_cond = float(max_condition_number)
+        self.psi = mode_shape_matrix(self.positions, length_m, self.n)
+        cond = float(np.linalg.cond(self.psi))
+        if not cond <= self.max_cond:
+            raise ModelError(f'sensors at {list(self.positions)} m give Psi with condition number {cond:.3g} for '
+                             f'{self.n} modes: expected <= {self.max_cond:g} (estimator.max_condition_number)')
+        self.condition_number = cond
+        n_s = len(self.positions)
+        self.filter = LowPass.butterworth(lowpass_order, lowpass_cutoff_hz, 1.0 / self.period, n_s)
+        self.settle_ticks = self.filter.settle_samples()
+        self._inverses: dict[tuple[int, ...], tuple[int, Array | None]] = {}
+        self.reset()
+
+    @classmethod
+    def from_config(cls, cfg: RigConfig) -> ModalEstimator:
+        est = cfg.estimator
+        return cls(cfg.sensors.positions_m, cfg.beam.length_m, cfg.controller.n_modes, cfg.controller.period_s,
+                   est.lowpass_order, est.lowpass_cutoff_hz, est.max_condition_number)
+
+    def reset(self) -> None:
+        """Start again from rest: no previous sample, filters at zero, every sensor settled."""
+        n_s = len(self.positions)
+        self.filter.reset()
+        self._w_prev = np.full(n_s, np.nan)
+        self._unsettled = np.zeros(n_s, dtype=int)  # ticks until a restarted channel is trusted
+        self._started = False
+
+    def _inverse(self, subset: tuple[int, ...]) -> tuple[int, Array | None]:
+        """(modes, pseudo-inverse) for a subset of sensors: as many modes as keep cond(Psi) acceptable."""
+        if subset not in self._inverses:
+            best: tuple[int, Array | None] = (0, None)
+            for m in range(min(len(subset), self.n), 0, -1):
+                sub = self.psi[np.array(subset)][:, :m]
+                if np.linalg.cond(sub) <= self.max_cond:
+                    best = (m, np.linalg.pinv(sub))
+                    break
+            self._inverses[subset] = best
+        return self._inverses[subset]
+
+    def step(self, w: Array, valid: Sequence[bool]) -> ModalEstimate:
+        """One sample: deflections w (m) and per-sensor validity -> modal estimate."""
+        w = np.asarray(w, dtype=float)
+        ok = np.asarray(valid, dtype=bool) & np.isfinite(w)
+        if not self._started:  # the first sample: the beam is taken to be at rest
+            self._w_prev = np.where(ok, w, np.nan)
+            self._started = True
+        have_prev = ok & np.isfinite(self._w_prev)
+        dw = np.where(have_prev, (w - self._w_prev) / self.period, 0.0)
+        wdot = self.filter.step(dw)
+        for i in np.nonzero(~ok)[0]:  # a lost sensor: restart its channel; trust it only once settled
+            self.filter.reset(int(i))
+            self._unsettled[i] = self.settle_ticks
+        self._unsettled[ok & (self._unsettled > 0)] -= 1
+        self._w_prev = np.where(ok, w, np.nan)
+
+        usable = tuple(int(i) for i in np.nonzero(ok & (self._unsettled == 0))[0])
+        modes, inv = self._inverse(usable)
+        q = np.full(self.n, np.nan)
+        qdot = np.full(self.n, np.nan)
+        if inv is None:
+            return ModalEstimate(q, qdot, False, usable, self._status(ok, usable, 0))
+        idx = np.array(usable)
+        q[:modes] = inv @ w[idx]
+        qdot[:modes] = inv @ wdot[idx]
+        return ModalEstimate(q, qdot, True, usable, self._status(ok, usable, modes))
+
+    def _status(self, ok: Array, usable: tuple[int, ...], modes: int) -> str:
+        if modes == self.n and len(usable) == len(self.positions):
+            return ''
+        parts = []
+        bad = [i for i in range(len(self.positions)) if not ok[i]]
+        settling = [i for i in range(len(self.positions)) if ok[i] and i not in usable]
+        if bad:
+            parts.append('invalid sensor ' + ', '.join(f'{i} ({self.positions[i]} m)' for i in bad))
+        if settling:
+            parts.append('settling sensor ' + ', '.join(f'{i} ({self.positions[i]} m)' for i in settling))
+        parts.append(f'{modes} of {self.n} modes' if modes else 'no modes estimable')
+        return '; '.join(parts)

@@ -1,0 +1,137 @@
+"""Gain schedule k(m, v, tau) with time-stretching (paper sec. 5.3).
+
+For every mass and speed of the grid, the time-varying gain is computed once on a normalised time
+grid tau = t / t_f in [0, 1]. At run time the gain of a load of mass m and measured speed v at
+normalised time tau = (t - t_entry) / (L / v), i.e. at its position x = tau L on the beam, is
+interpolated linearly in m and v and in tau: a passage faster or slower than the grid's speed
+uses the gain "stretched or compressed towards the given traveling time" of the paper. Masses
+outside the grid are refused (never extrapolated); speeds outside the speed grid use the nearest
+grid speed, stretched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros.core.design import Design
+from movingmass_ros.errors import ConfigError
+from movingmass_ros.params import RigConfig
+
+Array = NDArray[np.float64]
+Progress = Callable[[int, int], None]
+"""called with (done, total) while a schedule is computed"""
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """Gains of the fed-back states (others zero) on the grid masses x speeds x tau.
+
+    Attributes:
+        masses: (M,) kg, increasing.
+        speeds: (S,) m/s, increasing.
+        tau: (T,) normalised time grid in [0, 1].
+        gains: (M, S, T, N) masked gains.
+        ti_gain: (N,) masked time-invariant gain of the same design.
+        design: 'discrete' or 'continuous'.
+        digest: hash of the configuration it was computed from.
+    """
+
+    masses: Array
+    speeds: Array
+    tau: Array
+    gains: Array
+    ti_gain: Array
+    design: str
+    digest: str
+
+    @classmethod
+    def build(cls, cfg: RigConfig, masses: Sequence[float] | None = None, speeds: Sequence[float] | None = None,
+              progress: Progress | None = None) -> GainSchedule:
+        """Compute the schedule (default grid: ``controller.schedule_masses_kg`` x ``schedule_speeds_m_s``)."""
+        ctl = cfg.controller
+        masses = np.array(sorted(set(masses if masses is not None else ctl.schedule_masses_kg)), dtype=float)
+        speeds = np.array(sorted(set(speeds if speeds is not None else ctl.schedule_speeds_m_s)), dtype=float)
+        tau = np.linspace(0.0, 1.0, ctl.schedule_points)
+        design = Design(cfg)
+        gains = np.empty((masses.size, speeds.size, tau.size, design.model.n_states))
+        total = masses.size * speeds.size
+        for i, m in enumerate(masses):
+            for j, v in enumerate(speeds):
+                gains[i, j] = design.tv(m, v, tau) * design.mask
+                if progress is not None:
+                    progress(i * speeds.size + j + 1, total)
+        return cls(masses, speeds, tau, gains, design.ti().K * design.mask, ctl.design, cfg.digest())
+
+    def covers(self, mass_kg: float) -> bool:
+        """Whether the mass lies within the grid (the schedule never extrapolates in mass)."""
+        tol = 1e-9 * max(1.0, float(self.masses[-1]))
+        return bool(self.masses[0] - tol <= mass_kg <= self.masses[-1] + tol)
+
+    def gain(self, mass_kg: float, speed_m_s: float, tau: float) -> Array:
+        """The masked gain (N,) for a load of this mass and measured speed at normalised time tau.
+
+        Raises:
+            ValueError: the mass is outside the grid or tau outside [0, 1].
+        """
+        if not self.covers(mass_kg):
+            raise ValueError(f'mass {mass_kg} kg outside the schedule ({self.masses[0]}-{self.masses[-1]} kg)')
+        if not 0.0 <= tau <= 1.0:
+            raise ValueError(f'tau = {tau}: expected 0 <= tau <= 1')
+        wm = _weights(self.masses, mass_kg)
+        wv = _weights(self.speeds, float(np.clip(speed_m_s, self.speeds[0], self.speeds[-1])))
+        wt = _weights(self.tau, tau)
+        out = np.zeros(self.gains.shape[-1])
+        for i, a in wm:
+            for j, b in wv:
+                for k, c in wt:
+                    out += a * b * c * self.gains[i, j, k]
+        return out
+
+    def save(self, path: Path) -> None:
+        """Write the schedule to an .npz file."""
+        np.savez(path, masses=self.masses, speeds=self.speeds, tau=self.tau, gains=self.gains,
+                 ti_gain=self.ti_gain, design=self.design, digest=self.digest)
+
+    @classmethod
+    def load(cls, path: Path) -> GainSchedule:
+        """Read a schedule written by :meth:`save`."""
+        with np.load(path) as z:
+            return cls(z['masses'], z['speeds'], z['tau'], z['gains'], z['ti_gain'], str(z['design']),
+                       str(z['digest']))
+
+    @classmethod
+    def cached(cls, cfg: RigConfig, cache_dir: Path, progress: Progress | None = None) -> GainSchedule:
+        """The schedule of this configuration from ``cache_dir`` (keyed by the config hash), computed
+        and stored there when missing or unreadable."""
+        path = Path(cache_dir) / f'schedule-{cfg.digest()}.npz'
+        try:
+            schedule = cls.load(path)
+            if schedule.digest == cfg.digest():
+                return schedule
+        except (OSError, KeyError, ValueError):
+            pass
+        schedule = cls.build(cfg, progress=progress)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix('.tmp.npz')
+            schedule.save(tmp)
+            tmp.replace(path)
+        except OSError as err:
+            raise ConfigError(f'cannot write the gain schedule cache {path}: {err.strerror}') from None
+        return schedule
+
+
+def _weights(grid: Array, value: float) -> list[tuple[int, float]]:
+    """Linear interpolation weights of ``value`` on ``grid`` (clamped to its ends)."""
+    if grid.size == 1 or value <= grid[0]:
+        return [(0, 1.0)]
+    if value >= grid[-1]:
+        return [(grid.size - 1, 1.0)]
+    k = int(np.searchsorted(grid, value, side='right')) - 1
+    f = (value - grid[k]) / (grid[k + 1] - grid[k])
+    return [(k, 1.0 - f), (k + 1, f)]

@@ -1,0 +1,169 @@
+"""Offline simulator: truth plant, sensors, estimator and control law, tick by tick, as the nodes run.
+
+Every period T: the sensors sample the truth deflection (plus optional seeded noise), the
+estimator turns the samples into a modal state, the control law computes the voltage for the
+passages the light gates have announced by then (the second gate precedes the beam by
+``light_gates.distance_to_beam_m``), and the plant integrates over the period with that voltage
+held. The run continues ``simulation.t_after_s`` after the last load leaves.
+
+Controllers: ``none`` (the powered shaker at 0 V), ``ti``, ``tv``. The time-varying gains come from
+a :class:`GainSchedule`: ``gains='exact'`` computes one for each load's own mass and speed (the
+paper's Tables 1-2), ``gains='schedule'`` uses the configured grid k(m) / k(m, v), interpolated in
+mass and time-stretched to the speed (paper 5.3), as the controller node does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros.core.beam import Load
+from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.estimator import ModalEstimator
+from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.params import RigConfig
+
+Array = NDArray[np.float64]
+
+CONTROLS = ('none', 'ti', 'tv')
+_MODE_OF = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
+
+
+@dataclass
+class SimResult:
+    """A simulated run. Arrays are indexed tick first (time along axis 0).
+
+    Attributes:
+        t: (K,) tick times, s.
+        w: (K, S) sensor readings at the ticks (truth plus noise), m.
+        w_true: (K, S) noise-free deflection at the sensors, m.
+        t_fine, w_fine: deflection at the sensors between samples (every integration piece), s and m.
+        x: (K, N) truth state at the ticks.
+        u, u_unsat: (K,) voltage applied and before saturation, V.
+        q_hat, qdot_hat: (K, n) estimated modal state (NaN where not estimated).
+        mode: (K,) law applied per tick ('off', 'ti', 'tv').
+        gain: (K, 2n+1) gain applied per tick.
+        on_beam: (K,) whether a load was on the beam during the tick's sample.
+    """
+
+    cfg: RigConfig
+    scenario: Scenario
+    control: str
+    t: Array
+    w: Array
+    w_true: Array
+    t_fine: Array
+    w_fine: Array
+    x: Array
+    u: Array
+    u_unsat: Array
+    q_hat: Array
+    qdot_hat: Array
+    mode: Array
+    gain: Array
+    on_beam: Array
+    reasons: list[str] = field(default_factory=list)
+
+    def metrics(self) -> dict[str, object]:
+        """Peaks per sensor (keys: position in m as text), voltage, control energy, saturation."""
+        pos = [f'{x:g}' for x in self.cfg.sensors.positions_m]
+        L = self.cfg.beam.length_m
+        fine_on = np.zeros(self.t_fine.size, dtype=bool)
+        for ld in self.scenario.loads:
+            fine_on |= (self.t_fine >= ld.entry_s) & (self.t_fine <= ld.exit_s(L))
+        T = self.cfg.controller.period_s
+        return {
+            'peak_deflection': dict(zip(pos, np.max(np.abs(self.w), axis=0).tolist(), strict=True)),
+            'peak_deflection_on_beam': dict(zip(pos, _peak(self.w, self.on_beam), strict=True)),
+            'peak_deflection_truth': dict(zip(pos, np.max(np.abs(self.w_fine), axis=0).tolist(), strict=True)),
+            'peak_deflection_truth_on_beam': dict(zip(pos, _peak(self.w_fine, fine_on), strict=True)),
+            'peak_voltage': float(np.max(np.abs(self.u))),
+            'control_energy': float(np.sum(self.u**2) * T),
+            'saturation_time': float(np.sum(np.abs(self.u_unsat) > self.cfg.shaker.voltage_limit_v) * T),
+            'ticks': int(self.t.size),
+        }
+
+
+def _peak(w: Array, mask: Array) -> list[float]:
+    return np.max(np.abs(w[mask]), axis=0).tolist() if mask.any() else [0.0] * w.shape[1]
+
+
+def gains_for(cfg: RigConfig, loads: Sequence[Load], gains: str) -> GainSchedule:
+    """The schedule a run uses: each load's own (mass, speed) for ``exact``, the configured grid for
+    ``schedule``."""
+    if gains == 'exact':
+        return GainSchedule.build(cfg, masses=[ld.mass_kg for ld in loads], speeds=[ld.speed_m_s for ld in loads])
+    if gains == 'schedule':
+        return GainSchedule.build(cfg)
+    raise ValueError(f'gains {gains!r}: expected exact or schedule')
+
+
+def passages_of(cfg: RigConfig, loads: Sequence[Load]) -> list[tuple[float, Passage]]:
+    """(time the second gate fires, passage) of each load, in order of entry."""
+    out = []
+    for i, ld in enumerate(sorted(loads, key=lambda d: d.entry_s), start=1):
+        gate2 = ld.entry_s - cfg.light_gates.distance_to_beam_m / ld.speed_m_s
+        out.append((gate2, Passage(i, ld.entry_s, ld.speed_m_s, ld.mass_kg, cfg.beam.length_m)))
+    return out
+
+
+def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: GainSchedule | None = None,
+             plant: SampledPlant | None = None, noise_m: float | None = None, seed: int | None = None) -> SimResult:
+    """Run one scenario closed loop.
+
+    Args:
+        cfg: configuration.
+        scenario: the loads and the duration.
+        control: ``none``, ``ti`` or ``tv``.
+        schedule: gains to use (default: exact gains for the scenario's loads).
+        plant: the sampled truth plant of this scenario, when already computed (it does not depend on
+            the controller, so several controllers can share it).
+        noise_m: sensor noise std, m (default ``simulation.sensor_noise_m``).
+        seed: noise seed (default ``simulation.seed``).
+    """
+    if control not in CONTROLS:
+        raise ValueError(f'control {control!r}: expected one of {", ".join(CONTROLS)}')
+    plant = plant if plant is not None else SampledPlant(cfg, scenario)
+    schedule = schedule if schedule is not None else gains_for(cfg, scenario.loads, 'exact')
+    law = ControlLaw(cfg, schedule)
+    law.set_mode(_MODE_OF[control])
+    estimator = ModalEstimator.from_config(cfg)
+    sigma = cfg.simulation.sensor_noise_m if noise_m is None else noise_m
+    rng = np.random.default_rng(cfg.simulation.seed if seed is None else seed)
+    announced = passages_of(cfg, scenario.loads)
+
+    K, N, n = plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
+    n_s = len(cfg.sensors.positions_m)
+    x = np.zeros(N)
+    xs, us, uraw = np.empty((K, N)), np.empty(K), np.empty(K)
+    w_true = np.empty((K, n_s))
+    w_meas = np.empty((K, n_s))
+    q_hat, qd_hat = np.empty((K, n)), np.empty((K, n))
+    modes = np.empty(K, dtype='<U3')
+    gains = np.empty((K, 2 * n + 1))
+    reasons: list[str] = []
+    valid = np.ones(n_s, dtype=bool)
+    for k in range(K):
+        t = plant.t[k]
+        xs[k] = x
+        w_true[k] = plant.C_sensors @ x
+        w_meas[k] = w_true[k] + (rng.normal(0.0, sigma, n_s) if sigma > 0 else 0.0)
+        est = estimator.step(w_meas[k], valid)
+        known = [p for t_gate, p in announced if t_gate <= t]
+        cmd = law.step(t, est, known)
+        q_hat[k], qd_hat[k] = est.q, est.qdot
+        us[k], uraw[k], modes[k], gains[k] = cmd.voltage, cmd.voltage_unsaturated, cmd.mode, cmd.gain
+        if cmd.reason and (not reasons or reasons[-1] != cmd.reason):
+            reasons.append(cmd.reason)
+        x = plant.step(k, x, cmd.voltage)
+    t_fine, w_fine = plant.between_samples(xs, us, plant.C_sensors)
+    L = cfg.beam.length_m
+    on_beam = np.zeros(K, dtype=bool)
+    for ld in scenario.loads:
+        on_beam |= (plant.t >= ld.entry_s) & (plant.t <= ld.exit_s(L))
+    return SimResult(cfg, scenario, control, plant.t, w_meas, w_true, t_fine, w_fine, xs, us, uraw, q_hat, qd_hat,
+                     modes, gains, on_beam, reasons)

@@ -1,0 +1,528 @@
+"""The parameter table: declared once, used by the nodes, the CLI and the offline simulator.
+
+Each :class:`ParamSpec` names a parameter (dotted, as in ``config/rig.yaml``), its type, unit,
+bounds and description. :func:`validate` turns a flat ``{name: value}`` mapping into a typed
+:class:`RigConfig` and checks what spans several parameters (sensor layout, actuator placement,
+filter against the sampling rate). :func:`load` reads a ROS 2 parameter file for code that runs
+without ROS; the nodes hand rclpy the same table through ``movingmass_ros.nodes.parameters``.
+Every physical parameter is required: a missing value is an error, never a silent default.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from movingmass_ros.errors import ConfigError
+
+REQUIRED = object()
+"""Default of a parameter that the parameter file must set."""
+
+STATE_NAMES_HELP = 'q<i>, q<i>dot (i = 1..n_modes), z, or "all"'
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: its name, type, unit, limits and meaning.
+
+    ``type`` is one of float, int, bool, str, 'float[]', 'str[]'. ``bounds`` are inclusive unless
+    ``open_lower`` is set (lower bound excluded, e.g. a length that must be > 0).
+    """
+
+    name: str
+    type: Any
+    unit: str
+    description: str
+    default: Any = REQUIRED
+    bounds: tuple[float | None, float | None] | None = None
+    open_lower: bool = False
+    choices: tuple[str, ...] | None = None
+    length: int | None = None
+    read_only: bool = True
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+
+def _f(name: str, unit: str, description: str, lo: float | None = None, hi: float | None = None, *,
+       open_lower: bool = False, **kw: Any) -> ParamSpec:
+    return ParamSpec(name, float, unit, description, bounds=(lo, hi), open_lower=open_lower, **kw)
+
+
+def _pos(name: str, unit: str, description: str, hi: float | None = None, **kw: Any) -> ParamSpec:
+    return _f(name, unit, description, 0.0, hi, open_lower=True, **kw)
+
+
+SPECS: tuple[ParamSpec, ...] = (
+    # beam (paper 5.1)
+    _pos('beam.length_m', 'm', 'span L of the simply supported beam'),
+    _pos('beam.mass_per_length_kg_m', 'kg/m', 'mass per unit length rho*A'),
+    _pos('beam.flexural_rigidity_n_m2', 'N m^2', 'flexural rigidity EI'),
+    _f('beam.damping_ratio', '1', 'modal damping ratio zeta of every mode', 0.0, 1.0),
+    _pos('beam.gravity_m_s2', 'm/s^2', 'gravitational acceleration g'),
+    # sensors
+    ParamSpec('sensors.positions_m', 'float[]', 'm', 'laser sensor positions x_s along the beam'),
+    _pos('sensors.evaluation_position_m', 'm', 'sensor position where peak deflection is evaluated'),
+    # shaker
+    _pos('shaker.position_m', 'm', 'actuator position x_a'),
+    _f('shaker.stiffness_n_m', 'N/m', 'stiffness k_a of the powered shaker', 0.0),
+    _f('shaker.damping_n_s_m', 'N s/m', 'damping c_a of the shaker', 0.0),
+    _f('shaker.passive_stiffness_n_m', 'N/m', 'stiffness k_a of the unpowered shaker', 0.0),
+    _pos('shaker.force_constant', 'N per unit z', 'gamma in f = gamma z'),
+    _pos('shaker.pole_rad_s', '1/s', 'alpha in dz/dt = -alpha z + beta u'),
+    _pos('shaker.input_gain', '1/s (z per V s)', 'beta in dz/dt = -alpha z + beta u'),
+    _pos('shaker.voltage_limit_v', 'V', 'saturation u_0 of the amplifier input, |u| <= u_0'),
+    ParamSpec('shaker.powered', bool, '', 'powered shaker (k_a = stiffness_n_m, force from u); false: passive '
+              'spring-damper with passive_stiffness_n_m and no force'),
+    # controller
+    _pos('controller.period_s', 's', 'control and sampling period T'),
+    ParamSpec('controller.n_modes', int, '', 'modes of the controller model (= modes estimated)', bounds=(1, 12)),
+    ParamSpec('controller.q_weights', 'float[]', '1/m^2', 'LQR weights of q_1..q_n', bounds=(0.0, None)),
+    ParamSpec('controller.qdot_weights', 'float[]', 's^2/m^2', 'LQR weights of qdot_1..qdot_n', bounds=(0.0, None)),
+    _f('controller.z_weight', '1/z^2', 'LQR weight of the actuator state z', 0.0),
+    _pos('controller.r_weight', '1/V^2', 'LQR input weight R'),
+    ParamSpec('controller.terminal_weight', str, '', 'terminal weight F: Q (paper) or ARE (time-invariant '
+              'Riccati solution)', choices=('Q', 'ARE')),
+    ParamSpec('controller.states', 'str[]', '', f'fed-back states: {STATE_NAMES_HELP}'),
+    ParamSpec('controller.design', str, '', 'discrete: exact ZOH model at the period; continuous: '
+              'Riccati ODE, gains sampled', choices=('discrete', 'continuous')),
+    ParamSpec('controller.mode', str, '', 'control mode: off, ti (time-invariant), tv (time-varying)',
+              choices=('off', 'ti', 'tv'), read_only=False),
+    ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'off'),
+              read_only=False),
+    ParamSpec('controller.schedule_masses_kg', 'float[]', 'kg', 'masses of the gain schedule k(m)',
+              bounds=(0.0, None), open_lower=True),
+    ParamSpec('controller.schedule_speeds_m_s', 'float[]', 'm/s', 'speeds of the gain schedule k(m, v)',
+              bounds=(0.0, None), open_lower=True),
+    ParamSpec('controller.schedule_points', int, '', 'samples of the normalised time grid per schedule entry',
+              bounds=(11, 100001)),
+    ParamSpec('controller.final_tick', str, '', 'continuous design only: the tick whose hold outlasts t_f '
+              'applies the post-passage law (post_passage) or the sampled TV gain (sample)',
+              default='post_passage', choices=('post_passage', 'sample')),
+    # estimator
+    ParamSpec('estimator.lowpass_order', int, '', 'order of the Butterworth low-pass on dw/dt', bounds=(1, 20)),
+    _pos('estimator.lowpass_cutoff_hz', 'Hz', 'cut-off f_3dB of the low-pass'),
+    _f('estimator.max_condition_number', '1', 'largest accepted condition number of Psi', 1.0),
+    # loads of the paper's experiments
+    ParamSpec('loads.masses_kg', 'float[]', 'kg', 'masses of the experiments', bounds=(0.0, None),
+              open_lower=True),
+    ParamSpec('loads.speeds_m_s', 'float[]', 'm/s', 'speeds of the experiments', bounds=(0.0, None),
+              open_lower=True),
+    # light gates
+    _pos('light_gates.spacing_m', 'm', 'distance between the two light gates'),
+    _f('light_gates.distance_to_beam_m', 'm', 'distance from the second gate to x = 0', 0.0),
+    _pos('light_gates.min_speed_m_s', 'm/s', 'slowest accepted passage'),
+    _pos('light_gates.max_speed_m_s', 'm/s', 'fastest accepted passage'),
+    _f('light_gates.dead_time_s', 's', 'a second pulse of a gate within this time is rejected', 0.0),
+    # simulation
+    ParamSpec('simulation.n_modes', int, '', 'modes of the truth plant', bounds=(1, 40)),
+    _pos('simulation.max_step_s', 's', 'longest sub-step of the plant integration'),
+    _f('simulation.t_after_s', 's', 'simulated time after the last load leaves', 0.0),
+    _f('simulation.t_before_s', 's', 'simulated time before the first load enters', 0.0),
+    _f('simulation.sensor_noise_m', 'm', 'std of white sensor noise per sample', 0.0),
+    ParamSpec('simulation.seed', int, '', 'seed of the noise generator', bounds=(0, 2**31 - 1)),
+)
+
+SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
+
+
+# ---------------------------------------------------------------------------------------------
+# Typed configuration
+
+
+@dataclass(frozen=True)
+class BeamParams:
+    length_m: float
+    mass_per_length_kg_m: float
+    flexural_rigidity_n_m2: float
+    damping_ratio: float
+    gravity_m_s2: float
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    positions_m: tuple[float, ...]
+    evaluation_position_m: float
+
+
+@dataclass(frozen=True)
+class ShakerParams:
+    position_m: float
+    stiffness_n_m: float
+    damping_n_s_m: float
+    passive_stiffness_n_m: float
+    force_constant: float
+    pole_rad_s: float
+    input_gain: float
+    voltage_limit_v: float
+    powered: bool
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    period_s: float
+    n_modes: int
+    q_weights: tuple[float, ...]
+    qdot_weights: tuple[float, ...]
+    z_weight: float
+    r_weight: float
+    terminal_weight: str
+    states: tuple[str, ...]
+    design: str
+    mode: str
+    post_passage: str
+    schedule_masses_kg: tuple[float, ...]
+    schedule_speeds_m_s: tuple[float, ...]
+    schedule_points: int
+    final_tick: str
+
+
+@dataclass(frozen=True)
+class EstimatorParams:
+    lowpass_order: int
+    lowpass_cutoff_hz: float
+    max_condition_number: float
+
+
+@dataclass(frozen=True)
+class LoadParams:
+    masses_kg: tuple[float, ...]
+    speeds_m_s: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class LightGateParams:
+    spacing_m: float
+    distance_to_beam_m: float
+    min_speed_m_s: float
+    max_speed_m_s: float
+    dead_time_s: float
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    n_modes: int
+    max_step_s: float
+    t_after_s: float
+    t_before_s: float
+    sensor_noise_m: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """Every parameter of the rig, validated. Build it with :func:`validate` or :func:`load`."""
+
+    beam: BeamParams
+    sensors: SensorParams
+    shaker: ShakerParams
+    controller: ControllerParams
+    estimator: EstimatorParams
+    loads: LoadParams
+    light_gates: LightGateParams
+    simulation: SimulationParams
+    source: str = field(default='', compare=False)
+
+    def flat(self) -> dict[str, Any]:
+        """The ``{dotted name: value}`` form (lists for arrays), as in the parameter file."""
+        out: dict[str, Any] = {}
+        for group in fields(self):
+            if group.name == 'source':
+                continue
+            for key, value in asdict(getattr(self, group.name)).items():
+                out[f'{group.name}.{key}'] = list(value) if isinstance(value, tuple) else value
+        return out
+
+    def digest(self) -> str:
+        """A short hash of every value: keys caches and names the config in bags."""
+        text = json.dumps(self.flat(), sort_keys=True, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def updated(self, overrides: Mapping[str, Any]) -> RigConfig:
+        """A copy with some values replaced (``{'controller.design': 'continuous'}``), re-validated.
+
+        Raises:
+            ConfigError: as :func:`validate`.
+        """
+        return validate({**self.flat(), **overrides}, source=self.source)
+
+
+_GROUPS: dict[str, type] = {
+    'beam': BeamParams, 'sensors': SensorParams, 'shaker': ShakerParams, 'controller': ControllerParams,
+    'estimator': EstimatorParams, 'loads': LoadParams, 'light_gates': LightGateParams,
+    'simulation': SimulationParams,
+}
+
+
+# ---------------------------------------------------------------------------------------------
+# Checking one value
+
+
+def _type_error(spec: ParamSpec, value: Any, expected: str) -> ConfigError:
+    hint = ''
+    if 'floating-point' in expected and (isinstance(value, int) or (
+            isinstance(value, list) and value and all(isinstance(v, int) for v in value))):
+        hint = ' (a ROS 2 parameter file types numbers without a decimal point as integers: write e.g. 1000.0)'
+    return ConfigError(f'{spec.name} = {value!r}: expected {expected}{hint}')
+
+
+def _check_number(spec: ParamSpec, value: float, label: str) -> None:
+    if not math.isfinite(value):
+        raise ConfigError(f'{label} = {value!r}: expected a finite number')
+    if spec.bounds is None:
+        return
+    lo, hi = spec.bounds
+    unit = f' {spec.unit}' if spec.unit and spec.unit != '1' else ''
+    if lo is not None and (value <= lo if spec.open_lower else value < lo):
+        raise ConfigError(f'{label} = {value!r}: expected {">" if spec.open_lower else ">="} {lo}{unit}')
+    if hi is not None and value > hi:
+        raise ConfigError(f'{label} = {value!r}: expected <= {hi}{unit}')
+
+
+def check_value(spec: ParamSpec, value: Any) -> Any:
+    """The value converted to its canonical Python type (tuples for arrays).
+
+    Raises:
+        ConfigError: wrong type, out of bounds, not one of the choices, or wrong length.
+    """
+    if spec.type is bool:
+        if not isinstance(value, bool):
+            raise _type_error(spec, value, 'true or false')
+        return value
+    if spec.type is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise _type_error(spec, value, 'an integer')
+        _check_number(spec, value, spec.name)
+        return value
+    if spec.type is float:
+        if isinstance(value, bool) or not isinstance(value, float):
+            raise _type_error(spec, value, 'a floating-point number')
+        _check_number(spec, value, spec.name)
+        return value
+    if spec.type is str:
+        if not isinstance(value, str):
+            raise _type_error(spec, value, 'a string')
+        if spec.choices and value not in spec.choices:
+            raise ConfigError(f'{spec.name} = {value!r}: expected one of {", ".join(spec.choices)}')
+        return value
+    if spec.type in ('float[]', 'str[]'):
+        kind = float if spec.type == 'float[]' else str
+        if not isinstance(value, (list, tuple)) or not value:
+            raise _type_error(spec, value, f'a non-empty list of {"numbers" if kind is float else "strings"}')
+        if kind is float and not all(isinstance(v, float) and not isinstance(v, bool) for v in value):
+            raise _type_error(spec, list(value), 'a list of floating-point numbers')
+        if kind is str and not all(isinstance(v, str) for v in value):
+            raise _type_error(spec, list(value), 'a list of strings')
+        if spec.length is not None and len(value) != spec.length:
+            raise ConfigError(f'{spec.name} = {list(value)!r}: expected {spec.length} entries')
+        if kind is float:
+            for i, v in enumerate(value):
+                _check_number(spec, v, f'{spec.name}[{i}]')
+        return tuple(value)
+    raise AssertionError(f'unknown spec type {spec.type!r}')
+
+
+# ---------------------------------------------------------------------------------------------
+# Checking the whole
+
+
+def parse_state_names(names: Iterable[str], n_modes: int) -> tuple[int, ...]:
+    """State indices in x = [q_1..q_n, qdot_1..qdot_n, z] of the named states.
+
+    Raises:
+        ConfigError: an unknown name or a mode beyond n_modes.
+    """
+    names = list(names)
+    if names == ['all']:
+        return tuple(range(2 * n_modes + 1))
+    index: list[int] = []
+    for name in names:
+        if name == 'z':
+            idx = 2 * n_modes
+        elif name.startswith('q') and name.endswith('dot') and name[1:-3].isdigit():
+            idx = n_modes + int(name[1:-3]) - 1
+            if not 1 <= int(name[1:-3]) <= n_modes:
+                raise ConfigError(f'controller.states: {name!r} needs mode {name[1:-3]} but n_modes = {n_modes}')
+        elif name.startswith('q') and name[1:].isdigit():
+            idx = int(name[1:]) - 1
+            if not 1 <= int(name[1:]) <= n_modes:
+                raise ConfigError(f'controller.states: {name!r} needs mode {name[1:]} but n_modes = {n_modes}')
+        else:
+            raise ConfigError(f'controller.states: unknown state {name!r}; expected {STATE_NAMES_HELP}')
+        if idx in index:
+            raise ConfigError(f'controller.states: {name!r} given twice')
+        index.append(idx)
+    return tuple(sorted(index))
+
+
+def state_names(n_modes: int) -> tuple[str, ...]:
+    """Names of the full controller state x = [q_1..q_n, qdot_1..qdot_n, z]."""
+    return (*(f'q{i}' for i in range(1, n_modes + 1)), *(f'q{i}dot' for i in range(1, n_modes + 1)), 'z')
+
+
+def _cross_checks(cfg: RigConfig) -> None:
+    beam, sens, shaker, ctl = cfg.beam, cfg.sensors, cfg.shaker, cfg.controller
+    length = beam.length_m
+    for i, x in enumerate(sens.positions_m):
+        if not 0.0 < x < length:
+            raise ConfigError(f'sensors.positions_m[{i}] = {x}: expected inside the beam, 0 < x < {length} m')
+    if len(set(sens.positions_m)) != len(sens.positions_m):
+        raise ConfigError(f'sensors.positions_m = {list(sens.positions_m)}: two sensors at the same position')
+    if not 0.0 < sens.evaluation_position_m < length:
+        raise ConfigError(f'sensors.evaluation_position_m = {sens.evaluation_position_m}: expected inside the beam')
+    if not 0.0 < shaker.position_m < length:
+        raise ConfigError(f'shaker.position_m = {shaker.position_m}: expected inside the beam, 0 < x < {length} m')
+    n = ctl.n_modes
+    if len(sens.positions_m) < n:
+        raise ConfigError(f'controller.n_modes = {n}: needs at least {n} sensors, sensors.positions_m has '
+                          f'{len(sens.positions_m)}')
+    for key in ('q_weights', 'qdot_weights'):
+        if len(getattr(ctl, key)) != n:
+            raise ConfigError(f'controller.{key} = {list(getattr(ctl, key))}: expected {n} entries '
+                              f'(controller.n_modes = {n})')
+    parse_state_names(ctl.states, n)
+    # An actuator at a node of a controlled mode cannot move that mode: psi_i(x_a) = sin(i pi x_a / L) = 0.
+    for i in range(1, n + 1):
+        if abs(math.sin(i * math.pi * shaker.position_m / length)) < 1e-3:
+            raise ConfigError(f'shaker.position_m = {shaker.position_m}: at a node of mode {i} '
+                              f'(psi_{i}(x_a) = 0), which the controller must control')
+    nyquist = 0.5 / ctl.period_s
+    if cfg.estimator.lowpass_cutoff_hz >= nyquist:
+        raise ConfigError(f'estimator.lowpass_cutoff_hz = {cfg.estimator.lowpass_cutoff_hz}: expected below the '
+                          f'Nyquist frequency {nyquist:.3g} Hz of controller.period_s = {ctl.period_s}')
+    if cfg.simulation.n_modes < n:
+        raise ConfigError(f'simulation.n_modes = {cfg.simulation.n_modes}: expected >= controller.n_modes = {n}')
+    if cfg.simulation.max_step_s > ctl.period_s:
+        raise ConfigError(f'simulation.max_step_s = {cfg.simulation.max_step_s}: expected <= controller.period_s')
+    for key in ('schedule_masses_kg', 'schedule_speeds_m_s'):
+        grid = getattr(ctl, key)
+        if list(grid) != sorted(set(grid)):
+            raise ConfigError(f'controller.{key} = {list(grid)}: expected strictly increasing values')
+    gates = cfg.light_gates
+    if gates.min_speed_m_s >= gates.max_speed_m_s:
+        raise ConfigError(f'light_gates.min_speed_m_s = {gates.min_speed_m_s}: expected below '
+                          f'light_gates.max_speed_m_s = {gates.max_speed_m_s}')
+
+
+def validate(values: Mapping[str, Any], *, source: str = '') -> RigConfig:
+    """A :class:`RigConfig` from ``{dotted name: value}``.
+
+    Raises:
+        ConfigError: a missing, unknown, mistyped or out-of-range value, or an inconsistent set
+            (the message names the parameter, the value and what was expected).
+    """
+    unknown = sorted(set(values) - set(SPEC_BY_NAME))
+    if unknown:
+        raise ConfigError(f'{unknown[0]}: unknown parameter' + (f' (in {source})' if source else ''))
+    checked: dict[str, dict[str, Any]] = {g: {} for g in _GROUPS}
+    for spec in SPECS:
+        if spec.name in values:
+            value = check_value(spec, values[spec.name])
+        elif spec.required:
+            raise ConfigError(f'{spec.name}: missing' + (f' in {source}' if source else '') +
+                              f' ({spec.description}, {spec.unit or "no unit"})')
+        else:
+            value = spec.default
+        group, key = spec.name.split('.', 1)
+        checked[group][key] = value
+    cfg = RigConfig(**{g: cls(**checked[g]) for g, cls in _GROUPS.items()}, source=source)
+    _cross_checks(cfg)
+    return cfg
+
+
+# ---------------------------------------------------------------------------------------------
+# Files
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Nested parameter dicts to dotted names, as rcl reads a parameter file."""
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten(value, f'{name}.'))
+        else:
+            out[name] = value
+    return out
+
+
+def read_parameter_file(path: Path, node: str = '/**') -> dict[str, Any]:
+    """The flat parameters of one section (``/**`` by default) of a ROS 2 parameter file.
+
+    Raises:
+        ConfigError: the file is missing, not YAML, or not in ROS 2 parameter-file form.
+    """
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        raise ConfigError(f'{path}: cannot read parameter file: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f' line {mark.line + 1}' if mark is not None else ''
+        raise ConfigError(f'{path}:{where} not valid YAML: {getattr(err, "problem", err)}') from None
+    if not isinstance(doc, Mapping) or node not in doc:
+        raise ConfigError(f'{path}: no "{node}" section (expected a ROS 2 parameter file)')
+    section = doc[node]
+    if not isinstance(section, Mapping) or not isinstance(section.get('ros__parameters'), Mapping):
+        raise ConfigError(f'{path}: section "{node}" has no ros__parameters mapping')
+    return flatten(section['ros__parameters'])
+
+
+def load(path: Path | str | None = None, overrides: Mapping[str, Any] | None = None) -> RigConfig:
+    """The validated configuration of a parameter file (default: the package's ``config/rig.yaml``).
+
+    ``overrides`` replace single values after reading, e.g. ``{'controller.r_weight': 1e-4}``.
+
+    Raises:
+        ConfigError: see :func:`read_parameter_file` and :func:`validate`.
+    """
+    if path is None:
+        from movingmass_ros.paths import default_config
+
+        path = default_config()
+    values = read_parameter_file(Path(path))
+    values.update(overrides or {})
+    return validate(values, source=str(path))
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``'controller.r_weight=1e-4'`` -> ``('controller.r_weight', 0.0001)`` (value parsed as YAML).
+
+    Raises:
+        ConfigError: no '=' or an unknown parameter name.
+    """
+    name, sep, raw = text.partition('=')
+    name = name.strip()
+    if not sep or not name:
+        raise ConfigError(f'--set {text!r}: expected NAME=VALUE')
+    if name not in SPEC_BY_NAME:
+        raise ConfigError(f'--set {name}: unknown parameter')
+    spec = SPEC_BY_NAME[name]
+    value = yaml.safe_load(raw)
+    if spec.type is float:
+        value = _as_float(value)  # on the command line 1 means 1.0 and 2e-4 a number
+    if spec.type == 'float[]' and isinstance(value, list):
+        value = [_as_float(v) for v in value]
+    return name, value
+
+
+def _as_float(value: Any) -> Any:
+    """Numbers and numeric strings (YAML 1.1 reads 2e-4 as text) as float; anything else unchanged."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return value
+    return value

@@ -1,0 +1,87 @@
+"""Load scenarios: which masses cross the beam, how fast, and when.
+
+A scenario file is YAML::
+
+    loads:                       # one entry per ball, any order
+      - {mass_kg: 0.509, speed_m_s: 0.3, entry_s: 0.1}   # entry_s: time it reaches x = 0
+      - {mass_kg: 0.261, speed_m_s: 0.55, entry_s: 1.2}  # two loads on the beam at once are fine
+    t_after_s: 1.0               # optional: simulated time after the last exit (default simulation.t_after_s)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from movingmass_ros.core.beam import Load
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.errors import ConfigError
+from movingmass_ros.params import RigConfig
+
+_FIELDS = ('mass_kg', 'speed_m_s', 'entry_s')
+
+
+def _number(where: str, value: Any, positive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(f'{where} = {value!r}: expected a finite number')
+    if positive and value <= 0:
+        raise ConfigError(f'{where} = {value!r}: expected > 0')
+    if not positive and value < 0:
+        raise ConfigError(f'{where} = {value!r}: expected >= 0')
+    return float(value)
+
+
+def scenario_from_dict(doc: Mapping[str, Any], cfg: RigConfig, source: str = 'scenario') -> Scenario:
+    """A validated scenario from its YAML form.
+
+    Raises:
+        ConfigError: a missing or bad field (the message names the load and the field).
+    """
+    if not isinstance(doc, Mapping) or not isinstance(doc.get('loads'), list) or not doc['loads']:
+        raise ConfigError(f'{source}: expected a mapping with a non-empty list "loads"')
+    unknown = sorted(set(doc) - {'loads', 't_after_s'})
+    if unknown:
+        raise ConfigError(f'{source}: unknown key {unknown[0]!r}')
+    loads = []
+    for i, entry in enumerate(doc['loads']):
+        if not isinstance(entry, Mapping):
+            raise ConfigError(f'{source}: loads[{i}] is not a mapping')
+        extra = sorted(set(entry) - set(_FIELDS))
+        if extra:
+            raise ConfigError(f'{source}: loads[{i}].{extra[0]}: unknown field (expected {", ".join(_FIELDS)})')
+        for key in _FIELDS:
+            if key not in entry:
+                raise ConfigError(f'{source}: loads[{i}].{key}: missing')
+        loads.append(Load(_number(f'{source}: loads[{i}].mass_kg', entry['mass_kg'], True),
+                          _number(f'{source}: loads[{i}].speed_m_s', entry['speed_m_s'], True),
+                          _number(f'{source}: loads[{i}].entry_s', entry['entry_s'], False)))
+    after = _number(f'{source}: t_after_s', doc['t_after_s'], False) if 't_after_s' in doc else cfg.simulation.t_after_s
+    last_exit = max(ld.exit_s(cfg.beam.length_m) for ld in loads)
+    return Scenario(tuple(sorted(loads, key=lambda ld: ld.entry_s)), last_exit + after)
+
+
+def load_scenario(path: Path | str, cfg: RigConfig) -> Scenario:
+    """Read a scenario file.
+
+    Raises:
+        ConfigError: unreadable, not YAML, or invalid.
+    """
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except OSError as err:
+        raise ConfigError(f'{path}: cannot read scenario: {err.strerror}') from None
+    except yaml.YAMLError as err:
+        raise ConfigError(f'{path}: not valid YAML: {err}') from None
+    return scenario_from_dict(doc, cfg, str(path))
+
+
+def scenario_to_dict(scenario: Scenario, cfg: RigConfig) -> dict[str, Any]:
+    """The YAML form of a scenario (inverse of :func:`scenario_from_dict`)."""
+    last_exit = max((ld.exit_s(cfg.beam.length_m) for ld in scenario.loads), default=0.0)
+    return {'loads': [{'mass_kg': ld.mass_kg, 'speed_m_s': ld.speed_m_s, 'entry_s': ld.entry_s}
+                      for ld in scenario.loads],
+            't_after_s': max(0.0, scenario.duration_s - last_exit)}

@@ -1,0 +1,75 @@
+"""The `movingmass` command line: real processes, real output."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from movingmass_ros.commands.table import PAPER
+
+PARAM_KEYS = {'L', 'rhoA', 'EI', 'zeta', 'n_modes', 'x_sensors', 'x_a', 'k_a', 'c_a', 'alpha', 'beta', 'gamma',
+              'Q', 'R', 'F', 'dt', 'u_max', 't_after'}
+
+
+def _cli(*args, check=True):
+    res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', *args], capture_output=True, text=True,
+                         check=False, timeout=600)
+    if check:
+        assert res.returncode == 0, res.stderr
+    return res
+
+
+def test_help_lists_every_subcommand():
+    out = _cli('--help').stdout
+    for cmd in ('simulate', 'table', 'gains', 'stability'):
+        assert cmd in out
+        assert '--params' in _cli(cmd, '--help').stdout
+
+
+def test_simulate_json_has_the_documented_keys_and_is_deterministic():
+    args = ('simulate', '--mass', '0.509', '--speed', '0.55', '--control', 'tv', '--states', 'q1,q2,q1dot',
+            '--design', 'discrete', '--noise', '1e-6', '--seed', '3', '--json')
+    first, second = json.loads(_cli(*args).stdout), json.loads(_cli(*args).stdout)
+    assert first == second
+    assert first['t_f'] == pytest.approx(0.6 / 0.55)
+    assert set(first['peak_deflection']) == {'0.15', '0.25', '0.35'}
+    assert set(first['peak_deflection_on_beam']) == {'0.15', '0.25', '0.35'}
+    assert 0 < first['peak_deflection']['0.25'] < 5e-3
+    assert first['peak_voltage'] >= 0 and first['control_energy'] >= 0
+    assert set(first['params']) >= PARAM_KEYS
+    assert first['controller']['design'] == 'discrete'
+    assert first['controller']['states'] == ['q1', 'q2', 'q1dot']
+    assert len(first['params']['Q']) == 7 and first['params']['dt'] == 0.015
+
+
+def test_bad_arguments_give_one_line_and_exit_2(tmp_path):
+    res = _cli('simulate', '--mass', '0.5', check=False)
+    assert res.returncode == 2 and res.stderr.strip().splitlines() == ['movingmass simulate: --mass and --speed are '
+                                                                      'required (or --scenario)']
+    res = _cli('simulate', '--mass', '0.5', '--speed', '0.3', '--set', 'beam.length_m=-1', check=False)
+    assert res.returncode == 2 and 'beam.length_m = -1.0: expected > 0.0 m' in res.stderr
+    assert 'Traceback' not in res.stderr
+
+
+def test_table_shows_the_papers_numbers_beside_the_model():
+    out = json.loads(_cli('table', '--json', '--quiet').stdout)
+    assert len(out['rows']) == 6
+    for row in out['rows']:
+        ti, tv = PAPER[row['speed_m_s']][row['mass_kg']]
+        assert row['paper_percent'] == {'none': 100.0, 'ti': ti, 'tv': tv}
+        assert row['relative_percent']['none'] == 100.0
+    text = _cli('table', '--quiet').stdout
+    assert '| 0.55 | 0.509 |' in text and '92.0' in text and '82.1' in text
+
+
+def test_gains_and_stability_plots(tmp_path):
+    _cli('gains', '--mass', '0.261', '0.509', '--speed', '0.3', '--plot', str(tmp_path / 'k.png'))
+    assert (tmp_path / 'k.png').stat().st_size > 10_000
+    out = json.loads(_cli('stability', '--mass', '0.509', '--speed', '0.55', '--design', 'continuous', '--json',
+                          '--plot', str(tmp_path / 'p.png')).stdout)
+    assert out['max_real_1_s'] < 0 and out['sampled']['stable']
+    assert (tmp_path / 'p.png').stat().st_size > 10_000 and (tmp_path / 'p-sampled.png').is_file()
+    grid = json.loads(_cli('stability', '--map', '--masses', '0.5', '6.5', '--speeds', '0.55', '5.6',
+                           '--no-sampled', '--design', 'continuous', '--json').stdout)
+    assert grid['max_real_1_s'][0][0] < 0 < grid['max_real_1_s'][0][1]

@@ -1,0 +1,90 @@
+"""The control law: modes, fallbacks, fail-safe, saturation, the final tick."""
+
+import numpy as np
+import pytest
+
+from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.estimator import ModalEstimate
+from movingmass_ros.core.schedule import GainSchedule
+
+
+@pytest.fixture(scope='module')
+def schedule(cfg):
+    return GainSchedule.build(cfg)
+
+
+def _est(q1=-1e-3, valid=True, nan_mode=None):
+    q = np.array([q1, 1e-4, 0.0])
+    qd = np.array([-1e-3, 0.0, 0.0])
+    if nan_mode is not None:
+        q[nan_mode] = qd[nan_mode] = np.nan
+    return ModalEstimate(q, qd, valid, (0, 1, 2), '' if valid else 'invalid sensor 0')
+
+
+def test_modes_and_the_law_they_apply(cfg, schedule):
+    law = ControlLaw(cfg, schedule)
+    p = Passage(1, 1.0, 0.55, 0.509, 0.6)
+    law.set_mode('off')
+    assert law.step(1.2, _est(), [p]).voltage == 0.0
+    law.set_mode('ti')
+    cmd = law.step(1.2, _est(), [p])
+    assert cmd.mode == 'ti' and cmd.voltage == pytest.approx(-schedule.ti_gain[:2] @ [-1e-3, 1e-4]
+                                                             - schedule.ti_gain[3] * -1e-3)
+    law.set_mode('tv')
+    cmd = law.step(1.2, _est(), [p])
+    tau = (1.2 - 1.0) / (0.6 / 0.55)
+    assert cmd.mode == 'tv' and cmd.reason == '' and cmd.passage_id == 1
+    np.testing.assert_array_equal(cmd.gain, schedule.gain(0.509, 0.55, tau))
+    assert cmd.load_position_m == pytest.approx(0.2 * 0.55)
+    assert (cmd.schedule_mass_kg, cmd.schedule_speed_m_s) == (0.509, 0.55)
+    with pytest.raises(ValueError, match='mode'):
+        law.set_mode('fast')
+
+
+@pytest.mark.parametrize(('passages', 'reason'), [
+    ([], 'no load on the beam'),
+    ([Passage(2, 1.0, 0.55, float('nan'), 0.6)], 'mass unknown'),
+    ([Passage(3, 1.0, 0.55, 2.0, 0.6)], 'outside the gain schedule'),
+])
+def test_tv_falls_back_to_the_post_passage_law_with_a_reason(cfg, schedule, passages, reason):
+    law = ControlLaw(cfg, schedule)
+    law.set_mode('tv')
+    cmd = law.step(1.2, _est(), passages)
+    assert cmd.requested_mode == 'tv' and cmd.mode == cfg.controller.post_passage and reason in cmd.reason
+    np.testing.assert_array_equal(cmd.gain, schedule.ti_gain)
+
+
+@pytest.mark.parametrize('estimate', [_est(valid=False), _est(nan_mode=1), None])
+def test_invalid_state_commands_zero_volts(cfg, schedule, estimate):
+    law = ControlLaw(cfg, schedule)
+    law.set_mode('ti')
+    cmd = law.step(0.0, estimate, [])
+    assert cmd.voltage == 0.0 and cmd.mode == 'off' and cmd.reason.startswith('state invalid')
+
+
+def test_unused_nan_states_do_not_stop_the_loop(cfg, schedule):
+    law = ControlLaw(cfg, schedule)
+    law.set_mode('ti')
+    cmd = law.step(0.0, _est(nan_mode=2), [])  # q3 is not fed back: two sensors suffice
+    assert cmd.mode == 'ti' and cmd.voltage != 0.0
+
+
+def test_saturation_keeps_the_unsaturated_value(cfg, schedule):
+    law = ControlLaw(cfg, schedule)
+    law.set_mode('ti')
+    cmd = law.step(0.0, _est(q1=-10.0), [])
+    assert abs(cmd.voltage) == cfg.shaker.voltage_limit_v and abs(cmd.voltage_unsaturated) > cmd.voltage
+
+
+def test_continuous_design_leaves_the_straddling_tick_to_the_post_passage_law(cfg):
+    c = cfg.updated({'controller.design': 'continuous'})
+    sched = GainSchedule.build(c, masses=[0.509], speeds=[0.55])
+    p = Passage(1, 0.0, 0.55, 0.509, 0.6)
+    law = ControlLaw(c, sched)
+    law.set_mode('tv')
+    last = p.exit_s - 0.005  # its 15 ms hold would run 10 ms past t_f
+    cmd = law.step(last, _est(), [p])
+    assert cmd.mode == 'ti' and 'outlasts t_f' in cmd.reason
+    sample = ControlLaw(c.updated({'controller.final_tick': 'sample'}), sched)
+    sample.set_mode('tv')
+    assert sample.step(last, _est(), [p]).mode == 'tv'

@@ -1,0 +1,71 @@
+"""Gain schedule: exact at its grid points, time-stretched to the speed, refuses foreign masses."""
+
+import numpy as np
+import pytest
+
+from movingmass_ros.core.design import Design
+from movingmass_ros.core.schedule import GainSchedule
+
+
+@pytest.fixture(scope='module')
+def schedule(cfg):
+    return GainSchedule.build(cfg)
+
+
+def test_grid_points_are_the_designed_gains(cfg, schedule):
+    d = Design(cfg)
+    direct = d.tv(0.371, 0.55, schedule.tau) * d.mask
+    for i in (0, 500, 1999):
+        np.testing.assert_allclose(schedule.gain(0.371, 0.55, schedule.tau[i]), direct[i], rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(schedule.ti_gain, d.ti().K * d.mask)
+
+
+def test_mass_interpolation_is_linear_between_grid_masses(schedule):
+    tau = 0.4
+    a, b = schedule.gain(0.322, 0.55, tau), schedule.gain(0.371, 0.55, tau)
+    np.testing.assert_allclose(schedule.gain(0.3465, 0.55, tau), 0.5 * (a + b), rtol=1e-12)
+
+
+def test_time_stretching_indexes_by_position_on_the_beam(schedule):
+    """The same position x = tau L gives the same gain at any speed: stretched, not recomputed."""
+    for tau in (0.1, 0.5, 0.93):
+        np.testing.assert_array_equal(schedule.gain(0.509, 0.3, tau), schedule.gain(0.509, 0.55, tau))
+
+
+@pytest.mark.parametrize('design', ['continuous', 'discrete'])
+def test_stretched_gain_tracks_the_gain_designed_for_the_speed(cfg, design):
+    """Paper Fig. 16: k1 stretched from the grid speed (0.55 m/s) against the gain designed for the
+    actual speed. Exact at the grid speed and further off the further the speed; the continuous
+    design's gain keeps its shape near the grid speed (docs/model.md reports the sweep 0.22-0.95 m/s)."""
+    c = cfg.updated({'controller.design': design})
+    d = Design(c)
+    schedule = GainSchedule.build(c, masses=[0.509])
+    tau = schedule.tau
+    body = tau < 0.95  # the terminal layer scales with the hold period, not with the passage
+
+    def error(v):
+        exact = (d.tv(0.509, v, tau) * d.mask)[body, 0]
+        stretched = np.array([schedule.gain(0.509, v, t)[0] for t in tau[body]])
+        return np.abs(stretched - exact).max() / np.abs(exact).max()
+
+    assert error(0.55) < 1e-12
+    assert error(0.5) < error(0.8) < error(0.95)
+    if design == 'continuous':
+        assert error(0.3) < 0.1 and error(0.5) < 0.1
+
+
+def test_mass_outside_the_grid_is_refused(schedule):
+    assert schedule.covers(0.261) and schedule.covers(0.509) and not schedule.covers(0.6)
+    with pytest.raises(ValueError, match='outside the schedule'):
+        schedule.gain(0.6, 0.55, 0.5)
+
+
+def test_cache_round_trip_and_key(cfg, schedule, tmp_path):
+    first = GainSchedule.cached(cfg, tmp_path)
+    assert len(list(tmp_path.glob('schedule-*.npz'))) == 1
+    again = GainSchedule.cached(cfg, tmp_path)
+    np.testing.assert_array_equal(again.gains, first.gains)
+    np.testing.assert_array_equal(first.gains, schedule.gains)
+    other = cfg.updated({'controller.r_weight': 2e-4})
+    assert GainSchedule.cached(other, tmp_path).digest == other.digest() != cfg.digest()
+    assert len(list(tmp_path.glob('schedule-*.npz'))) == 2
