@@ -23,15 +23,13 @@ setup:
 	@tools/setup.sh
 
 lint: setup
-	$(VENV)/bin/ruff check movingmass_ros test bench
+	$(VENV)/bin/ruff check movingmass_ros test bench launch tools
 
 test: setup lint
 	$(PY) -m pytest -m "not hardware" $(PYTEST_ARGS)
 
 demo: setup
-	@echo "demo: the node graph is not built yet; running the smoke graph (two processes, every message type)"
-	$(PY) -m pytest test/graph -q -p no:cacheprovider
-	@echo "demo: two processes exchanged every movingmass_interfaces message type, 200 samples each at 66.7 Hz over DDS on loopback, every field compared"
+	$(PY) tools/demo.py
 
 
 clean:

@@ -78,9 +78,11 @@
     simulation:
       n_modes: 8                        # modes of the "truth" plant (the controller uses 3): spillover to
                                         # modes 4-8 (327-1305 Hz) is part of the test. Paper: 3 suffice for the response
-      max_step_s: 0.0005                # longest sub-step of the piecewise-exponential integration of the
+      max_step_s: 0.001                 # longest sub-step of the piecewise-exponential integration of the
                                         # time-varying plant (exact for the stiff actuator pole)
       t_after_s: 1.0                    # simulated time after the last load leaves the beam
-      t_before_s: 0.1                   # simulated time before the first load enters
+      t_before_s: 0.1                   # simulated time before the first light-gate pulse
       sensor_noise_m: 0.0               # std of white sensor noise per tick (0 = ideal). The ILD1700 resolves ~1 um
+      sensor_offset_m: [0.0, 0.0, 0.0]  # constant error per sensor (a tare error); 0 = ideal
+      sensor_quantum_m: 0.0             # resolution; 0 = ideal. The lasers' 14 bits over 20 mm: 1.2e-6 m
       seed: 1                           # seed of the noise generator: runs are deterministic

@@ -46,10 +46,24 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     length: int | None = None
     read_only: bool = True
+    allow_nan: bool = False
 
     @property
     def required(self) -> bool:
         return self.default is REQUIRED
+
+    def limits_text(self) -> str:
+        """The bounds and choices in words, e.g. '> 0, <= 1' or 'one of lockstep, realtime'."""
+        parts = []
+        if self.bounds is not None:
+            lo, hi = self.bounds
+            if lo is not None:
+                parts.append(f'{">" if self.open_lower else ">="} {lo:g}')
+            if hi is not None:
+                parts.append(f'<= {hi:g}')
+        if self.choices:
+            parts.append('one of ' + ', '.join(self.choices))
+        return ', '.join(parts)
 
 
 def _f(name: str, unit: str, description: str, lo: float | None = None, hi: float | None = None, *,
@@ -126,12 +140,73 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('simulation.n_modes', int, '', 'modes of the truth plant', bounds=(1, 40)),
     _pos('simulation.max_step_s', 's', 'longest sub-step of the plant integration'),
     _f('simulation.t_after_s', 's', 'simulated time after the last load leaves', 0.0),
-    _f('simulation.t_before_s', 's', 'simulated time before the first load enters', 0.0),
+    _f('simulation.t_before_s', 's', 'simulated time before the first light-gate pulse', 0.0),
     _f('simulation.sensor_noise_m', 'm', 'std of white sensor noise per sample', 0.0),
+    ParamSpec('simulation.sensor_offset_m', 'float[]', 'm', 'constant error of each simulated sensor (tare error)'),
+    _f('simulation.sensor_quantum_m', 'm', 'resolution of the simulated sensors (0: ideal)', 0.0),
     ParamSpec('simulation.seed', int, '', 'seed of the noise generator', bounds=(0, 2**31 - 1)),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
+
+# Settings of one node each (a section named after the node in the parameter file). Operational
+# choices, not physics: each has a default.
+NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
+    'sim_plant': (
+        ParamSpec('clock_mode', str, '', 'lockstep: publish /clock and advance one tick per shaker status; '
+                  'realtime: a wall-clock timer at the control period', default='lockstep',
+                  choices=('lockstep', 'realtime')),
+        ParamSpec('scenario_file', str, '', 'YAML scenario of loads (movingmass_ros/scenario.py); empty: one load of '
+                  'loads.masses_kg[0] at loads.speeds_m_s[0]', default=''),
+        _f('resend_s', 's', 'lockstep: republish the current tick after this wall time without an answer', 0.0,
+           open_lower=True, default=0.2),
+        _f('tick_timeout_s', 's', 'lockstep: advance without an answer after this wall time (a missed tick)', 0.0,
+           open_lower=True, default=2.0),
+        ParamSpec('expected_subscribers', 'str[]', '', 'topic=count pairs the plant waits for before tick 0',
+                  default=('/beam/deflection=1', '/gate/pulse=1')),
+        _f('start_timeout_s', 's', 'report what the start still waits for after this wall time', 0.0,
+           open_lower=True, default=10.0),
+        ParamSpec('wait_for_start', bool, '', 'also wait for a message on /sim/start (sim-run sends it once its '
+                  'observer and recorder are matched)', default=False),
+    ),
+    'sensor_driver': (
+        ParamSpec('ports', 'str[]', '', 'serial device of each laser, in the order of sensors.positions_m',
+                  default=('/dev/ttyUSB0', '/dev/ttyUSB1', '/dev/ttyUSB2')),
+        ParamSpec('baud', int, 'bit/s', 'RS422 baud rate of the lasers', default=115200, bounds=(9600, 921600)),
+        _pos('measuring_range_m', 'm', 'measuring range MR of the lasers (ILD1700-20: 0.02 m)', default=0.02),
+        _pos('sensor_rate_hz', 'Hz', 'output rate the lasers are set to (2500, 1250, 625 or 312.5)', default=2500.0),
+        ParamSpec('direction', 'float[]', '', 'per sensor: +1.0 if a growing distance is an upward deflection, -1.0 '
+                  'if downward', default=(-1.0, -1.0, -1.0)),
+        _pos('tare_s', 's', 'time averaged at start for the rest position', default=0.5),
+        _f('range_margin_m', 'm', 'deflections beyond +- this are out of range (invalid)', 0.0, open_lower=True,
+           default=0.008),
+    ),
+    'light_gate': (
+        ParamSpec('backend', str, '', 'source of the gate pulses: topic (/gate/pulse) or nidaqmx (counter inputs)',
+                  default='topic', choices=('topic', 'nidaqmx')),
+        ParamSpec('nidaqmx_counter', str, '', 'counter timing gate 1 -> gate 2 (nidaqmx backend)',
+                  default='cDAQ1Mod1/ctr0'),
+        ParamSpec('nidaqmx_terminals', 'str[]', '', 'input terminals of gate 1 and gate 2 (nidaqmx backend)',
+                  default=('/cDAQ1Mod1/PFI0', '/cDAQ1Mod1/PFI1'), length=2),
+    ),
+    'controller': (
+        _f('default_mass_kg', 'kg', 'mass used when a passage brings none (NaN: unknown, fall back)', 0.0,
+           default=float('nan'), allow_nan=True),
+        ParamSpec('schedule_cache', str, '', 'directory of the gain-schedule cache (empty: no cache)',
+                  default=''),
+        _pos('diagnostics_period_s', 's', 'window of the loop statistics', default=1.0),
+        _f('deadline_s', 's', 'a state older than this when it arrives is a missed deadline', 0.0, open_lower=True,
+           default=0.015),
+    ),
+    'shaker_driver': (
+        ParamSpec('backend', str, '', 'output device: sim (publish the voltage for sim_plant) or nidaqmx (analog out)',
+                  default='sim', choices=('sim', 'nidaqmx')),
+        _f('watchdog_timeout_s', 's', 'no fresh command for this long: ramp to 0 V', 0.0, open_lower=True,
+           default=0.05),
+        _f('ramp_time_s', 's', 'time of the ramp from the last voltage to 0 V', 0.0, default=0.03),
+        ParamSpec('nidaqmx_channel', str, '', 'analog output channel (nidaqmx backend)', default='cDAQ1Mod2/ao0'),
+    ),
+}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -214,6 +289,8 @@ class SimulationParams:
     t_after_s: float
     t_before_s: float
     sensor_noise_m: float
+    sensor_offset_m: tuple[float, ...]
+    sensor_quantum_m: float
     seed: int
 
 
@@ -275,6 +352,8 @@ def _type_error(spec: ParamSpec, value: Any, expected: str) -> ConfigError:
 
 
 def _check_number(spec: ParamSpec, value: float, label: str) -> None:
+    if spec.allow_nan and math.isnan(value):
+        return
     if not math.isfinite(value):
         raise ConfigError(f'{label} = {value!r}: expected a finite number')
     if spec.bounds is None:
@@ -332,6 +411,30 @@ def check_value(spec: ParamSpec, value: Any) -> Any:
 
 # ---------------------------------------------------------------------------------------------
 # Checking the whole
+
+
+def node_settings(node: str, values: Mapping[str, Any]) -> dict[str, Any]:
+    """Checked settings of one node (``NODE_SPECS[node]``), defaults filled in.
+
+    Raises:
+        ConfigError: an unknown node or setting, or a bad value (named ``node.setting``).
+    """
+    if node not in NODE_SPECS:
+        raise ConfigError(f'{node}: no settings table')
+    specs = {spec.name: spec for spec in NODE_SPECS[node]}
+    unknown = sorted(set(values) - set(specs))
+    if unknown:
+        raise ConfigError(f'{node}.{unknown[0]}: unknown parameter')
+    out = {}
+    for name, spec in specs.items():
+        if name in values:
+            try:
+                out[name] = check_value(spec, values[name])
+            except ConfigError as err:
+                raise ConfigError(f'{node}.{err}') from None
+        else:
+            out[name] = spec.default
+    return out
 
 
 def parse_state_names(names: Iterable[str], n_modes: int) -> tuple[int, ...]:
@@ -406,6 +509,9 @@ def _cross_checks(cfg: RigConfig) -> None:
         grid = getattr(ctl, key)
         if list(grid) != sorted(set(grid)):
             raise ConfigError(f'controller.{key} = {list(grid)}: expected strictly increasing values')
+    if len(cfg.simulation.sensor_offset_m) != len(sens.positions_m):
+        raise ConfigError(f'simulation.sensor_offset_m = {list(cfg.simulation.sensor_offset_m)}: expected one entry '
+                          f'per sensor ({len(sens.positions_m)})')
     gates = cfg.light_gates
     if gates.min_speed_m_s >= gates.max_speed_m_s:
         raise ConfigError(f'light_gates.min_speed_m_s = {gates.min_speed_m_s}: expected below '
@@ -491,6 +597,45 @@ def load(path: Path | str | None = None, overrides: Mapping[str, Any] | None = N
     values = read_parameter_file(Path(path))
     values.update(overrides or {})
     return validate(values, source=str(path))
+
+
+def markdown_tables() -> str:
+    """The parameters as Markdown tables: the shared ``/**`` section, then each node's own."""
+    def fmt(value: Any) -> str:
+        if value is REQUIRED:
+            return 'required'
+        if isinstance(value, tuple):
+            return '[' + ', '.join(fmt(v) for v in value) + ']'
+        if isinstance(value, bool):
+            return str(value).lower()
+        return f'{value:g}' if isinstance(value, float) else str(value)
+
+    def table(specs: Iterable[ParamSpec]) -> list[str]:
+        rows = ['| parameter | type | unit | default | limits | meaning |', '|---|---|---|---|---|---|']
+        for spec in specs:
+            kind = spec.type if isinstance(spec.type, str) else spec.type.__name__
+            changeable = '' if spec.read_only else ' (changeable at run time)'
+            rows.append(f'| `{spec.name}` | {kind} | {spec.unit} | {fmt(spec.default)} | {spec.limits_text()} | '
+                        f'{spec.description}{changeable} |')
+        return rows
+
+    out = ['Shared by every node (`/**` in config/rig.yaml; the physical values have no default):', '',
+           *table(SPECS)]
+    for node, specs in NODE_SPECS.items():
+        out += ['', f'`{node}` (its own section in the parameter file):', '', *table(specs)]
+    return '\n'.join(out)
+
+
+def parameter_file(cfg: RigConfig, nodes: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """The ROS 2 parameter-file form of a configuration (``/**``) plus node sections, for yaml.safe_dump."""
+    tree: dict[str, Any] = {}
+    for name, value in cfg.flat().items():
+        group, key = name.split('.', 1)
+        tree.setdefault(group, {})[key] = value
+    doc: dict[str, Any] = {'/**': {'ros__parameters': tree}}
+    for node, values in (nodes or {}).items():
+        doc[node] = {'ros__parameters': {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}}
+    return doc
 
 
 def parse_override(text: str) -> tuple[str, Any]:

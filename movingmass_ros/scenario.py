@@ -3,8 +3,8 @@
 A scenario file is YAML::
 
     loads:                       # one entry per ball, any order
-      - {mass_kg: 0.509, speed_m_s: 0.3, entry_s: 0.1}   # entry_s: time it reaches x = 0
-      - {mass_kg: 0.261, speed_m_s: 0.55, entry_s: 1.2}  # two loads on the beam at once are fine
+      - {mass_kg: 0.509, speed_m_s: 0.3, entry_s: 0.6}   # entry_s: time it reaches x = 0 (its light-gate
+      - {mass_kg: 0.261, speed_m_s: 0.55, entry_s: 1.6}  #   pulses come before: entry_s >= (spacing + distance)/v)
     t_after_s: 1.0               # optional: simulated time after the last exit (default simulation.t_after_s)
 """
 
@@ -18,7 +18,7 @@ from typing import Any
 import yaml
 
 from movingmass_ros.core.beam import Load
-from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.plant import Scenario, gate_lead_s
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
 
@@ -59,6 +59,12 @@ def scenario_from_dict(doc: Mapping[str, Any], cfg: RigConfig, source: str = 'sc
         loads.append(Load(_number(f'{source}: loads[{i}].mass_kg', entry['mass_kg'], True),
                           _number(f'{source}: loads[{i}].speed_m_s', entry['speed_m_s'], True),
                           _number(f'{source}: loads[{i}].entry_s', entry['entry_s'], False)))
+    for i, ld in enumerate(loads):
+        first_pulse = ld.entry_s - gate_lead_s(cfg, ld.speed_m_s)
+        if first_pulse < 0.0:
+            raise ConfigError(f'{source}: loads[{i}].entry_s = {ld.entry_s:g}: its first light-gate pulse would come '
+                              f'at {first_pulse:.3g} s, before the start; expected entry_s >= '
+                              f'{gate_lead_s(cfg, ld.speed_m_s):.3g} s')
     after = _number(f'{source}: t_after_s', doc['t_after_s'], False) if 't_after_s' in doc else cfg.simulation.t_after_s
     last_exit = max(ld.exit_s(cfg.beam.length_m) for ld in loads)
     return Scenario(tuple(sorted(loads, key=lambda ld: ld.entry_s)), last_exit + after)

@@ -165,6 +165,37 @@ def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel:
     return _save(fig, path)
 
 
+def plot_stretch(curves: Mapping[float, tuple[Array, Array, Array, Array]], path: str | Path, title: str = '',
+                 body: float = 0.95) -> Path:
+    """Paper Fig. 16(b): per speed, the gain applied (markers: the controller's ticks) and the gain
+    designed for that speed (line), over the load's position on the beam.
+
+    Args:
+        curves: speed (m/s) -> (positions of the ticks (m), gains applied, positions of the design (m), design gains).
+    """
+    fig, ax = plt.subplots(figsize=(9, 5))
+    colours = plt.cm.viridis(np.linspace(0.0, 0.9, len(curves)))
+    lo, hi = np.inf, -np.inf
+    for colour, (v, (x, applied, x_ref, ref)) in zip(colours, curves.items(), strict=True):
+        ax.plot(x_ref, ref, '-', color=colour, lw=1.2, label=f'{v:g} m/s')
+        ax.plot(x, applied, 'o', color=colour, ms=3)
+        limit = body * x_ref[-1]
+        lo = min(lo, ref[x_ref <= limit].min(), applied[x <= limit].min(initial=np.inf))
+        hi = max(hi, ref[x_ref <= limit].max(), applied[x <= limit].max(initial=-np.inf))
+    pad = 0.1 * (hi - lo) if hi > lo else 1.0
+    ax.set_ylim(lo - pad, hi + pad)
+    ax.plot([], [], 'k-', label='designed for the speed')
+    ax.plot([], [], 'ko', ms=3, label='applied by the controller (stretched)')
+    ax.set_xlabel('load position on the beam (m)')
+    ax.set_ylabel('k1 (V/m)')
+    ax.text(0.99, 0.02, f'terminal rise in the last {100 * (1 - body):.0f} % clipped', transform=ax.transAxes,
+            ha='right', va='bottom', fontsize=8, color='0.3')
+    ax.grid(alpha=0.3)
+    ax.legend(loc='best', fontsize=8, ncol=2)
+    ax.set_title(title or 'time-stretched gain', fontsize=9)
+    return _save(fig, path)
+
+
 def plot_simulation(result: object, path: str | Path) -> Path:
     """Deflection at every sensor and the voltage of one simulated run."""
     r = result  # a core.simulate.SimResult (not imported: keeps this module free of the core)

@@ -11,7 +11,10 @@ import numpy as np
 
 from movingmass_ros import params
 from movingmass_ros.core.design import Design
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
+from movingmass_ros.scenario import load_scenario
 
 
 def positive(text: str) -> float:
@@ -23,6 +26,29 @@ def positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f'{text} is not > 0')
     return value
+
+
+def add_load_arguments(parser: argparse.ArgumentParser) -> None:
+    """--mass, --speed (one load) or --scenario (several)."""
+    parser.add_argument('--mass', type=positive, metavar='KG', help='mass of the load, kg (or use --scenario)')
+    parser.add_argument('--speed', type=positive, metavar='MPS', help='speed of the load, m/s')
+    parser.add_argument('--scenario', metavar='FILE',
+                        help='YAML scenario with several loads (format: movingmass_ros/scenario.py)')
+
+
+def scenario_of(args: argparse.Namespace, cfg: RigConfig) -> Scenario:
+    """The scenario of --mass/--speed or --scenario.
+
+    Raises:
+        ConfigError: both or neither given, or a bad scenario file.
+    """
+    if args.scenario:
+        if args.mass is not None or args.speed is not None:
+            raise ConfigError('give either --scenario or --mass and --speed')
+        return load_scenario(args.scenario, cfg)
+    if args.mass is None or args.speed is None:
+        raise ConfigError('--mass and --speed are required (or --scenario)')
+    return Scenario.single(cfg, args.mass, args.speed)
 
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,16 +7,16 @@ import argparse
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
+    add_load_arguments,
     controller_info,
     effective_params,
     load_config,
-    positive,
+    scenario_of,
     to_json,
 )
-from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import CONTROLS, gains_for, simulate
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.scenario import load_scenario, scenario_to_dict
+from movingmass_ros.scenario import scenario_to_dict
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -24,10 +24,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description='Simulate the truth plant with the estimator and a controller, tick by tick at '
                                    'the control period, as the ROS nodes run. Prints peak deflections per sensor, '
                                    'peak voltage and control energy.')
-    p.add_argument('--mass', type=positive, metavar='KG', help='mass of the load, kg (or use --scenario)')
-    p.add_argument('--speed', type=positive, metavar='MPS', help='speed of the load, m/s')
-    p.add_argument('--scenario', metavar='FILE',
-                   help='YAML scenario with several loads (format: movingmass_ros/scenario.py)')
+    add_load_arguments(p)
     p.add_argument('--control', choices=CONTROLS, default='tv', help='controller (default: tv)')
     p.add_argument('--gains', choices=('exact', 'schedule'), default='exact',
                    help='time-varying gains designed for each load (exact, default) or the configured schedule '
@@ -43,14 +40,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(args)
-    if args.scenario:
-        if args.mass is not None or args.speed is not None:
-            raise ConfigError('give either --scenario or --mass and --speed')
-        scenario = load_scenario(args.scenario, cfg)
-    else:
-        if args.mass is None or args.speed is None:
-            raise ConfigError('--mass and --speed are required (or --scenario)')
-        scenario = Scenario.single(cfg, args.mass, args.speed)
+    scenario = scenario_of(args, cfg)
     if args.noise is not None and not args.noise >= 0:
         raise ConfigError(f'--noise {args.noise}: expected >= 0')
     schedule = gains_for(cfg, scenario.loads, args.gains)

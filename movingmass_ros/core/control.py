@@ -69,7 +69,8 @@ class Passage:
 @dataclass(frozen=True)
 class Command:
     """The output of one tick. ``mode`` is the law applied; ``reason`` says why it differs from
-    ``requested_mode`` (empty otherwise). NaN marks schedule fields that do not apply."""
+    ``requested_mode`` (empty otherwise). NaN marks schedule fields that do not apply. ``state_ok``
+    is False when the tick commanded 0 V because the state was missing, invalid or not finite."""
 
     voltage: float
     voltage_unsaturated: float
@@ -81,6 +82,7 @@ class Command:
     schedule_speed_m_s: float
     load_position_m: float
     gain: Array
+    state_ok: bool = True
 
 
 class ControlLaw:
@@ -161,15 +163,17 @@ class ControlLaw:
         mode, reason, gain, passage, tau = self.law_at(t_s, passages)
         x = np.concatenate([estimate.q, estimate.qdot, [self.z]]) if estimate is not None else None
         used = np.nonzero(gain)[0]
+        state_ok = True
         if mode != 'off':
             if x is None or not estimate.valid:
                 status = estimate.status if estimate is not None else 'no estimate'
-                mode, reason, gain = 'off', f'state invalid: {status}', self._zero
+                mode, reason, gain, state_ok = 'off', f'state invalid: {status}', self._zero, False
             elif not np.all(np.isfinite(x[used])):
-                mode, reason, gain = 'off', f'state invalid: {estimate.status or "needed state is NaN"}', self._zero
+                status = estimate.status or 'needed state is NaN'
+                mode, reason, gain, state_ok = 'off', f'state invalid: {status}', self._zero, False
         u_raw = -float(gain[used] @ x[used]) if mode != 'off' else 0.0
         if not np.isfinite(u_raw):
-            mode, reason, gain, u_raw = 'off', 'non-finite control value', self._zero, 0.0
+            mode, reason, gain, u_raw, state_ok = 'off', 'non-finite control value', self._zero, 0.0, False
         u = float(np.clip(u_raw, -self.u_max, self.u_max))
         self.z = self._z_decay * self.z + self._z_gain * u
         p = passage
@@ -180,4 +184,4 @@ class ControlLaw:
             schedule_speed_m_s=p.speed_m_s if p is not None and mode == 'tv' else np.nan,
             load_position_m=tau * self.length if mode == 'tv' else (
                 (t_s - p.entry_s) * p.speed_m_s if p is not None else np.nan),
-            gain=np.array(gain, dtype=float))
+            gain=np.array(gain, dtype=float), state_ok=state_ok)

@@ -36,8 +36,14 @@ class Scenario:
 
     @classmethod
     def single(cls, cfg: RigConfig, mass_kg: float, speed_m_s: float) -> Scenario:
-        """One load entering ``simulation.t_before_s`` after the start."""
-        return cls.for_loads(cfg, [Load(mass_kg, speed_m_s, cfg.simulation.t_before_s)])
+        """One load whose first light-gate pulse comes ``simulation.t_before_s`` after the start."""
+        return cls.for_loads(cfg, [Load(mass_kg, speed_m_s, cfg.simulation.t_before_s + gate_lead_s(cfg, speed_m_s))])
+
+
+def gate_lead_s(cfg: RigConfig, speed_m_s: float) -> float:
+    """Time from the first light-gate pulse to the load's entry: (spacing + distance to beam) / v."""
+    g = cfg.light_gates
+    return (g.spacing_m + g.distance_to_beam_m) / speed_m_s
 
 
 class SampledPlant:
@@ -52,10 +58,14 @@ class SampledPlant:
         self.model = BeamModel.truth_model(cfg)
         self.scenario = scenario
         self.period = cfg.controller.period_s
-        n_ticks = max(1, int(np.ceil(scenario.duration_s / self.period - 1e-9)))
-        self.t = self.period * np.arange(n_ticks)
+        self.t = self.period * np.arange(self.tick_count(cfg, scenario))
         self.maps = self._maps(cfg.simulation.max_step_s)
         self.C_sensors = self.model.output_matrix(cfg.sensors.positions_m)
+
+    @staticmethod
+    def tick_count(cfg: RigConfig, scenario: Scenario) -> int:
+        """Ticks of a scenario: ceil(duration / period), at least one."""
+        return max(1, int(np.ceil(scenario.duration_s / cfg.controller.period_s - 1e-9)))
 
     @property
     def n_ticks(self) -> int:

@@ -25,6 +25,7 @@ from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
@@ -122,7 +123,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         schedule: gains to use (default: exact gains for the scenario's loads).
         plant: the sampled truth plant of this scenario, when already computed (it does not depend on
             the controller, so several controllers can share it).
-        noise_m: sensor noise std, m (default ``simulation.sensor_noise_m``).
+        noise_m: sensor noise std, m (default ``simulation.sensor_noise_m``); offset and resolution
+            come from ``simulation.sensor_offset_m`` and ``sensor_quantum_m``.
         seed: noise seed (default ``simulation.seed``).
     """
     if control not in CONTROLS:
@@ -132,8 +134,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     law = ControlLaw(cfg, schedule)
     law.set_mode(_MODE_OF[control])
     estimator = ModalEstimator.from_config(cfg)
-    sigma = cfg.simulation.sensor_noise_m if noise_m is None else noise_m
-    rng = np.random.default_rng(cfg.simulation.seed if seed is None else seed)
+    sensors = SimulatedSensors.from_config(cfg, noise_m, seed)
     announced = passages_of(cfg, scenario.loads)
 
     K, N, n = plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
@@ -151,7 +152,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         t = plant.t[k]
         xs[k] = x
         w_true[k] = plant.C_sensors @ x
-        w_meas[k] = w_true[k] + (rng.normal(0.0, sigma, n_s) if sigma > 0 else 0.0)
+        w_meas[k] = sensors.read(w_true[k])
         est = estimator.step(w_meas[k], valid)
         known = [p for t_gate, p in announced if t_gate <= t]
         cmd = law.step(t, est, known)

@@ -1,0 +1,24 @@
+"""`movingmass params`: every parameter of every node, with type, unit, default and limits."""
+
+from __future__ import annotations
+
+import argparse
+
+from movingmass_ros import params
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('params', help='list every parameter (Markdown), or check a parameter file',
+                       description='Without --check: print the parameter tables (the README has the same). With '
+                                   '--check FILE: validate a ROS 2 parameter file and print "ok" or the first error.')
+    p.add_argument('--check', metavar='FILE', help='validate this parameter file')
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.check:
+        cfg = params.load(args.check)
+        print(f'ok: {args.check} (config hash {cfg.digest()})')
+        return 0
+    print(params.markdown_tables())
+    return 0

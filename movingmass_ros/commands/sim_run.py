@@ -1,0 +1,164 @@
+"""`movingmass sim-run`: the simulated rig as a ROS 2 graph, one passage (or a scenario), here."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+
+from movingmass_ros.commands.common import (
+    add_config_arguments,
+    add_controller_arguments,
+    add_load_arguments,
+    controller_info,
+    effective_params,
+    load_config,
+    positive,
+    scenario_of,
+    to_json,
+)
+from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.errors import ConfigError
+from movingmass_ros.graph import SIM
+from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, make_executor
+from movingmass_ros.progress import Progress
+from movingmass_ros.run.launcher import Processes, RunError, RunFiles, pick_domain, ros_environment, write_run_files
+from movingmass_ros.run.observer import Observer
+from movingmass_ros.scenario import scenario_to_dict
+
+_MODE = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('sim-run', help='run the simulated rig as a ROS 2 graph (sim_plant and the nodes)',
+                       description='Start sim_plant, estimator, light_gate, controller and shaker_driver (each its '
+                                   'own process, or all in this one), wait until every node is up, pass the load(s), '
+                                   'shut everything down and report metrics computed from the exchanged messages. '
+                                   'DDS stays on loopback in a domain of its own.')
+    add_load_arguments(p)
+    p.add_argument('--control', choices=tuple(_MODE), default='tv', help='controller mode (default: tv)')
+    p.add_argument('--clock', choices=('lockstep', 'realtime'), default='lockstep',
+                   help='lockstep: deterministic, as fast as the graph answers (default); realtime: 66.7 Hz wall clock')
+    p.add_argument('--single-process', action='store_true',
+                   help='run every node in this process on one executor (faster; default: a process per node)')
+    p.add_argument('--run-dir', metavar='DIR', help='where the run\'s parameters, scenario and logs go '
+                                                     '(default: a new temporary directory)')
+    p.add_argument('--domain', type=int, metavar='ID', help='DDS domain (default: a random one for this run)')
+    p.add_argument('--timeout', type=positive, default=600.0, metavar='S', help='give up after this wall time')
+    add_controller_arguments(p)
+    add_config_arguments(p)
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.add_argument('--trace', action='store_true', help='with --json: add the per-tick record (stamps, deflections, '
+                                                        'voltage, law, load position, gain)')
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = load_config(args)
+    cfg = cfg.updated({'controller.mode': _MODE[args.control]})
+    scenario = scenario_of(args, cfg)
+    if args.domain is not None and not 0 <= args.domain <= 232:
+        raise ConfigError(f'--domain {args.domain}: expected 0..232')
+    result = run_graph(cfg, scenario, lockstep=args.clock == 'lockstep', single_process=args.single_process,
+                       run_dir=Path(args.run_dir) if args.run_dir else None, domain=args.domain,
+                       timeout_s=args.timeout, progress=None if args.json else Progress('sim-run'),
+                       trace=args.trace)
+    result.update(control=args.control, params=effective_params(cfg), controller=controller_info(cfg, 'schedule'),
+                  scenario=scenario_to_dict(scenario, cfg))
+    if args.json:
+        print(to_json(result))
+    else:
+        print(f'sim-run {args.clock}, {args.control}: {result["ticks"]} ticks, {result["missed_ticks"]} missed, '
+              f'{result["wall_s"]:.2f} s wall ({result["realtime_factor"]:.1f}x real time); run directory '
+              f'{result["run_dir"]}')
+        print('  peak |w| ' + '  '.join(f'{x} m: {v * 1e3:.4f} mm' for x, v in result['peak_deflection'].items()))
+        print(f'  peak voltage {result["peak_voltage"]:.3f} V, control energy {result["control_energy"]:.4g} V^2 s')
+    return 0
+
+
+def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_process: bool = False,
+              run_dir: Path | None = None, domain: int | None = None, timeout_s: float = 600.0,
+              progress: Progress | None = None, trace: bool = False) -> dict[str, Any]:
+    """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
+    ``trace``, the per-tick record of what the nodes exchanged under the key 'trace').
+
+    Raises:
+        RunError: a node failed to start or died, or the run timed out.
+    """
+    domain = pick_domain() if domain is None else domain
+    files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
+    n_ticks = SampledPlant.tick_count(cfg, scenario)
+    plant_settings = {
+        'clock_mode': 'lockstep' if lockstep else 'realtime',
+        # estimator + observer; observer; light_gate; driver + observer; plant + observer
+        'expected_subscribers': [f'{DEFLECTION}=2', f'{GATE_PULSE}=1'],  # estimator + observer; light_gate
+        'wait_for_start': True,
+    }
+    write_run_files(files, cfg, scenario, SIM, lockstep, {'sim_plant': plant_settings})
+    env = ros_environment(domain)
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # this process joins the graph too
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
+    observer = Observer(context)
+    executor = make_executor(context)
+    executor.add_node(observer)
+    processes: Processes | None = None
+    in_process = []
+    started = time.monotonic()
+    try:
+        if single_process:
+            for node in SIM:
+                in_process.append(node.node_class()(context=context))
+                executor.add_node(in_process[-1])
+        else:
+            processes = Processes(SIM, files, env)
+        _wait_for_nodes(observer, executor, processes, [n.name for n in SIM], started + 120.0)
+        observer.start()
+        up = time.monotonic()
+        while not observer.finished(n_ticks):
+            executor.spin_once(timeout_sec=0.05)
+            if processes is not None:
+                processes.check()
+            if progress is not None and len(observer.applied) % 50 == 0 and observer.applied:
+                progress(len(observer.applied), n_ticks)
+            if time.monotonic() - started > timeout_s:
+                raise RunError(f'timed out after {timeout_s:g} s at tick {len(observer.applied)} of {n_ticks}')
+        metrics = observer.metrics(cfg, scenario, n_ticks)
+        wall = observer.wall_s()
+        if trace:
+            metrics['trace'] = observer.trace()
+        rates = observer.rates()
+    finally:
+        codes = processes.stop() if processes is not None else {}
+        for node in in_process:
+            node.destroy_node()
+        observer.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+    duration = n_ticks * cfg.controller.period_s
+    return {**metrics, 't_f': [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads] if len(scenario.loads) > 1
+            else cfg.beam.length_m / scenario.loads[0].speed_m_s,
+            'wall_s': wall, 'startup_s': up - started, 'realtime_factor': duration / wall if wall > 0 else float('inf'),
+            'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': None,
+            'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process}
+
+
+def _wait_for_nodes(observer: Observer, executor: rclpy.executors.Executor, processes: Processes | None,
+                    names: list[str], deadline: float) -> None:
+    """Until every node of the graph is visible and the observer's streams are matched (no sleeps: the
+    executor waits on events)."""
+    while True:
+        seen = set(observer.get_node_names())
+        if set(names) <= seen and observer.matched():
+            return
+        if processes is not None:
+            processes.check()
+        if time.monotonic() > deadline:
+            raise RunError(f'nodes not up in time: {sorted(set(names) - seen)}')
+        executor.spin_once(timeout_sec=0.05)
+

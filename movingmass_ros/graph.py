@@ -1,0 +1,40 @@
+"""The node graph, described once: `movingmass sim-run` starts it here, launch/ starts it on a rig.
+
+Each node's name is also its module (movingmass_ros.nodes.<name>) and its console script
+(`ros2 run movingmass_ros <name>`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+from rclpy.node import Node
+
+
+@dataclass(frozen=True)
+class GraphNode:
+    """A node of the graph; ``sim_time``: it follows /clock when the plant runs in lockstep."""
+
+    name: str
+    sim_time: bool
+
+    @property
+    def module(self) -> str:
+        return f'movingmass_ros.nodes.{self.name}'
+
+    def node_class(self) -> type[Node]:
+        module = importlib.import_module(self.module)
+        return next(v for v in vars(module).values()
+                    if isinstance(v, type) and issubclass(v, Node) and getattr(v, 'NODE_NAME', None) == self.name)
+
+
+SIM = (GraphNode('sim_plant', False), GraphNode('estimator', True), GraphNode('light_gate', True),
+       GraphNode('controller', True), GraphNode('shaker_driver', True))
+"""The simulated rig: sim_plant stands in for the lasers, the light gates and the shaker."""
+
+RIG = (GraphNode('sensor_driver', False), GraphNode('estimator', False), GraphNode('light_gate', False),
+       GraphNode('controller', False), GraphNode('shaker_driver', False))
+"""The rig: lasers on RS422, gates and amplifier on NI-DAQmx (set the nidaqmx backends in the params)."""
+
+NODES = sorted({n.name for n in SIM + RIG})

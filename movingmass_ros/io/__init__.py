@@ -1,0 +1,1 @@
+"""Side effects: serial lasers, NI-DAQmx devices. No rclpy here either."""

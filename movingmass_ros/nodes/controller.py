@@ -1,0 +1,137 @@
+"""controller: modal state + announced passages -> shaker command, every tick (paper 5.2-5.3).
+
+Modes off / ti / tv (parameter ``controller.mode``, changeable at run time). The time-varying gain
+schedule is computed at start-up, or read from ``schedule_cache`` keyed by the configuration's hash.
+A state repeated with the same tick is answered with the same command again. Diagnostics every
+``diagnostics_period_s``: periods on the node's clock, compute time, missed deadlines, faults.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from movingmass_interfaces.msg import ControllerDiagnostics, LoadPassage, ModalState, RecorderStatus, ShakerCommand
+from rclpy.node import Node
+
+from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.estimator import ModalEstimate
+from movingmass_ros.core.loop_stats import LoopStats
+from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.nodes.common import (
+    COMMAND,
+    DIAGNOSTICS,
+    EVENT_QOS,
+    MODAL_STATE,
+    PASSAGE,
+    RECORDER_STATUS,
+    STREAM_QOS,
+    declare_rig,
+    declare_settings,
+    now_s,
+    on_parameter_change,
+    run,
+    seconds,
+)
+
+MODE_CODES = {'off': ShakerCommand.MODE_OFF, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV}
+_KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
+
+
+class ControllerNode(Node):
+    NODE_NAME = 'controller'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        cfg = declare_rig(self)
+        settings = declare_settings(self)
+        started = time.monotonic()
+        schedule = (GainSchedule.cached(cfg, Path(settings['schedule_cache'])) if settings['schedule_cache']
+                    else GainSchedule.build(cfg))
+        self.get_logger().info(
+            f'{cfg.controller.design} design, states {",".join(cfg.controller.states)}; gain schedule '
+            f'{len(schedule.masses)} masses x {len(schedule.speeds)} speeds ({time.monotonic() - started:.2f} s), '
+            f'mode {cfg.controller.mode}')
+        self.law = ControlLaw(cfg, schedule)
+        self.length = cfg.beam.length_m
+        self.default_mass = settings['default_mass_kg']
+        self.stats = LoopStats(settings['deadline_s'])
+        self.passages: dict[int, Passage] = {}
+        self.last: ShakerCommand | None = None
+        self.recorder_fault = ''
+        self.pub = self.create_publisher(ShakerCommand, COMMAND, STREAM_QOS)
+        self.diag_pub = self.create_publisher(ControllerDiagnostics, DIAGNOSTICS, STREAM_QOS)
+        self.create_subscription(ModalState, MODAL_STATE, self.on_state, STREAM_QOS)
+        self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
+        self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
+        self.create_timer(settings['diagnostics_period_s'], self.publish_diagnostics)
+        on_parameter_change(self, self.on_parameter)
+
+    def on_parameter(self, name: str, value: Any) -> None:
+        if name == 'controller.mode':
+            self.law.set_mode(value)
+            self.get_logger().info(f'mode -> {value}')
+        elif name == 'controller.post_passage':
+            self.law.post_passage = value
+
+    def on_passage(self, msg: LoadPassage) -> None:
+        if not msg.valid:
+            self.get_logger().warning(f'light gates: passage rejected: {msg.reason}; the time base is not used')
+            return
+        mass = msg.mass if math.isfinite(msg.mass) else self.default_mass
+        self.passages[msg.passage_id] = Passage(msg.passage_id, seconds(msg.entry_stamp), msg.speed, mass, self.length)
+
+    def on_recorder(self, msg: RecorderStatus) -> None:
+        self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
+
+    def on_state(self, msg: ModalState) -> None:
+        started = time.perf_counter()
+        if self.last is not None and msg.tick <= self.last.tick:
+            if msg.tick == self.last.tick:
+                self.pub.publish(self.last)
+            return
+        t = seconds(msg.header.stamp)
+        self.stats.arrival(msg.tick, now_s(self), t)
+        estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,
+                                 tuple(msg.sensor_index), msg.status)
+        for pid in [p for p, passage in self.passages.items() if t > passage.exit_s + _KEEP_AFTER_EXIT_S]:
+            del self.passages[pid]
+        cmd = self.law.step(t, estimate, list(self.passages.values()))
+        out = ShakerCommand()
+        out.header = msg.header
+        out.tick = msg.tick
+        out.voltage, out.voltage_unsaturated = cmd.voltage, cmd.voltage_unsaturated
+        out.requested_mode, out.mode = MODE_CODES[cmd.requested_mode], MODE_CODES[cmd.mode]
+        out.reason = cmd.reason
+        out.passage_id = cmd.passage_id
+        out.schedule_mass, out.schedule_speed = cmd.schedule_mass_kg, cmd.schedule_speed_m_s
+        out.load_position = cmd.load_position_m
+        out.gain = cmd.gain.tolist()
+        self.pub.publish(out)
+        self.last = out
+        self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+
+    def publish_diagnostics(self) -> None:
+        window = self.stats.take_window(now_s(self))
+        msg = ControllerDiagnostics()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.ticks, msg.missed_deadlines, msg.invalid_state_ticks = self.stats.ticks, self.stats.missed, \
+            self.stats.invalid
+        msg.window = window.window_s
+        msg.period_mean, msg.period_min, msg.period_max, msg.period_std = (
+            window.period_mean, window.period_min, window.period_max, window.period_std)
+        msg.compute_time_mean, msg.compute_time_p99, msg.compute_time_max = (
+            window.compute_mean, window.compute_p99, window.compute_max)
+        msg.faults = [self.recorder_fault] if self.recorder_fault else []
+        self.diag_pub.publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(ControllerNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

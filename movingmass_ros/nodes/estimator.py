@@ -1,0 +1,66 @@
+"""estimator: beam deflection -> modal state (paper eq. 14), every sample.
+
+Subscribes /beam/deflection, publishes /beam/modal_state with the sample's stamp and tick. A sample
+repeated with the same tick (the lockstep plant resends a tick that got no answer) is answered with
+the same state again, without stepping the filter twice.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from movingmass_interfaces.msg import BeamDeflection, ModalState
+from rclpy.node import Node
+
+from movingmass_ros.core.estimator import ModalEstimate, ModalEstimator
+from movingmass_ros.nodes.common import DEFLECTION, MODAL_STATE, STREAM_QOS, declare_rig, run
+
+
+class EstimatorNode(Node):
+    NODE_NAME = 'estimator'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        cfg = declare_rig(self)
+        self.core = ModalEstimator.from_config(cfg)
+        self.positions = np.array(cfg.sensors.positions_m)
+        self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
+        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.on_deflection, STREAM_QOS)
+        self.last: ModalState | None = None
+        self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '
+                               f'cond(Psi) = {self.core.condition_number:.2f}, derivative filter settles in '
+                               f'{self.core.settle_ticks} ticks')
+
+    def on_deflection(self, msg: BeamDeflection) -> None:
+        if self.last is not None and msg.tick <= self.last.tick:
+            if msg.tick == self.last.tick:
+                self.pub.publish(self.last)
+            return
+        if len(msg.deflection) != self.positions.size or not np.allclose(msg.sensor_position, self.positions):
+            est = ModalEstimate(np.full(self.core.n, np.nan), np.full(self.core.n, np.nan), False, (),
+                                f'sensor layout {list(msg.sensor_position)} m differs from the configured '
+                                f'{self.positions.tolist()} m')
+        else:
+            est = self.core.step(np.asarray(msg.deflection, dtype=float), list(msg.valid))
+        self.last = self.to_msg(msg, est)
+        self.pub.publish(self.last)
+
+    def to_msg(self, sample: BeamDeflection, est: ModalEstimate) -> ModalState:
+        out = ModalState()
+        out.header = sample.header
+        out.tick = sample.tick
+        out.q, out.q_dot = est.q.tolist(), est.qdot.tolist()
+        out.valid = est.valid
+        out.sensor_index = list(est.sensors)
+        out.sensor_position = [float(self.positions[i]) for i in est.sensors]
+        out.status = est.status
+        return out
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(EstimatorNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,116 @@
+"""light_gate: gate pulses -> load passages (speed, predicted entry and exit, t_f, mass).
+
+Backends: ``topic`` (/gate/pulse, from sim_plant) and ``nidaqmx`` (a counter timing gate 1 ->
+gate 2). Every accepted or rejected pair is published on /load/passage (transient local, so a
+late subscriber still gets it) and rejections are logged with their reason. The mass of the next
+load comes from /load/mass (a scale, an identifier, the operator, or the simulation).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from movingmass_interfaces.msg import GatePulse, LoadMass, LoadPassage
+from rclpy.node import Node
+
+from movingmass_ros.core.gates import GateEvent, PassageDetector
+from movingmass_ros.errors import DeviceError
+from movingmass_ros.io.daq import NidaqmxGates
+from movingmass_ros.nodes.common import (
+    EVENT_QOS,
+    GATE_PULSE,
+    MASS,
+    PASSAGE,
+    STREAM_QOS,
+    declare_rig,
+    declare_settings,
+    now_s,
+    run,
+    seconds,
+    to_time,
+)
+
+_POLL_S = 0.005  # how often the pending gate-1 pulse is checked for its timeout (and the DAQ polled)
+
+
+class LightGateNode(Node):
+    NODE_NAME = 'light_gate'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        cfg = declare_rig(self)
+        settings = declare_settings(self)
+        self.detector = PassageDetector.from_config(cfg)
+        self.next_mass = math.nan
+        self.seen: set[tuple[int, int]] = set()
+        self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
+        self.create_subscription(LoadMass, MASS, self.on_mass, EVENT_QOS)
+        self.device = None
+        if settings['backend'] == 'topic':
+            self.create_subscription(GatePulse, GATE_PULSE, self.on_pulse, STREAM_QOS)
+        else:
+            self.device = NidaqmxGates(settings['nidaqmx_counter'], tuple(settings['nidaqmx_terminals']),
+                                       self.detector.timeout_s)
+        self.create_timer(_POLL_S, self.on_poll)
+        g = cfg.light_gates
+        self.get_logger().info(f'backend {settings["backend"]}: gates {g.spacing_m:g} m apart, '
+                               f'{g.distance_to_beam_m:g} m before the beam, {g.min_speed_m_s:g}-'
+                               f'{g.max_speed_m_s:g} m/s')
+
+    def on_mass(self, msg: LoadMass) -> None:
+        if msg.passage_id == 0:
+            self.next_mass = msg.mass
+
+    def on_pulse(self, msg: GatePulse) -> None:
+        key = (msg.gate, msg.sequence)
+        if key in self.seen:  # a resent tick repeats its pulses
+            return
+        self.seen.add(key)
+        self.publish_event(self.detector.pulse(msg.gate, seconds(msg.header.stamp)))
+
+    def on_poll(self) -> None:
+        now = now_s(self)
+        if self.device is not None:
+            try:
+                for gate, t in self.device.poll(now):
+                    self.publish_event(self.detector.pulse(gate, t))
+            except DeviceError as err:
+                self.get_logger().error(str(err))
+        self.publish_event(self.detector.poll(now))
+
+    def publish_event(self, event: GateEvent | None) -> None:
+        if event is None:
+            return
+        msg = LoadPassage()
+        msg.header.stamp = to_time(event.decided_s)
+        msg.passage_id, msg.valid, msg.reason = event.passage_id, event.valid, event.reason
+        if math.isfinite(event.t_first_s):
+            msg.gate_first_stamp = to_time(event.t_first_s)
+        if math.isfinite(event.t_second_s):
+            msg.gate_second_stamp = to_time(event.t_second_s)
+        msg.speed = event.speed_m_s
+        msg.mass = self.next_mass if event.valid else math.nan
+        if event.valid:
+            msg.entry_stamp = to_time(event.entry_s)
+            msg.exit_stamp = to_time(event.entry_s + event.traverse_s)
+            msg.traverse_time = event.traverse_s
+            self.get_logger().info(f'passage {event.passage_id}: {event.speed_m_s:.4f} m/s, enters at '
+                                   f'{event.entry_s:.4f} s, t_f {event.traverse_s:.4f} s, mass {msg.mass:g} kg')
+            self.next_mass = math.nan
+        else:
+            msg.traverse_time = math.nan
+            self.get_logger().warning(f'rejected: {event.reason}')
+        self.pub.publish(msg)
+
+    def close(self) -> None:
+        if self.device is not None:
+            self.device.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(LightGateNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

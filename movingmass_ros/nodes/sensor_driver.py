@@ -1,0 +1,98 @@
+"""sensor_driver: the rig's three ILD1700 lasers (RS422, pyserial) -> /beam/deflection every 15 ms.
+
+One port per laser (``ports``, in the order of ``sensors.positions_m``). Every control period the
+samples each laser sent during the tick are averaged (2.5 kHz gives about 37 per tick). For the
+first ``tare_s`` the readings are the rest position and are published as not valid ("taring");
+after that deflection = direction * (distance - rest). A sensor is invalid for a tick when it
+sent an error code, sent nothing (stale or stopped), reads out of range, or its port failed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any
+
+from movingmass_interfaces.msg import BeamDeflection
+from rclpy.node import Node
+
+from movingmass_ros.errors import ConfigError, DeviceError
+from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
+from movingmass_ros.io.serial_lasers import LaserPort
+from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, declare_rig, declare_settings, run
+
+
+class SensorDriverNode(Node):
+    NODE_NAME = 'sensor_driver'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        cfg = declare_rig(self)
+        settings = declare_settings(self)
+        self.positions = list(cfg.sensors.positions_m)
+        n = len(self.positions)
+        for key in ('ports', 'direction'):
+            if len(settings[key]) != n:
+                raise ConfigError(f'sensor_driver.{key} = {list(settings[key])}: expected {n} entries, one per sensor')
+        if settings['sensor_rate_hz'] not in RATES_HZ:
+            raise ConfigError(f'sensor_driver.sensor_rate_hz = {settings["sensor_rate_hz"]}: expected one of '
+                              f'{", ".join(f"{r:g}" for r in RATES_HZ)}')
+        self.range_m = settings['measuring_range_m']
+        self.ports = [LaserPort(port, settings['baud']) for port in settings['ports']]
+        self.averagers = [TickAverager(self.range_m, d, settings['range_margin_m']) for d in settings['direction']]
+        self.tare_ticks = max(1, round(settings['tare_s'] / cfg.controller.period_s))
+        self.tare_samples: list[list[float]] = [[] for _ in range(n)]
+        self.tick = 0
+        self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
+        self.create_timer(cfg.controller.period_s, self.on_tick)
+        self.get_logger().info(f'lasers on {list(settings["ports"])} at {settings["baud"]} baud, MR '
+                               f'{self.range_m * 1e3:g} mm; taring for {settings["tare_s"]:g} s')
+
+    def on_tick(self) -> None:
+        msg = BeamDeflection()
+        msg.header.stamp = self.get_clock().now().to_msg()   # end of the averaging window
+        msg.header.frame_id = 'beam'
+        msg.tick = self.tick
+        msg.sensor_position = self.positions
+        taring = self.tick < self.tare_ticks
+        for i, (port, avg) in enumerate(zip(self.ports, self.averagers, strict=True)):
+            values = port.drain()
+            if taring:
+                self.tare_samples[i] += [distance_m(v, self.range_m) for v in values if v not in ERROR_CODES]
+            avg.add(values)
+            reading = avg.take()
+            if port.error:
+                reading_valid, reason = False, port.error
+            else:
+                reading_valid, reason = reading.valid and not taring, reading.reason or ('taring' if taring else '')
+            msg.deflection.append(reading.deflection_m if reading_valid else float('nan'))
+            msg.valid.append(reading_valid)
+            msg.sample_count.append(reading.samples)
+            if reason and not taring:
+                self.get_logger().warning(f'sensor {i} ({self.positions[i]} m): {reason}', throttle_duration_sec=1.0)
+        if self.tick == self.tare_ticks - 1:
+            self._set_tare()
+        self.pub.publish(msg)
+        self.tick += 1
+
+    def _set_tare(self) -> None:
+        for i, samples in enumerate(self.tare_samples):
+            if samples:
+                self.averagers[i].set_tare(samples)
+                self.get_logger().info(f'sensor {i}: rest at {self.averagers[i].tare_m * 1e3:.4f} mm '
+                                       f'({len(samples)} samples)')
+            else:
+                self.get_logger().error(f'sensor {i} ({self.positions[i]} m): no samples while taring; '
+                                        'it stays invalid')
+
+    def close(self) -> None:
+        for port in self.ports:
+            with contextlib.suppress(DeviceError):
+                port.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(SensorDriverNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,87 @@
+"""shaker_driver: shaker command -> output voltage, saturated at +-u_0, with a command watchdog.
+
+Every command is applied at once and answered with a /shaker/status; a timer at the control period
+(node clock: sim time in lockstep) checks the command's age and, once it is older than
+``watchdog_timeout_s``, ramps the output to 0 V over ``ramp_time_s`` and reports it. Backends:
+``sim`` (the published status voltage is what sim_plant integrates) and ``nidaqmx`` (analog output).
+A device error drives the output to 0 V and sets FAULT_BACKEND.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from typing import Any
+
+from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
+from rclpy.node import Node
+
+from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
+from movingmass_ros.errors import DeviceError
+from movingmass_ros.io.daq import OUTPUTS
+from movingmass_ros.nodes.common import COMMAND, STATUS, STREAM_QOS, declare_rig, declare_settings, now_s, run
+
+
+class ShakerDriverNode(Node):
+    NODE_NAME = 'shaker_driver'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        cfg = declare_rig(self)
+        settings = declare_settings(self)
+        limit = cfg.shaker.voltage_limit_v
+        self.output = ShakerOutput(limit, settings['watchdog_timeout_s'], settings['ramp_time_s'])
+        self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
+        self.backend = settings['backend']
+        self.tick = 0
+        self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
+        self.create_subscription(ShakerCommand, COMMAND, self.on_command, STREAM_QOS)
+        self.create_timer(cfg.controller.period_s, self.on_timer)
+        self.get_logger().info(f'backend {self.backend}, limit +-{limit:g} V, watchdog '
+                               f'{settings["watchdog_timeout_s"]:g} s')
+
+    def on_command(self, msg: ShakerCommand) -> None:
+        if msg.tick < self.tick:
+            return
+        self.tick = msg.tick
+        self.apply(self.output.command(msg.voltage, now_s(self)), msg)
+
+    def on_timer(self) -> None:
+        out = self.output.tick(now_s(self))
+        if out.watchdog != 0:
+            self.apply(out, None)
+
+    def apply(self, out: Output, cmd: ShakerCommand | None) -> None:
+        faults = out.faults
+        voltage = out.voltage
+        try:
+            self.device.write(voltage)
+        except DeviceError as err:
+            self.get_logger().error(f'{err}: output forced to 0 V')
+            voltage, faults = 0.0, faults | FAULT_BACKEND
+            self.output.voltage = 0.0
+        msg = ShakerStatus()
+        if cmd is not None:
+            msg.header = cmd.header
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
+        msg.tick = self.tick
+        msg.voltage = voltage
+        msg.commanded_voltage = self.output.command_v
+        msg.command_age = out.command_age_s
+        msg.watchdog = out.watchdog
+        msg.faults = faults
+        msg.backend = self.backend
+        self.pub.publish(msg)
+
+    def close(self) -> None:
+        with contextlib.suppress(DeviceError):
+            self.device.write(0.0)
+        self.device.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(ShakerDriverNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

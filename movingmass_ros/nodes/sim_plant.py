@@ -1,0 +1,240 @@
+"""sim_plant: the stand-in for the rig. Truth model, laser readings, light-gate pulses, load masses.
+
+Integrates the truth plant (``simulation.n_modes`` modes) over a scenario of loads with the voltage
+the shaker driver applies (/shaker/status), and publishes every tick: the sensor deflections with
+the simulated sensors' offset, noise and resolution (/beam/deflection), the noise-free ones
+(/sim/deflection_true), and the gate pulses and masses due by then (/gate/pulse, /load/mass).
+
+Clock modes (``clock_mode``):
+
+- ``lockstep``: publishes /clock = t_k and the tick's messages, then advances one period only when
+  the shaker status of tick k arrives. Without an answer it republishes the tick after ``resend_s``
+  (wall time; /clock is best effort, the first messages may meet unmatched subscribers), and after
+  ``tick_timeout_s`` advances anyway with the last voltage received: a missed tick. Deterministic,
+  and as fast as the graph answers.
+- ``realtime``: a wall-clock timer at the control period, the last applied voltage held.
+
+It starts once the subscribers in ``expected_subscribers`` are matched (no sleeps), so the first
+samples and gate pulses reach them, and, with ``wait_for_start``, once /sim/start arrives.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, ShakerStatus
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Empty
+
+from movingmass_ros.core.plant import SampledPlant, Scenario, gate_lead_s
+from movingmass_ros.core.sensors import SimulatedSensors
+from movingmass_ros.errors import ConfigError
+from movingmass_ros.nodes.common import (
+    DEFLECTION,
+    EVENT_QOS,
+    GATE_PULSE,
+    MASS,
+    START,
+    STATUS,
+    STREAM_QOS,
+    TRUTH,
+    declare_rig,
+    declare_settings,
+    run,
+    to_time,
+)
+from movingmass_ros.params import RigConfig
+from movingmass_ros.scenario import load_scenario
+
+_WATCH_S = 0.01  # wall period of the lockstep watchdog and of the start check
+
+
+def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str, int, float]]:
+    """(time, kind, index, value) of the light-gate pulses ('gate', gate 0/1) and the masses ('mass',
+    announced at the first pulse) of every load, in time order."""
+    g = cfg.light_gates
+    events = []
+    for ld in scenario.loads:
+        first = ld.entry_s - gate_lead_s(cfg, ld.speed_m_s)
+        second = ld.entry_s - g.distance_to_beam_m / ld.speed_m_s
+        events += [(first, 'mass', 0, ld.mass_kg), (first, 'gate', 0, 0.0), (second, 'gate', 1, 0.0)]
+    return sorted(events, key=lambda e: (e[0], e[1] != 'mass'))
+
+
+class SimPlantNode(Node):
+    NODE_NAME = 'sim_plant'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        cfg = declare_rig(self)
+        settings = declare_settings(self)
+        if self.get_parameter('use_sim_time').value:
+            raise ConfigError('use_sim_time: sim_plant drives the clock and must run on the system clock')
+        scenario = (load_scenario(settings['scenario_file'], cfg) if settings['scenario_file'] else
+                    Scenario.single(cfg, cfg.loads.masses_kg[0], cfg.loads.speeds_m_s[0]))
+        started = time.monotonic()
+        self.plant = SampledPlant(cfg, scenario)
+        self.sensors = SimulatedSensors.from_config(cfg)
+        self.positions = list(cfg.sensors.positions_m)
+        self.period = cfg.controller.period_s
+        self.events = scenario_events(cfg, scenario)
+        self.lockstep = settings['clock_mode'] == 'lockstep'
+        self.resend, self.timeout = settings['resend_s'], settings['tick_timeout_s']
+        self.expected = self._expected(settings['expected_subscribers'])
+        self.start_timeout = settings['start_timeout_s']
+        self.start_deadline = time.monotonic() + self.start_timeout
+
+        self.pub_w = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
+        self.pub_truth = self.create_publisher(BeamDeflection, TRUTH, STREAM_QOS)
+        self.pub_gate = self.create_publisher(GatePulse, GATE_PULSE, STREAM_QOS)
+        self.pub_mass = self.create_publisher(LoadMass, MASS, EVENT_QOS)
+        self.pub_clock = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
+        self.status_sub = self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS)
+        self.start_signal = not settings['wait_for_start']
+        if settings['wait_for_start']:
+            self.create_subscription(Empty, START, self.on_start, EVENT_QOS)
+
+        self.k = 0                       # the tick being answered
+        self.x = np.zeros(self.plant.model.n_states)
+        self.voltage = 0.0               # last applied voltage received
+        self.next_event = 0
+        self.sequence = [0, 0]
+        self.outbox: list[tuple[object, object]] = []
+        self.sent_at = 0.0
+        self.last_sent = 0.0
+        self.missed = 0
+        self.t0 = 0.0                    # ROS time of t = 0 (0 in lockstep, the start's wall time in real time)
+        self.state = 'waiting'
+        self.watch = self.create_timer(_WATCH_S, self.on_watch)
+        self.get_logger().info(
+            f'{settings["clock_mode"]}: {len(scenario.loads)} load(s), {self.plant.n_ticks} ticks of '
+            f'{self.period * 1e3:g} ms, truth with {self.plant.model.n} modes (maps in '
+            f'{time.monotonic() - started:.2f} s); waiting for {dict(self.expected)}')
+
+    def _expected(self, pairs: tuple[str, ...]) -> dict[str, int]:
+        out = {}
+        for pair in pairs:
+            topic, _, count = pair.partition('=')
+            if not topic.startswith('/') or not count.isdigit():
+                raise ConfigError(f'sim_plant.expected_subscribers: {pair!r}: expected /topic=count')
+            out[topic] = int(count)
+        return out
+
+    # ---- start ----------------------------------------------------------------------------
+
+    def _missing(self) -> list[str]:
+        """What the start still waits for: 'topic have/want' of the expected subscribers."""
+        pubs = {DEFLECTION: self.pub_w, TRUTH: self.pub_truth, GATE_PULSE: self.pub_gate, MASS: self.pub_mass}
+        missing = []
+        for topic, count in self.expected.items():
+            pub = pubs.get(topic)
+            have = pub.get_subscription_count() if pub is not None else self.count_subscribers(topic)
+            if have < count:
+                missing.append(f'{topic} {have}/{count} subscribers')
+        if self.lockstep and self.status_sub.get_publisher_count() < 1:
+            missing.append(f'{STATUS} publisher')
+        if not self.start_signal:
+            missing.append(f'a message on {START}')
+        return missing
+
+    def on_start(self, _msg: Empty) -> None:
+        self.start_signal = True
+
+    def on_watch(self) -> None:
+        now = time.monotonic()
+        if self.state == 'waiting':
+            missing = self._missing()
+            if not missing:
+                self.state = 'running'
+                if not self.lockstep:
+                    self.t0 = self.get_clock().now().nanoseconds * 1e-9
+                    self.watch.cancel()
+                    self.create_timer(self.period, self.on_realtime_tick)
+                self.publish_tick()
+            elif now > self.start_deadline:
+                self.get_logger().error(f'not started after {self.start_timeout:g} s: waiting for '
+                                        + ', '.join(missing))
+                self.start_deadline = now + self.start_timeout
+            return
+        if self.state != 'running' or not self.lockstep:
+            return
+        if now - self.sent_at > self.timeout:
+            self.missed += 1
+            self.get_logger().warning(f'tick {self.k}: no shaker status in {self.timeout:g} s: missed, holding '
+                                      f'{self.voltage:+.3f} V')
+            self.advance()
+        elif now - self.last_sent > self.resend:
+            self.send(self.outbox)
+
+    # ---- ticks ----------------------------------------------------------------------------
+
+    def on_status(self, msg: ShakerStatus) -> None:
+        self.voltage = msg.voltage
+        if self.lockstep and self.state == 'running' and msg.tick == self.k:
+            self.advance()
+
+    def on_realtime_tick(self) -> None:
+        if self.state == 'running':
+            self.advance()
+
+    def advance(self) -> None:
+        """Integrate tick k with the voltage received, then publish tick k + 1 (or finish)."""
+        self.x = self.plant.step(self.k, self.x, self.voltage)
+        self.k += 1
+        if self.k >= self.plant.n_ticks:
+            self.state = 'done'
+            self.get_logger().info(f'scenario done: {self.plant.n_ticks} ticks, {self.missed} missed')
+            return
+        self.publish_tick()
+
+    def publish_tick(self) -> None:
+        t = self.plant.t[self.k]
+        stamp = to_time(self.t0 + t)
+        out: list[tuple[object, object]] = []
+        if self.pub_clock is not None:
+            out.append((self.pub_clock, Clock(clock=stamp)))
+        while self.next_event < len(self.events) and self.events[self.next_event][0] <= t + 1e-12:
+            t_event, kind, index, value = self.events[self.next_event]
+            self.next_event += 1
+            if kind == 'mass':
+                msg = LoadMass(passage_id=0, mass=value, source='sim')
+                msg.header.stamp = to_time(self.t0 + t_event)
+                out.append((self.pub_mass, msg))
+            else:
+                self.sequence[index] += 1
+                pulse = GatePulse(gate=index, sequence=self.sequence[index])
+                pulse.header.stamp = to_time(self.t0 + t_event)
+                out.append((self.pub_gate, pulse))
+        w_true = self.plant.C_sensors @ self.x
+        out.append((self.pub_truth, self._sample(stamp, w_true)))
+        out.append((self.pub_w, self._sample(stamp, self.sensors.read(w_true))))
+        self.outbox = out
+        self.sent_at = time.monotonic()
+        self.send(out)
+
+    def _sample(self, stamp: object, w: np.ndarray) -> BeamDeflection:
+        msg = BeamDeflection()
+        msg.header.stamp = stamp
+        msg.header.frame_id = 'beam'
+        msg.tick = self.k
+        msg.sensor_position = self.positions
+        msg.deflection = w.tolist()
+        msg.valid = [True] * len(self.positions)
+        msg.sample_count = [1] * len(self.positions)
+        return msg
+
+    def send(self, out: list[tuple[object, object]]) -> None:
+        for pub, msg in out:
+            pub.publish(msg)
+        self.last_sent = time.monotonic()
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(SimPlantNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Running the simulated graph here: processes, run files, the observer that computes the metrics."""

@@ -1,0 +1,116 @@
+"""Starting the simulated graph here, where ros2 launch is not available: a process per node, or
+all nodes in this process on one executor.
+
+Every run gets its own DDS domain (unless one is given) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST:
+no DDS traffic leaves loopback. The run directory holds the effective parameter file, the scenario
+and one log per node.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from movingmass_ros import params
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.errors import MovingMassError
+from movingmass_ros.graph import GraphNode
+from movingmass_ros.params import RigConfig
+from movingmass_ros.scenario import scenario_to_dict
+
+
+class RunError(MovingMassError, RuntimeError):
+    """The graph could not be started or a node died."""
+
+
+def ros_environment(domain_id: int) -> dict[str, str]:
+    """The environment of the run's processes: loopback discovery, the run's own domain."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['PYTHONUNBUFFERED'] = '1'
+    # The matrices are small: BLAS threads only cost time here, and OpenBLAS's idle threads spin,
+    # so five node processes on two cores would starve each other.
+    env['OPENBLAS_NUM_THREADS'] = env['OMP_NUM_THREADS'] = '1'
+    return env
+
+
+def pick_domain() -> int:
+    """A DDS domain for one run (Fast DDS's default port mapping allows 0-232)."""
+    return random.SystemRandom().randint(1, 232)
+
+
+@dataclass
+class RunFiles:
+    """The files of a run in ``directory``: parameters, scenario, logs."""
+
+    directory: Path
+    params_file: Path = field(init=False)
+    scenario_file: Path = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self.params_file = self.directory / 'params.yaml'
+        self.scenario_file = self.directory / 'scenario.yaml'
+
+    def log(self, node: str) -> Path:
+        return self.directory / f'{node}.log'
+
+
+def write_run_files(files: RunFiles, cfg: RigConfig, scenario: Scenario, graph: Sequence[GraphNode],
+                    lockstep: bool, node_settings: Mapping[str, Mapping[str, Any]]) -> None:
+    """The run's parameter file (the effective configuration and each node's settings) and scenario."""
+    files.scenario_file.write_text(yaml.safe_dump(scenario_to_dict(scenario, cfg), sort_keys=False))
+    sections: dict[str, dict[str, Any]] = {}
+    for node in graph:
+        section = dict(node_settings.get(node.name, {}))
+        section['use_sim_time'] = bool(lockstep and node.sim_time)
+        sections[node.name] = section
+    sections.setdefault('sim_plant', {})['scenario_file'] = str(files.scenario_file)
+    files.params_file.write_text(yaml.safe_dump(params.parameter_file(cfg, sections), sort_keys=False))
+
+
+class Processes:
+    """The graph as child processes: started, watched, stopped (SIGINT, then SIGTERM, then SIGKILL)."""
+
+    def __init__(self, graph: Sequence[GraphNode], files: RunFiles, env: Mapping[str, str]) -> None:
+        self.children: dict[str, subprocess.Popen[bytes]] = {}
+        self.files = files
+        for node in graph:
+            log = files.log(node.name).open('wb')
+            cmd = [sys.executable, '-m', node.module, '--ros-args', '--params-file', str(files.params_file)]
+            self.children[node.name] = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT)
+            log.close()
+
+    def check(self) -> None:
+        """Raises RunError naming a node that exited, with the last line of its log."""
+        for name, proc in self.children.items():
+            if proc.poll() is not None:
+                lines = self.files.log(name).read_text(errors='replace').strip().splitlines()
+                last = lines[-1] if lines else '(no output)'
+                raise RunError(f'node {name} exited with code {proc.returncode}: {last}')
+
+    def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
+        """Stop every child; their exit codes."""
+        for proc in self.children.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + timeout_s
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            for proc in self.children.values():
+                try:
+                    proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    proc.send_signal(sig)
+            deadline = time.monotonic() + 3.0
+        return {name: proc.wait() for name, proc in self.children.items()}

@@ -1,0 +1,135 @@
+"""The run's observer: a node in the sim-run process that keeps what the graph exchanged and computes
+the run's metrics from those messages (not from the simulator's internals)."""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+from movingmass_interfaces.msg import BeamDeflection, ControllerDiagnostics, LoadPassage, ShakerCommand, ShakerStatus
+from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Empty
+
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.nodes.common import (
+    COMMAND,
+    DEFLECTION,
+    DIAGNOSTICS,
+    EVENT_QOS,
+    PASSAGE,
+    START,
+    STATUS,
+    STREAM_QOS,
+    seconds,
+)
+from movingmass_ros.params import RigConfig
+
+
+class Observer(Node):
+    """Subscribes the graph's periodic topics and passages; indexes them by tick."""
+
+    def __init__(self, context: Context) -> None:
+        super().__init__('sim_run_observer', context=context)
+        self.deflection: dict[int, BeamDeflection] = {}
+        self.command: dict[int, ShakerCommand] = {}
+        self.applied: dict[int, float] = {}
+        self.passages: list[LoadPassage] = []
+        self.diagnostics: list[ControllerDiagnostics] = []
+        self.arrivals: dict[str, list[float]] = defaultdict(list)
+        self.stamps: dict[str, list[float]] = defaultdict(list)
+        self.subs = [
+            self.create_subscription(BeamDeflection, DEFLECTION, self.on_deflection, STREAM_QOS),
+            self.create_subscription(ShakerCommand, COMMAND, self.on_command, STREAM_QOS),
+            self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS),
+            self.create_subscription(ControllerDiagnostics, DIAGNOSTICS, self.diagnostics.append, STREAM_QOS),
+        ]
+        self.create_subscription(LoadPassage, PASSAGE, self.passages.append, EVENT_QOS)
+        self.start_pub = self.create_publisher(Empty, START, EVENT_QOS)
+
+    def matched(self) -> bool:
+        """Every stream the observer needs has its publisher matched."""
+        return all(sub.get_publisher_count() >= 1 for sub in self.subs)
+
+    def start(self) -> None:
+        """Release the plant (latched, so the plant gets it whenever it matches)."""
+        self.start_pub.publish(Empty())
+
+    def _arrived(self, topic: str, stamp: object) -> None:
+        self.arrivals[topic].append(time.monotonic())
+        self.stamps[topic].append(seconds(stamp))
+
+    def on_deflection(self, msg: BeamDeflection) -> None:
+        if msg.tick not in self.deflection:
+            self._arrived(DEFLECTION, msg.header.stamp)
+        self.deflection[msg.tick] = msg
+
+    def on_command(self, msg: ShakerCommand) -> None:
+        if msg.tick not in self.command:
+            self._arrived(COMMAND, msg.header.stamp)
+        self.command[msg.tick] = msg
+
+    def on_status(self, msg: ShakerStatus) -> None:
+        if msg.tick not in self.applied and msg.watchdog == ShakerStatus.WATCHDOG_OK:
+            self._arrived(STATUS, msg.header.stamp)
+            self.applied[msg.tick] = msg.voltage  # the answer to the tick's command: what the plant integrates
+
+    def finished(self, n_ticks: int) -> bool:
+        return n_ticks - 1 in self.applied and n_ticks - 1 in self.command
+
+    def metrics(self, cfg: RigConfig, scenario: Scenario, n_ticks: int) -> dict[str, Any]:
+        """The keys of `movingmass simulate`'s metrics, from the exchanged messages."""
+        ticks = sorted(self.deflection)
+        w = np.array([self.deflection[k].deflection for k in ticks], dtype=float)
+        t = np.array([seconds(self.deflection[k].header.stamp) for k in ticks])
+        t0 = t[0] - ticks[0] * cfg.controller.period_s if ticks else 0.0
+        on = np.zeros(len(ticks), dtype=bool)
+        for ld in scenario.loads:
+            on |= (t - t0 >= ld.entry_s) & (t - t0 <= ld.exit_s(cfg.beam.length_m))
+        pos = [f'{x:g}' for x in cfg.sensors.positions_m]
+        u = np.array([self.applied.get(k, 0.0) for k in ticks])
+        u_raw = np.array([self.command[k].voltage_unsaturated for k in ticks if k in self.command])
+        T = cfg.controller.period_s
+        peak = np.nanmax(np.abs(w), axis=0) if w.size else np.zeros(len(pos))
+        peak_on = np.nanmax(np.abs(w[on]), axis=0) if on.any() else np.zeros(len(pos))
+        return {
+            'peak_deflection': dict(zip(pos, peak.tolist(), strict=True)),
+            'peak_deflection_on_beam': dict(zip(pos, peak_on.tolist(), strict=True)),
+            'peak_voltage': float(np.max(np.abs(u))) if u.size else 0.0,
+            'control_energy': float(np.sum(u**2) * T),
+            'saturation_time': float(np.sum(np.abs(u_raw) > cfg.shaker.voltage_limit_v) * T),
+            'ticks': len(ticks),
+            'missed_ticks': n_ticks - len(self.command),
+        }
+
+    def trace(self) -> dict[str, list[Any]]:
+        """Per tick: stamp (s), deflections (m), applied voltage (V), law, load position (m), gain row."""
+        ticks = sorted(set(self.deflection) & set(self.command))
+        modes = {ShakerCommand.MODE_OFF: 'off', ShakerCommand.MODE_TI: 'ti', ShakerCommand.MODE_TV: 'tv'}
+        return {'tick': ticks, 't': [seconds(self.deflection[k].header.stamp) for k in ticks],
+                'w': [list(self.deflection[k].deflection) for k in ticks],
+                'u': [self.applied.get(k, 0.0) for k in ticks], 'mode': [modes[self.command[k].mode] for k in ticks],
+                'load_position': [self.command[k].load_position for k in ticks],
+                'gain': [list(self.command[k].gain) for k in ticks]}
+
+    def wall_s(self) -> float:
+        """Wall time from the first sample to the last answer the observer saw."""
+        first = self.arrivals[DEFLECTION][:1]
+        last = self.arrivals[STATUS][-1:]
+        return last[0] - first[0] if first and last else 0.0
+
+    def rates(self) -> dict[str, dict[str, float]]:
+        """Mean period of each periodic topic, s: on the stamps, and on the arrivals (wall clock) as
+        the slope of a straight-line fit, which a late first sample (history delivered in a burst
+        after a slow match) does not bias."""
+        out = {}
+        for topic, arrivals in self.arrivals.items():
+            stamps = self.stamps[topic]
+            if len(arrivals) > 2:
+                index = np.arange(len(arrivals))
+                out[topic] = {'count': len(arrivals),
+                              'mean_period_wall_s': float(np.polyfit(index, arrivals, 1)[0]),
+                              'mean_period_stamp_s': float(np.polyfit(index, stamps, 1)[0])}
+        return out

@@ -1,0 +1,84 @@
+"""The simulated rig as a ROS 2 graph: real nodes in real processes, against the offline simulator."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from movingmass_ros import params
+from movingmass_ros.commands.sim_run import run_graph
+from movingmass_ros.core.design import Design
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.simulate import gains_for, simulate
+
+pytestmark = pytest.mark.integration
+
+
+def _sim_run(ros_env, *args):
+    res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', *args, '--json'], env=ros_env,
+                         capture_output=True, text=True, timeout=600, check=False)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return json.loads(res.stdout)
+
+
+def test_lockstep_graph_matches_the_offline_simulator(ros_env):
+    """0.509 kg at 0.3 m/s: peak at 0.25 m within 1 % of the no-control peak of the offline run, same ranking."""
+    cfg = params.load()
+    scenario = Scenario.single(cfg, 0.509, 0.3)
+    schedule = gains_for(cfg, scenario.loads, 'schedule')
+    offline, graph = {}, {}
+    for control in ('none', 'ti', 'tv'):
+        offline[control] = simulate(cfg, scenario, control, schedule=schedule).metrics()
+        graph[control] = _sim_run(ros_env, '--mass', '0.509', '--speed', '0.3', '--control', control)
+        assert graph[control]['missed_ticks'] == 0 and graph[control]['ticks'] == offline[control]['ticks']
+        assert set(graph[control]['peak_deflection']) == {'0.15', '0.25', '0.35'}
+    reference = offline['none']['peak_deflection']['0.25']
+    for control in offline:
+        diff = abs(graph[control]['peak_deflection']['0.25'] - offline[control]['peak_deflection']['0.25'])
+        assert diff <= 0.01 * reference, (control, diff / reference)
+        assert graph[control]['peak_voltage'] == pytest.approx(offline[control]['peak_voltage'], rel=1e-3, abs=1e-9)
+    rank = sorted(offline, key=lambda c: offline[c]['peak_deflection']['0.25'])
+    assert sorted(graph, key=lambda c: graph[c]['peak_deflection']['0.25']) == rank
+
+
+def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(ros_env, tmp_path):
+    scenario = tmp_path / 'ten_seconds.yaml'
+    scenario.write_text('loads:\n  - {mass_kg: 0.509, speed_m_s: 0.55, entry_s: 0.5}\nt_after_s: 8.4\n')
+    out = _sim_run(ros_env, '--scenario', str(scenario), '--clock', 'realtime')
+    assert out['ticks'] >= 666 and out['missed_ticks'] == 0
+    for topic in ('/beam/deflection', '/shaker/command', '/shaker/status'):
+        rate = out['rates'][topic]
+        assert rate['count'] >= 666
+        assert rate['mean_period_wall_s'] == pytest.approx(0.015, rel=0.01), (topic, rate)
+        assert rate['mean_period_stamp_s'] == pytest.approx(0.015, rel=0.01), (topic, rate)
+
+
+def test_single_process_graph_gives_the_same_run(ros_env):
+    multi = _sim_run(ros_env, '--mass', '0.371', '--speed', '0.55', '--control', 'tv')
+    single = _sim_run(ros_env, '--mass', '0.371', '--speed', '0.55', '--control', 'tv', '--single-process')
+    for key in ('0.15', '0.25', '0.35'):
+        assert single['peak_deflection'][key] == pytest.approx(multi['peak_deflection'][key], rel=1e-9)
+    assert single['ticks'] == multi['ticks'] and single['missed_ticks'] == 0
+
+
+@pytest.mark.parametrize('speed', [0.22, 0.95])
+def test_time_stretched_gain_tracks_the_gain_for_the_exact_speed(speed, ros_domain):
+    """Paper Fig. 16, through the graph: the gain the controller node applied (schedule at 0.55 m/s,
+    stretched to the speed the light gates measured) against the gain designed for that speed."""
+    cfg = params.load().updated({'controller.mode': 'tv', 'controller.design': 'continuous'})
+    run = run_graph(cfg, Scenario.single(cfg, 0.509, speed), single_process=True, domain=ros_domain, trace=True)
+    trace = run['trace']
+    tv = [i for i, m in enumerate(trace['mode']) if m == 'tv']
+    position = np.array([trace['load_position'][i] for i in tv])
+    applied = np.array([trace['gain'][i][0] for i in tv])
+    d = Design(cfg)
+    tau = np.linspace(0.0, 1.0, cfg.controller.schedule_points)
+    exact = (d.tv(0.509, speed, tau) * d.mask)[:, 0]
+    expected = np.interp(position / cfg.beam.length_m, tau, exact)
+    body = position < 0.95 * cfg.beam.length_m
+    error = np.abs(applied[body] - expected[body]).max() / np.abs(expected[body]).max()
+    assert len(tv) > 20
+    # docs/model.md, sec. 9: continuous design 0.044 at 0.22 m/s, 0.774 at 0.95 m/s (offline)
+    assert error < (0.06 if speed < 0.55 else 0.85), error

@@ -1,0 +1,142 @@
+"""ILD1700 protocol, and the sensor_driver node against emulated lasers on pseudo-terminals."""
+
+import os
+import subprocess
+import sys
+import threading
+import time
+import tty
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from movingmass_interfaces.msg import BeamDeflection
+from rclpy.node import Node
+
+from movingmass_ros import params
+from movingmass_ros.io.ild1700 import Decoder, TickAverager, distance_m, encode
+from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS
+
+
+def test_manual_example_and_round_trip():
+    assert encode(2099) == bytes((0x90, 0x33))  # the ILD1700 manual's example
+    dec = Decoder()
+    assert dec.feed(b''.join(encode(v) for v in (0, 2099, 16383, 8191))) == [0, 2099, 16383, 8191]
+    assert distance_m(16368, 0.02) == pytest.approx(0.02 * (1.02 - 0.01))
+
+
+def test_resync_after_a_lost_byte():
+    stream = b''.join(encode(v) for v in (1000, 2000, 3000, 4000))
+    dec = Decoder()
+    lost_low = stream[:3] + stream[4:]          # the low byte of 2000 is lost
+    assert dec.feed(lost_low) == [1000, 3000, 4000] and dec.dropped == 1
+    dec = Decoder()
+    lost_high = stream[:2] + stream[3:]         # the high byte of 2000 is lost
+    assert dec.feed(lost_high[:3]) + dec.feed(lost_high[3:]) == [1000, 3000, 4000] and dec.dropped == 1
+
+
+def test_tick_average_error_codes_and_range():
+    avg = TickAverager(0.02, -1.0, 0.008)
+    avg.set_tare([distance_m(8000, 0.02)])
+    avg.add([8100, 8100, 8120])
+    reading = avg.take()
+    expected = -(np.mean([distance_m(v, 0.02) for v in (8100, 8100, 8120)]) - distance_m(8000, 0.02))
+    assert reading.valid and reading.samples == 3 and reading.deflection_m == pytest.approx(expected)
+    avg.add([8100, 16375])
+    assert not avg.take().valid
+    assert avg.take().reason == 'no sample in the tick'
+    avg.add([16000])
+    far = avg.take()
+    assert not far.valid and 'out of range' in far.reason
+
+
+class Laser(threading.Thread):
+    """An ILD1700 on a pseudo-terminal: values at about 2.5 kHz, scripted by a function of time."""
+
+    def __init__(self, script):
+        super().__init__(daemon=True)
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        self.path = os.ttyname(slave)
+        self.slave = slave
+        self.script = script
+        self.stop = threading.Event()
+
+    def run(self):
+        start = time.monotonic()
+        sent = 0
+        while not self.stop.is_set():
+            t = time.monotonic() - start
+            due = int(t * 2500)
+            chunk = b''
+            while sent < due:
+                chunk += self.script(t, sent)
+                sent += 1
+            if chunk:
+                os.write(self.master, chunk)
+            time.sleep(0.002)
+
+
+@pytest.mark.integration
+def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
+    rest, step = 8000, 8200
+    lost = {'done': False}
+
+    def steady(t, i):                      # rest, then a step down after 1 s; one byte lost at 1.5 s
+        b = encode(rest if t < 1.0 else step)
+        if t > 1.5 and not lost['done']:
+            lost['done'] = True
+            return b[:1]
+        return b
+
+    def faulty(t, i):                      # error codes (no target) between 1.0 and 1.5 s
+        return encode(16380 if 1.0 < t < 1.5 else rest)
+
+    def stops(t, i):                       # sends nothing after 1.2 s
+        return encode(rest) if t < 1.2 else b''
+
+    lasers = [Laser(steady), Laser(faulty), Laser(stops)]
+    cfg = params.load()
+    doc = params.parameter_file(cfg, {'sensor_driver': {
+        'ports': [las.path for las in lasers], 'direction': [1.0, 1.0, 1.0], 'tare_s': 0.3}})
+    path = tmp_path / 'p.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = Node('laser_test', context=context)
+    got: list[tuple[float, BeamDeflection]] = []
+    node.create_subscription(BeamDeflection, DEFLECTION, lambda m: got.append((time.monotonic(), m)), STREAM_QOS)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    for las in lasers:
+        las.start()
+    started = time.monotonic()
+    proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.nodes.sensor_driver', '--ros-args',
+                             '--params-file', str(path)], env=ros_env, stderr=subprocess.PIPE)
+    try:
+        while time.monotonic() - started < 25 and (not got or got[-1][0] - started < 3.0):
+            executor.spin_once(timeout_sec=0.05)
+            assert proc.poll() is None, proc.stderr.read().decode()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+        for las in lasers:
+            las.stop.set()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+
+    msgs = [m for _, m in got]
+    assert msgs and all(list(m.sensor_position) == [0.15, 0.25, 0.35] for m in msgs)
+    assert not any(m.valid[0] for m in msgs[:10])                      # taring first
+    step_m = distance_m(step, 0.02) - distance_m(rest, 0.02)
+    s0 = [m.deflection[0] for m in msgs if m.valid[0]]
+    assert s0, 'sensor 0 never valid'
+    assert min(abs(d) for d in s0) < 1e-7                               # at rest after the tare
+    assert max(abs(d - step_m) for d in s0[-20:]) < 1e-7                # the step, exact after the lost byte
+    counts = [m.sample_count[0] for m in msgs if m.valid[0]]
+    assert np.median(counts) > 20                                       # ~37 samples per 15 ms tick
+    flags1 = [m.valid[1] for m in msgs]
+    assert True in flags1 and False in flags1[flags1.index(True):]      # invalid during the error codes...
+    assert flags1[-1]                                                   # ...and valid again after
+    assert not msgs[-1].valid[2] and msgs[-1].sample_count[2] == 0      # the stopped sensor is stale
