@@ -30,11 +30,11 @@ class GraphNode:
 
 
 SIM = (GraphNode('sim_plant', False), GraphNode('estimator', True), GraphNode('light_gate', True),
-       GraphNode('controller', True), GraphNode('shaker_driver', True))
+       GraphNode('controller', True), GraphNode('shaker_driver', True), GraphNode('recorder', True))
 """The simulated rig: sim_plant stands in for the lasers, the light gates and the shaker."""
 
 RIG = (GraphNode('sensor_driver', False), GraphNode('estimator', False), GraphNode('light_gate', False),
-       GraphNode('controller', False), GraphNode('shaker_driver', False))
+       GraphNode('controller', False), GraphNode('shaker_driver', False), GraphNode('recorder', False))
 """The rig: lasers on RS422, gates and amplifier on NI-DAQmx (set the nidaqmx backends in the params)."""
 
 NODES = sorted({n.name for n in SIM + RIG})

@@ -7,3 +7,4 @@ uint64 messages_dropped       # messages lost (queue overflow or write error) si
 uint64 bytes_written          # bytes of the current bag's .mcap file on disk
 bool ok                       # false when writing failed (see error)
 string error                  # e.g. "No space left on device: runs/..."
+int64 last_tick               # lowest of the last ticks recorded on the per-tick streams (-1 until each has one)

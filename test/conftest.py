@@ -2,7 +2,9 @@
 
 import itertools
 import os
+import sys
 import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -11,21 +13,39 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 200 + 1))
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='movingmass-roslog-'))
 
+# Shared helpers of the tests (sample messages, the talker process).
+sys.path.insert(0, str(Path(__file__).parent / 'support'))
+
 _BASE_DOMAIN = int(os.environ['ROS_DOMAIN_ID'])
 _domains = itertools.count()
 
 
+def _next_domain() -> int:
+    """A DDS domain id no other test of this session uses (1..232, the range Fast DDS's default port map allows)."""
+    return (_BASE_DOMAIN + 7 * next(_domains)) % 232 + 1
+
+
+def _child_env(domain: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
 @pytest.fixture
 def ros_domain() -> int:
-    """A DDS domain id of this test alone (1..232, the range Fast DDS's default port map allows)."""
-    return (_BASE_DOMAIN + 7 * next(_domains)) % 232 + 1
+    """A DDS domain id of this test alone."""
+    return _next_domain()
 
 
 @pytest.fixture
 def ros_env(ros_domain: int) -> dict[str, str]:
     """Environment for child processes that start ROS nodes in this test's domain."""
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(ros_domain)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+    return _child_env(ros_domain)
+
+
+@pytest.fixture(scope='module')
+def module_ros_env() -> dict[str, str]:
+    """Like ros_env, for a module's shared fixtures (a domain of the module alone)."""
+    return _child_env(_next_domain())

@@ -49,6 +49,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--run-dir', metavar='DIR', help='where the run\'s parameters, scenario and logs go '
                                                      '(default: a new temporary directory)')
     p.add_argument('--domain', type=int, metavar='ID', help='DDS domain (default: a random one for this run)')
+    p.add_argument('--runs-root', metavar='DIR', default='runs',
+                   help='where the recorder puts the run\'s bag (default: runs/)')
+    p.add_argument('--no-record', action='store_true', help='run without the recorder (no bag)')
+    p.add_argument('--split', choices=('session', 'passage'), default='session',
+                   help='session: one bag for the whole run (default); passage: one bag per load passage')
     p.add_argument('--timeout', type=positive, default=600.0, metavar='S', help='give up after this wall time')
     add_controller_arguments(p)
     add_config_arguments(p)
@@ -67,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     result = run_graph(cfg, scenario, lockstep=args.clock == 'lockstep', single_process=args.single_process,
                        run_dir=Path(args.run_dir) if args.run_dir else None, domain=args.domain,
                        timeout_s=args.timeout, progress=None if args.json else Progress('sim-run'),
-                       trace=args.trace)
+                       trace=args.trace, record_root=None if args.no_record else Path(args.runs_root),
+                       split=args.split)
     result.update(control=args.control, params=effective_params(cfg), controller=controller_info(cfg, 'schedule'),
                   scenario=scenario_to_dict(scenario, cfg))
     if args.json:
@@ -78,14 +84,22 @@ def run(args: argparse.Namespace) -> int:
               f'{result["run_dir"]}')
         print('  peak |w| ' + '  '.join(f'{x} m: {v * 1e3:.4f} mm' for x, v in result['peak_deflection'].items()))
         print(f'  peak voltage {result["peak_voltage"]:.3f} V, control energy {result["control_energy"]:.4g} V^2 s')
+        for bag in result['bags']:
+            print(f'  bag: {bag}')
+        if result['recorder_error'] or not result['bags']:
+            print('  no bag' if not result['bags'] else '  recording failed', end='')
+            print(f' ({result["recorder_error"]})' if result['recorder_error'] else '')
     return 0
 
 
 def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_process: bool = False,
               run_dir: Path | None = None, domain: int | None = None, timeout_s: float = 600.0,
-              progress: Progress | None = None, trace: bool = False) -> dict[str, Any]:
+              progress: Progress | None = None, trace: bool = False,
+              record_root: Path | None = None, split: str = 'session') -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
-    ``trace``, the per-tick record of what the nodes exchanged under the key 'trace').
+    ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
+    ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
+    'passage' one bag per passage ('bags' lists them all).
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -93,13 +107,17 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     domain = pick_domain() if domain is None else domain
     files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
     n_ticks = SampledPlant.tick_count(cfg, scenario)
-    plant_settings = {
-        'clock_mode': 'lockstep' if lockstep else 'realtime',
-        # estimator + observer; observer; light_gate; driver + observer; plant + observer
-        'expected_subscribers': [f'{DEFLECTION}=2', f'{GATE_PULSE}=1'],  # estimator + observer; light_gate
-        'wait_for_start': True,
+    recording = record_root is not None
+    graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
+    extra = 1 if recording else 0
+    settings = {
+        'sim_plant': {'clock_mode': 'lockstep' if lockstep else 'realtime',
+                      # estimator + observer (+ recorder); light_gate (+ recorder)
+                      'expected_subscribers': [f'{DEFLECTION}={2 + extra}', f'{GATE_PULSE}={1 + extra}'],
+                      'wait_for_start': True},
+        'recorder': {'root': str(record_root), 'split': split, 'scenario_file': str(files.scenario_file)},
     }
-    write_run_files(files, cfg, scenario, SIM, lockstep, {'sim_plant': plant_settings})
+    write_run_files(files, cfg, scenario, graph, lockstep, settings)
     env = ros_environment(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # this process joins the graph too
     context = rclpy.Context()
@@ -112,22 +130,36 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     started = time.monotonic()
     try:
         if single_process:
-            for node in SIM:
+            for node in graph:
                 in_process.append(node.node_class()(context=context))
                 executor.add_node(in_process[-1])
         else:
-            processes = Processes(SIM, files, env)
-        _wait_for_nodes(observer, executor, processes, [n.name for n in SIM], started + 120.0)
+            processes = Processes(graph, files, env)
+        before = _bags_in(record_root)
+        _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
+                        recording=recording, bag_at_start=split == 'session')
         observer.start()
         up = time.monotonic()
+        reported = 0
+        recorder_died = False
         while not observer.finished(n_ticks):
             executor.spin_once(timeout_sec=0.05)
-            if processes is not None:
-                processes.check()
-            if progress is not None and len(observer.applied) % 50 == 0 and observer.applied:
-                progress(len(observer.applied), n_ticks)
+            if processes is not None and 'recorder' in processes.check(optional=('recorder',)):
+                recorder_died = True     # the loop runs on; the bag needs `movingmass bag recover`
+            done = len(observer.applied)
+            if progress is not None and done >= reported + 50:
+                reported = done
+                progress(done, n_ticks)
             if time.monotonic() - started > timeout_s:
                 raise RunError(f'timed out after {timeout_s:g} s at tick {len(observer.applied)} of {n_ticks}')
+        drain = time.monotonic() + 20.0
+        while recording and not recorder_died and not observer.recorded_up_to(n_ticks - 1) \
+                and time.monotonic() < drain:
+            executor.spin_once(timeout_sec=0.05)     # the recorder catches up before it is stopped
+        bag = observer.recorder.bag_path if recording and observer.recorder is not None else None
+        recorder_error = observer.recorder.error if recording and observer.recorder is not None else ''
+        if recorder_died:
+            recorder_error = f'the recorder died during the run; complete the bag with: movingmass bag recover {bag}'
         metrics = observer.metrics(cfg, scenario, n_ticks)
         wall = observer.wall_s()
         if trace:
@@ -136,6 +168,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     finally:
         codes = processes.stop() if processes is not None else {}
         for node in in_process:
+            if hasattr(node, 'close'):
+                node.close()
             node.destroy_node()
         observer.destroy_node()
         executor.shutdown()
@@ -144,17 +178,23 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     return {**metrics, 't_f': [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads] if len(scenario.loads) > 1
             else cfg.beam.length_m / scenario.loads[0].speed_m_s,
             'wall_s': wall, 'startup_s': up - started, 'realtime_factor': duration / wall if wall > 0 else float('inf'),
-            'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': None,
+            'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': bag,
+            'bags': sorted(str(d) for d in _bags_in(record_root) - before),
+            'recorder_error': recorder_error,
             'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process}
 
 
+def _bags_in(root: Path | None) -> set[Path]:
+    return set(root.iterdir()) if root is not None and root.is_dir() else set()
+
+
 def _wait_for_nodes(observer: Observer, executor: rclpy.executors.Executor, processes: Processes | None,
-                    names: list[str], deadline: float) -> None:
-    """Until every node of the graph is visible and the observer's streams are matched (no sleeps: the
-    executor waits on events)."""
+                    names: list[str], deadline: float, recording: bool, bag_at_start: bool) -> None:
+    """Until every node of the graph is visible, the observer's streams are matched and the recorder
+    reports (with its bag open, when it opens one at start) (no sleeps: the executor waits on events)."""
     while True:
         seen = set(observer.get_node_names())
-        if set(names) <= seen and observer.matched():
+        if set(names) <= seen and observer.matched() and (not recording or observer.recording(bag_at_start)):
             return
         if processes is not None:
             processes.check()

@@ -92,13 +92,22 @@ class Processes:
             self.children[node.name] = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT)
             log.close()
 
-    def check(self) -> None:
-        """Raises RunError naming a node that exited, with the last line of its log."""
+    def check(self, optional: Sequence[str] = ()) -> list[str]:
+        """The ``optional`` nodes that exited (the loop runs on without them).
+
+        Raises:
+            RunError: another node exited (named, with the last line of its log).
+        """
+        gone = []
         for name, proc in self.children.items():
             if proc.poll() is not None:
+                if name in optional:
+                    gone.append(name)
+                    continue
                 lines = self.files.log(name).read_text(errors='replace').strip().splitlines()
                 last = lines[-1] if lines else '(no output)'
                 raise RunError(f'node {name} exited with code {proc.returncode}: {last}')
+        return gone
 
     def stop(self, timeout_s: float = 10.0) -> dict[str, int]:
         """Stop every child; their exit codes."""

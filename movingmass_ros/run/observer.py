@@ -8,7 +8,14 @@ from collections import defaultdict
 from typing import Any
 
 import numpy as np
-from movingmass_interfaces.msg import BeamDeflection, ControllerDiagnostics, LoadPassage, ShakerCommand, ShakerStatus
+from movingmass_interfaces.msg import (
+    BeamDeflection,
+    ControllerDiagnostics,
+    LoadPassage,
+    RecorderStatus,
+    ShakerCommand,
+    ShakerStatus,
+)
 from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Empty
@@ -20,6 +27,7 @@ from movingmass_ros.nodes.common import (
     DIAGNOSTICS,
     EVENT_QOS,
     PASSAGE,
+    RECORDER_STATUS,
     START,
     STATUS,
     STREAM_QOS,
@@ -47,6 +55,8 @@ class Observer(Node):
             self.create_subscription(ControllerDiagnostics, DIAGNOSTICS, self.diagnostics.append, STREAM_QOS),
         ]
         self.create_subscription(LoadPassage, PASSAGE, self.passages.append, EVENT_QOS)
+        self.recorder: RecorderStatus | None = None
+        self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
         self.start_pub = self.create_publisher(Empty, START, EVENT_QOS)
 
     def matched(self) -> bool:
@@ -56,6 +66,17 @@ class Observer(Node):
     def start(self) -> None:
         """Release the plant (latched, so the plant gets it whenever it matches)."""
         self.start_pub.publish(Empty())
+
+    def on_recorder(self, msg: RecorderStatus) -> None:
+        self.recorder = msg
+
+    def recording(self, bag_open: bool = True) -> bool:
+        """The recorder reports (and has opened its bag, with ``bag_open``)."""
+        return self.recorder is not None and (bool(self.recorder.bag_path) or not bag_open)
+
+    def recorded_up_to(self, tick: int) -> bool:
+        """The recorder has written every per-tick stream up to ``tick`` (or failed: nothing to wait for)."""
+        return self.recorder is not None and (self.recorder.last_tick >= tick or not self.recorder.ok)
 
     def _arrived(self, topic: str, stamp: object) -> None:
         self.arrivals[topic].append(time.monotonic())
@@ -102,6 +123,7 @@ class Observer(Node):
             'saturation_time': float(np.sum(np.abs(u_raw) > cfg.shaker.voltage_limit_v) * T),
             'ticks': len(ticks),
             'missed_ticks': n_ticks - len(self.command),
+            'faults': sorted({f for d in self.diagnostics for f in d.faults}),
         }
 
     def trace(self) -> dict[str, list[Any]]:

@@ -1,6 +1,12 @@
-"""The graph tests share test/graph/sample_messages.py with the talker process."""
+"""`movingmass sim-run` as the graph tests call it: a child process in the test's DDS domain."""
 
-import sys
-from pathlib import Path
+import pytest
+from cli_runs import sim_run as _sim_run  # test/conftest.py puts test/support on the path
 
-sys.path.insert(0, str(Path(__file__).parent))
+
+@pytest.fixture
+def sim_run(ros_env, tmp_path):
+    """Run ``movingmass sim-run ARGS --json`` (bags under tmp_path/runs); its JSON result."""
+    def run(*args):
+        return _sim_run(ros_env, tmp_path / 'runs', *args)
+    return run

@@ -12,7 +12,7 @@ import pytest
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sample_messages import MESSAGE_TYPES, sample, tick_of  # test/graph/conftest.py puts it on the path
+from sample_messages import MESSAGE_TYPES, sample, tick_of  # test/conftest.py puts test/support on the path
 
 pytestmark = pytest.mark.integration
 
@@ -38,7 +38,8 @@ def test_every_message_arrives_intact_at_66_hz(ros_env, ros_domain):
     subs = [node.create_subscription(getattr(mmsg, t), f'/graph_test/{t}', on_message(t), qos)
             for t in MESSAGE_TYPES]
     talker = subprocess.Popen(
-        [sys.executable, str(Path(__file__).parent / 'talker.py'), '--ros-args', '-p', f'ticks:={TICKS}'],
+        [sys.executable, str(Path(__file__).parents[1] / 'support' / 'talker.py'), '--ros-args', '-p',
+         f'ticks:={TICKS}'],
         env=ros_env)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)

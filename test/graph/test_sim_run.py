@@ -1,9 +1,5 @@
 """The simulated rig as a ROS 2 graph: real nodes in real processes, against the offline simulator."""
 
-import json
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -16,14 +12,7 @@ from movingmass_ros.core.simulate import gains_for, simulate
 pytestmark = pytest.mark.integration
 
 
-def _sim_run(ros_env, *args):
-    res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', *args, '--json'], env=ros_env,
-                         capture_output=True, text=True, timeout=600, check=False)
-    assert res.returncode == 0, res.stderr[-2000:]
-    return json.loads(res.stdout)
-
-
-def test_lockstep_graph_matches_the_offline_simulator(ros_env):
+def test_lockstep_graph_matches_the_offline_simulator(sim_run):
     """0.509 kg at 0.3 m/s: peak at 0.25 m within 1 % of the no-control peak of the offline run, same ranking."""
     cfg = params.load()
     scenario = Scenario.single(cfg, 0.509, 0.3)
@@ -31,7 +20,7 @@ def test_lockstep_graph_matches_the_offline_simulator(ros_env):
     offline, graph = {}, {}
     for control in ('none', 'ti', 'tv'):
         offline[control] = simulate(cfg, scenario, control, schedule=schedule).metrics()
-        graph[control] = _sim_run(ros_env, '--mass', '0.509', '--speed', '0.3', '--control', control)
+        graph[control] = sim_run('--mass', '0.509', '--speed', '0.3', '--control', control)
         assert graph[control]['missed_ticks'] == 0 and graph[control]['ticks'] == offline[control]['ticks']
         assert set(graph[control]['peak_deflection']) == {'0.15', '0.25', '0.35'}
     reference = offline['none']['peak_deflection']['0.25']
@@ -43,10 +32,10 @@ def test_lockstep_graph_matches_the_offline_simulator(ros_env):
     assert sorted(graph, key=lambda c: graph[c]['peak_deflection']['0.25']) == rank
 
 
-def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(ros_env, tmp_path):
+def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(sim_run, tmp_path):
     scenario = tmp_path / 'ten_seconds.yaml'
     scenario.write_text('loads:\n  - {mass_kg: 0.509, speed_m_s: 0.55, entry_s: 0.5}\nt_after_s: 8.4\n')
-    out = _sim_run(ros_env, '--scenario', str(scenario), '--clock', 'realtime')
+    out = sim_run('--scenario', str(scenario), '--clock', 'realtime')
     assert out['ticks'] >= 666 and out['missed_ticks'] == 0
     for topic in ('/beam/deflection', '/shaker/command', '/shaker/status'):
         rate = out['rates'][topic]
@@ -55,9 +44,9 @@ def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(ros_env, tmp_path):
         assert rate['mean_period_stamp_s'] == pytest.approx(0.015, rel=0.01), (topic, rate)
 
 
-def test_single_process_graph_gives_the_same_run(ros_env):
-    multi = _sim_run(ros_env, '--mass', '0.371', '--speed', '0.55', '--control', 'tv')
-    single = _sim_run(ros_env, '--mass', '0.371', '--speed', '0.55', '--control', 'tv', '--single-process')
+def test_single_process_graph_gives_the_same_run(sim_run):
+    multi = sim_run('--mass', '0.371', '--speed', '0.55', '--control', 'tv')
+    single = sim_run('--mass', '0.371', '--speed', '0.55', '--control', 'tv', '--single-process')
     for key in ('0.15', '0.25', '0.35'):
         assert single['peak_deflection'][key] == pytest.approx(multi['peak_deflection'][key], rel=1e-9)
     assert single['ticks'] == multi['ticks'] and single['missed_ticks'] == 0

@@ -1,0 +1,229 @@
+"""Re-running estimator and controller on a recorded run: a regression tool and the run's metrics.
+
+A bag (io/bag.py) is read with rosbags. The configuration is the one recorded in the bag's run
+metadata unless another is given. The core's estimator and control law, the classes the nodes
+run, step through the recorded deflection samples in tick order, with the passages known at each
+tick (announced no later than its sample time) and the mass they carry. For an unchanged
+configuration the recomputed modal states and commands equal the recorded ones to floating-point
+tolerance; a changed gain, filter or law shows up as a difference.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from movingmass_ros import params
+from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.estimator import ModalEstimator
+from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.errors import BagError
+from movingmass_ros.io.bag import read_bag, run_metadata
+from movingmass_ros.params import RigConfig
+
+Array = NDArray[np.float64]
+_MODE = {0: 'off', 1: 'ti', 2: 'tv'}
+
+
+def _s(stamp: Any) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+@dataclass
+class RecordedRun:
+    """What a bag holds, by tick. Arrays are indexed by position in ``ticks``."""
+
+    path: Path
+    metadata: dict[str, str]
+    cfg: RigConfig
+    ticks: Array
+    t: Array
+    w: Array
+    valid: Array
+    q: Array
+    qdot: Array
+    u_command: Array
+    u_unsat: Array
+    mode: list[str]
+    gain: Array
+    load_position: Array
+    u_applied: Array
+    passages: list[tuple[float, Passage]]
+    rejected: list[str]
+    diagnostics: list[Any] = field(default_factory=list)
+
+    @property
+    def requested_mode(self) -> str:
+        return self.cfg.controller.mode
+
+    @property
+    def scenario(self) -> dict[str, Any]:
+        return yaml.safe_load(self.metadata.get('scenario_yaml') or '') or {}
+
+    def label(self) -> tuple[float, float]:
+        """(mass, speed) of the run's first load (scenario, else the first accepted passage); NaN if none."""
+        loads = self.scenario.get('loads') or []
+        if loads:
+            return float(loads[0]['mass_kg']), float(loads[0]['speed_m_s'])
+        if self.passages:
+            p = self.passages[0][1]
+            return p.mass_kg, p.speed_m_s
+        return math.nan, math.nan
+
+
+def config_of(metadata: Mapping[str, str], path: Path) -> RigConfig:
+    """The configuration recorded in a bag.
+
+    Raises:
+        BagError: the bag's parameters do not validate.
+    """
+    try:
+        doc = yaml.safe_load(metadata['parameters_yaml'])
+        return params.validate(params.flatten(doc['/**']['ros__parameters']), source=f'{path} (recorded)')
+    except (KeyError, TypeError, yaml.YAMLError) as err:
+        raise BagError(f'{path}: the recorded parameters are unreadable: {err}') from None
+    except params.ConfigError as err:
+        raise BagError(f'{path}: the recorded parameters do not validate: {err}') from None
+
+
+def load_run(path: Path | str) -> RecordedRun:
+    """Read a run's bag.
+
+    Raises:
+        BagError: not a bag of this package, or it holds no samples.
+    """
+    path = Path(path)
+    metadata = run_metadata(path)
+    cfg = config_of(metadata, path)
+    deflection: dict[int, Any] = {}
+    state: dict[int, Any] = {}
+    command: dict[int, Any] = {}
+    applied: dict[int, float] = {}
+    passages: list[tuple[float, Passage]] = []
+    rejected: list[str] = []
+    diagnostics: list[Any] = []
+    L = cfg.beam.length_m
+    for m in read_bag(path):
+        msg = m.msg
+        if m.topic == '/beam/deflection':
+            deflection[msg.tick] = msg
+        elif m.topic == '/beam/modal_state':
+            state[msg.tick] = msg
+        elif m.topic == '/shaker/command':
+            command[msg.tick] = msg
+        elif m.topic == '/shaker/status' and msg.watchdog == 0:
+            applied.setdefault(msg.tick, msg.voltage)
+        elif m.topic == '/load/passage':
+            if msg.valid:
+                passages.append((_s(msg.header.stamp), Passage(msg.passage_id, _s(msg.entry_stamp), msg.speed,
+                                                               msg.mass, L)))
+            else:
+                rejected.append(msg.reason)
+        elif m.topic == '/controller/diagnostics':
+            diagnostics.append(msg)
+    if not deflection:
+        raise BagError(f'{path}: no /beam/deflection samples')
+    ticks = np.array(sorted(deflection))
+    n = cfg.controller.n_modes
+
+    def arr(source: dict[int, Any], attr: str, width: int) -> Array:
+        return np.array([list(getattr(source[k], attr)) if k in source else [np.nan] * width for k in ticks], float)
+
+    def col(source: dict[int, Any], attr: str) -> Array:
+        return np.array([getattr(source[k], attr) if k in source else np.nan for k in ticks], float)
+
+    n_s = len(cfg.sensors.positions_m)
+    return RecordedRun(
+        path=path, metadata=metadata, cfg=cfg, ticks=ticks,
+        t=np.array([_s(deflection[k].header.stamp) for k in ticks]),
+        w=arr(deflection, 'deflection', n_s), valid=np.array([list(deflection[k].valid) for k in ticks], bool),
+        q=arr(state, 'q', n), qdot=arr(state, 'q_dot', n),
+        u_command=col(command, 'voltage'), u_unsat=col(command, 'voltage_unsaturated'),
+        mode=[_MODE.get(command[k].mode, '?') if k in command else '-' for k in ticks],
+        gain=arr(command, 'gain', 2 * n + 1), load_position=col(command, 'load_position'),
+        u_applied=np.array([applied.get(k, np.nan) for k in ticks]), passages=passages, rejected=rejected,
+        diagnostics=diagnostics)
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """Recomputed states and commands beside the recorded ones, and the run's metrics."""
+
+    run: RecordedRun
+    cfg: RigConfig
+    q: Array
+    qdot: Array
+    u: Array
+    max_state_difference: float
+    max_command_difference: float
+    metrics: dict[str, Any]
+
+    def reproduces(self, tolerance_v: float) -> bool:
+        return self.max_command_difference <= tolerance_v
+
+
+def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedule | None = None,
+           baseline: RecordedRun | None = None) -> ReplayResult:
+    """Re-run estimator and control law on a recorded run (with its own configuration by default).
+
+    ``baseline`` is a no-control run of the same load: peak deflections are then also given relative to it.
+    """
+    cfg = cfg if cfg is not None else run.cfg
+    schedule = schedule if schedule is not None else GainSchedule.build(cfg)
+    estimator = ModalEstimator.from_config(cfg)
+    law = ControlLaw(cfg, schedule)
+    law.set_mode(run.requested_mode)
+    n = cfg.controller.n_modes
+    K = run.ticks.size
+    q, qdot, u = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K)
+    for i in range(K):
+        est = estimator.step(run.w[i], run.valid[i])
+        known = [p for announced, p in run.passages if announced <= run.t[i] + 1e-9]
+        cmd = law.step(float(run.t[i]), est, known)
+        q[i], qdot[i], u[i] = est.q, est.qdot, cmd.voltage
+
+    def diff(a: Array, b: Array) -> float:
+        both = np.isfinite(a) & np.isfinite(b)
+        mismatch = np.isfinite(a) != np.isfinite(b)
+        if mismatch.any():
+            return math.inf
+        return float(np.max(np.abs(a[both] - b[both]), initial=0.0))
+
+    state_diff = max(diff(q, run.q), diff(qdot, run.qdot))
+    command_diff = diff(u, run.u_command)
+    return ReplayResult(run, cfg, q, qdot, u, state_diff, command_diff, run_metrics(run, baseline))
+
+
+def run_metrics(run: RecordedRun, baseline: RecordedRun | None = None) -> dict[str, Any]:
+    """Peak deflection per sensor (and relative to a no-control baseline), voltage, saturation, missed ticks."""
+    cfg = run.cfg
+    pos = [f'{x:g}' for x in cfg.sensors.positions_m]
+    peak = np.nanmax(np.abs(run.w), axis=0)
+    u = np.nan_to_num(run.u_applied)
+    T = cfg.controller.period_s
+    expected = np.arange(run.ticks[0], run.ticks[-1] + 1)
+    commanded = np.isfinite(run.u_command)
+    out: dict[str, Any] = {
+        'bag': str(run.path),
+        'mode': run.requested_mode,
+        'load': dict(zip(('mass_kg', 'speed_m_s'), run.label(), strict=True)),
+        'ticks': int(run.ticks.size),
+        'peak_deflection': dict(zip(pos, peak.tolist(), strict=True)),
+        'peak_voltage': float(np.max(np.abs(u))),
+        'rms_voltage': float(np.sqrt(np.mean(u**2))),
+        'saturation_time': float(np.sum(np.abs(np.nan_to_num(run.u_unsat)) > cfg.shaker.voltage_limit_v) * T),
+        'missed_ticks': int(expected.size - run.ticks.size + np.sum(~commanded)),
+        'missed_deadlines': int(run.diagnostics[-1].missed_deadlines) if run.diagnostics else None,
+        'rejected_passages': run.rejected,
+    }
+    if baseline is not None:
+        base = np.nanmax(np.abs(baseline.w), axis=0)
+        out['relative_peak_percent'] = dict(zip(pos, (100.0 * peak / base).tolist(), strict=True))
+    return out

@@ -1,0 +1,54 @@
+"""`movingmass bag info|recover DIR`: a bag's contents, and completing a bag whose recorder was killed."""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+from movingmass_ros.commands.common import to_json
+from movingmass_ros.errors import BagError
+from movingmass_ros.io.bag import read_bag, recover, run_metadata
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('bag', help='inspect a bag, or recover one whose recorder was killed',
+                       description='info: topics, message counts, duration and run metadata of a bag. recover: '
+                                   'rebuild the summary, index and metadata.yaml of a bag from every record still '
+                                   'readable (after a SIGKILL or a full disk).')
+    p.add_argument('action', choices=('info', 'recover'))
+    p.add_argument('bag', metavar='DIR', help='bag directory')
+    p.add_argument('--json', action='store_true', help='print one JSON object')
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    path = Path(args.bag)
+    if not path.is_dir():
+        raise BagError(f'{path}: not a directory')
+    if args.action == 'recover':
+        counts = recover(path)
+        out = {'bag': str(path), 'messages': sum(counts.values()), 'topics': counts}
+        if args.json:
+            print(to_json(out))
+        else:
+            print(f'{path}: recovered {out["messages"]} messages on {len(counts)} topics; metadata.yaml written')
+        return 0
+    counts: Counter[str] = Counter()
+    first = last = None
+    for m in read_bag(path):
+        counts[m.topic] += 1
+        first = m.log_ns if first is None else first
+        last = m.log_ns
+    meta = run_metadata(path)
+    out = {'bag': str(path), 'duration_s': ((last or 0) - (first or 0)) * 1e-9, 'messages': sum(counts.values()),
+           'topics': dict(counts), 'run_id': meta.get('run_id'), 'git_revision': meta.get('git_revision'),
+           'package_version': meta.get('package_version'), 'schedule_hash': meta.get('schedule_hash')}
+    if args.json:
+        print(to_json(out))
+        return 0
+    print(f'{path}: {out["messages"]} messages over {out["duration_s"]:.3f} s; run {out["run_id"]}, '
+          f'movingmass_ros {out["package_version"]} at {out["git_revision"][:12]}, schedule {out["schedule_hash"]}')
+    for topic, n in sorted(counts.items()):
+        print(f'  {topic:28s} {n}')
+    return 0

@@ -1,0 +1,346 @@
+"""recorder: every topic of the graph, serialized, into rosbag2 MCAP bags (io/bag.py), off the control path.
+
+Subscriptions take the raw CDR bytes; a writer thread behind a bounded queue does all file I/O, so
+a slow, full or unwritable disk costs dropped messages and a report, never a stalled loop. Every
+``flush_period_s`` the chunk is finished and flushed: a SIGKILL loses at most that much (``movingmass
+bag recover`` completes such a bag); SIGINT and SIGTERM close the bag cleanly.
+
+``split``: ``session`` writes one bag from start to shutdown; ``passage`` one bag per load passage,
+from its first gate pulse (with ``pre_trigger_s`` before it) to its exit plus ``settle_s`` (the bag is
+opened when the light gates have measured the speed, which its name carries; what came since the
+trigger is held until then). Bags go to
+``<root>/<UTC time>_<mass>kg_<speed>mps_<mode>/``. Each carries the run's metadata (the full parameter
+set, the schedule hash, package version, git revision and scenario) as an MCAP metadata record and
+on the latched /run_info, and the recorder's health goes to /recorder/status (which the controller
+copies into its diagnostics).
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+import subprocess
+import threading
+from collections import deque
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import rclpy.logging
+import yaml
+from movingmass_interfaces.msg import (
+    BeamDeflection,
+    ControllerDiagnostics,
+    GatePulse,
+    LoadMass,
+    LoadPassage,
+    ModalState,
+    RecorderStatus,
+    RunInfo,
+    ShakerCommand,
+    ShakerStatus,
+)
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from movingmass_ros import __version__, params
+from movingmass_ros.errors import BagError
+from movingmass_ros.io.bag import RUN_METADATA, BagWriter, header_tick, typestore
+from movingmass_ros.nodes.common import (
+    COMMAND,
+    DEFLECTION,
+    DIAGNOSTICS,
+    EVENT_QOS,
+    GATE_PULSE,
+    MASS,
+    MODAL_STATE,
+    PASSAGE,
+    RECORDER_STATUS,
+    RUN_INFO,
+    STATUS,
+    STREAM_QOS,
+    TRUTH,
+    declare_rig,
+    declare_settings,
+    run,
+)
+
+# What is recorded: topic -> (message class, type name, QoS the publishers offer).
+RECORDED: dict[str, tuple[type, str, Any]] = {
+    DEFLECTION: (BeamDeflection, 'movingmass_interfaces/msg/BeamDeflection', STREAM_QOS),
+    TRUTH: (BeamDeflection, 'movingmass_interfaces/msg/BeamDeflection', STREAM_QOS),
+    MODAL_STATE: (ModalState, 'movingmass_interfaces/msg/ModalState', STREAM_QOS),
+    COMMAND: (ShakerCommand, 'movingmass_interfaces/msg/ShakerCommand', STREAM_QOS),
+    STATUS: (ShakerStatus, 'movingmass_interfaces/msg/ShakerStatus', STREAM_QOS),
+    DIAGNOSTICS: (ControllerDiagnostics, 'movingmass_interfaces/msg/ControllerDiagnostics', STREAM_QOS),
+    GATE_PULSE: (GatePulse, 'movingmass_interfaces/msg/GatePulse', STREAM_QOS),
+    PASSAGE: (LoadPassage, 'movingmass_interfaces/msg/LoadPassage', EVENT_QOS),
+    MASS: (LoadMass, 'movingmass_interfaces/msg/LoadMass', EVENT_QOS),
+    '/clock': (ClockMsg, 'rosgraph_msgs/msg/Clock', 10),
+}
+OWN: dict[str, tuple[str, Any]] = {
+    RECORDER_STATUS: ('movingmass_interfaces/msg/RecorderStatus', STREAM_QOS),
+    RUN_INFO: ('movingmass_interfaces/msg/RunInfo', EVENT_QOS),
+}
+TICKED = (DEFLECTION, TRUTH, MODAL_STATE, COMMAND, STATUS)
+_STATUS_S = 0.25
+
+
+def _qos_dict(qos: Any) -> dict[str, Any]:
+    """The keys of a QoS profile (or history depth) that differ from rosbag2's defaults."""
+    if isinstance(qos, int):
+        return {'depth': qos}
+    return {'history': qos.history.name.lower(), 'depth': qos.depth, 'reliability': qos.reliability.name.lower(),
+            'durability': qos.durability.name.lower()}
+
+
+def git_revision() -> str:
+    """The source tree's git commit, 'unknown' outside a git checkout."""
+    try:
+        res = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=Path(__file__).resolve().parent, capture_output=True,
+                             text=True, timeout=5, check=False)
+        return res.stdout.strip() if res.returncode == 0 else 'unknown'
+    except OSError:
+        return 'unknown'
+
+
+class _Writer(threading.Thread):
+    """Owns the bag; takes ('open', dir, metadata), ('write', topic, data, log_ns), ('close',) from a queue."""
+
+    def __init__(self, limit: int, flush_period_s: float, store: Any) -> None:
+        super().__init__(name='bag writer', daemon=True)
+        self.queue: queue.Queue[tuple[Any, ...]] = queue.Queue(maxsize=limit)
+        self.flush_period = flush_period_s
+        self.store = store
+        self.bag: BagWriter | None = None
+        self.failed = False
+        self.error = ''
+        self.dropped = 0
+        self.closed_paths: list[Path] = []
+
+    def put(self, item: tuple[Any, ...]) -> None:
+        """Queue an item; a message is dropped (and counted) when the queue is full, a control item
+        ('open', 'close', 'stop') waits for room."""
+        if item[0] != 'write':
+            self.queue.put(item)
+            return
+        try:
+            self.queue.put_nowait(item)
+        except queue.Full:
+            self.dropped += 1
+
+    def run(self) -> None:
+        while True:
+            try:
+                item = self.queue.get(timeout=self.flush_period / 2)
+            except queue.Empty:
+                self._flush()
+                continue
+            if item[0] == 'stop':
+                self._close()
+                return
+            try:
+                getattr(self, f'_{item[0]}')(*item[1:])
+            except BagError as err:
+                self.failed, self.error = True, str(err)
+                self.dropped += 1
+            except OSError as err:
+                self.failed = True
+                self.error = f'{err.strerror}: {self.bag.directory if self.bag else item[1]}'
+                self.dropped += 1
+
+    def _open(self, directory: Path, metadata: dict[str, str]) -> None:
+        self._close()
+        self.failed, self.error = False, ''
+        self.bag = BagWriter(directory, self.store, self.flush_period)
+        for topic, (_cls, msgtype, qos) in RECORDED.items():
+            self.bag.add_topic(topic, msgtype, [_qos_dict(qos)])
+        for topic, (msgtype, qos) in OWN.items():
+            self.bag.add_topic(topic, msgtype, [_qos_dict(qos)])
+        self.bag.add_metadata(RUN_METADATA, metadata)
+        self.bag.flush()
+
+    def _write(self, topic: str, data: bytes, log_ns: int) -> None:
+        if self.bag is None or self.failed:
+            self.dropped += 1
+            return
+        self.bag.write(topic, data, log_ns)
+
+    def _flush(self) -> None:
+        if self.bag is not None and not self.failed:
+            try:
+                self.bag.flush()
+            except OSError as err:
+                self.failed, self.error = True, f'{err.strerror}: {self.bag.directory}'
+
+    def _close(self) -> None:
+        if self.bag is None:
+            return
+        bag, self.bag = self.bag, None
+        try:
+            self.closed_paths.append(bag.close())
+        except OSError as err:
+            self.failed, self.error = True, f'{err.strerror}: {bag.directory} (not closed; movingmass bag recover)'
+
+
+class RecorderNode(Node):
+    NODE_NAME = 'recorder'
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.cfg = declare_rig(self)
+        self.settings = declare_settings(self)
+        self.root = Path(self.settings['root'])
+        self.mode = {'off': 'none'}.get(self.cfg.controller.mode, self.cfg.controller.mode)
+        self.scenario_yaml = Path(self.settings['scenario_file']).read_text() if self.settings['scenario_file'] else ''
+        self.revision = git_revision()
+        self.writer = _Writer(self.settings['queue_limit'], self.settings['flush_period_s'], typestore())
+        self.writer.start()
+        self.pre: deque[tuple[str, bytes, int]] = deque()
+        self.last_tick: dict[str, int] = {}
+        self.bag_dir: Path | None = None
+        self.trigger_ns: int | None = None        # passage split: first gate pulse of the load to come
+        self.passage_end_ns: int | None = None
+        self.pre_trigger_ns = round(self.settings['pre_trigger_s'] * 1e9)
+        self.settle_ns = round(self.settings['settle_s'] * 1e9)
+        for topic, (cls, _msgtype, qos) in RECORDED.items():
+            self.create_subscription(cls, topic, self._recorder_for(topic), qos, raw=True)
+        self.status_pub = self.create_publisher(RecorderStatus, RECORDER_STATUS, STREAM_QOS)
+        self.info_pub = self.create_publisher(RunInfo, RUN_INFO, EVENT_QOS)
+        # On the steady clock: in lockstep /clock starts only after the recorder reported its bag open.
+        self.create_timer(_STATUS_S, self.on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.settings['split'] == 'session':
+            self.open_bag(self._session_name())
+        self.get_logger().info(f'recording {len(RECORDED)} topics, split by {self.settings["split"]}, '
+                               f'into {self.root}/')
+
+    # ---- naming and metadata ------------------------------------------------------------------
+
+    def _session_name(self) -> str:
+        loads = (yaml.safe_load(self.scenario_yaml) or {}).get('loads', []) if self.scenario_yaml else []
+        if len(loads) == 1:
+            return self._name(loads[0]['mass_kg'], loads[0]['speed_m_s'])
+        return f'{self._stamp()}_session_{self.mode}'
+
+    def _stamp(self) -> str:
+        return datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
+
+    def _name(self, mass: float, speed: float) -> str:
+        m = f'{mass:.3f}kg' if math.isfinite(mass) else 'unknown-kg'
+        v = f'{speed:.3f}mps' if math.isfinite(speed) else 'rejected'
+        return f'{self._stamp()}_{m}_{v}_{self.mode}'
+
+    def _unique(self, name: str) -> Path:
+        path, n = self.root / name, 2
+        while path.exists():
+            path, n = self.root / f'{name}_{n}', n + 1
+        return path
+
+    def open_bag(self, name: str) -> None:
+        self.bag_dir = self._unique(name)
+        info = RunInfo(run_id=self.bag_dir.name, package_version=__version__, git_revision=self.revision,
+                       schedule_hash=self.cfg.digest(),
+                       parameters_yaml=yaml.safe_dump(params.parameter_file(self.cfg), sort_keys=False),
+                       scenario_yaml=self.scenario_yaml)
+        info.header.stamp = self.get_clock().now().to_msg()
+        metadata = {'run_id': info.run_id, 'package_version': info.package_version, 'git_revision': info.git_revision,
+                    'schedule_hash': info.schedule_hash, 'parameters_yaml': info.parameters_yaml,
+                    'scenario_yaml': info.scenario_yaml, 'started_utc': self._stamp()}
+        self.writer.put(('open', self.bag_dir, metadata))
+        for item in self.pre:
+            self.writer.put(('write', *item))
+        self.pre.clear()
+        self.info_pub.publish(info)
+        self.writer.put(('write', RUN_INFO, serialize_message(info), self.get_clock().now().nanoseconds))
+        self.get_logger().info(f'bag {self.bag_dir}')
+
+    # ---- recording ----------------------------------------------------------------------------
+
+    def _recorder_for(self, topic: str):
+        def record(data: bytes) -> None:
+            log_ns = self.get_clock().now().nanoseconds
+            if topic in TICKED:
+                tick = header_tick(data)
+                if tick is not None:
+                    self.last_tick[topic] = max(tick, self.last_tick.get(topic, -1))
+            if self.settings['split'] == 'passage':
+                self._passage_events(topic, data, log_ns)
+            if self.bag_dir is not None:
+                self.writer.put(('write', topic, data, log_ns))
+                return
+            self.pre.append((topic, data, log_ns))
+            keep_from = (self.trigger_ns if self.trigger_ns is not None else log_ns) - self.pre_trigger_ns
+            while self.pre and self.pre[0][2] < keep_from:
+                self.pre.popleft()
+        return record
+
+    def _passage_events(self, topic: str, data: bytes, log_ns: int) -> None:
+        """Passage split: a first gate pulse triggers (ending the bag of a load still being recorded), the
+        passage it leads to opens the bag (its name needs the mass and measured speed), exit + settle ends it."""
+        self._end_passage_if_over(log_ns)
+        if topic == GATE_PULSE:
+            if deserialize_message(data, GatePulse).gate == GatePulse.GATE_FIRST:
+                if self.bag_dir is not None:
+                    self.close_passage()          # the next load reached the gates first
+                if self.trigger_ns is None:
+                    self.trigger_ns = log_ns
+        elif topic == PASSAGE and self.bag_dir is None:
+            passage = deserialize_message(data, LoadPassage)
+            end = passage.exit_stamp if passage.valid else passage.header.stamp
+            self.passage_end_ns = Time.from_msg(end).nanoseconds + self.settle_ns
+            self.open_bag(self._name(passage.mass, passage.speed if passage.valid else math.nan))
+
+    def _end_passage_if_over(self, now_ns: int) -> None:
+        if self.bag_dir is not None and self.passage_end_ns is not None and now_ns > self.passage_end_ns:
+            self.close_passage()
+
+    def on_timer(self) -> None:
+        if self.settings['split'] == 'passage':
+            self._end_passage_if_over(self.get_clock().now().nanoseconds)
+        self.publish_status()
+
+    def close_passage(self) -> None:
+        self.writer.put(('close',))
+        self.bag_dir, self.passage_end_ns, self.trigger_ns = None, None, None
+
+    def publish_status(self) -> None:
+        w = self.writer
+        msg = RecorderStatus()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.bag_path = str(self.bag_dir) if self.bag_dir is not None else ''
+        bag = w.bag
+        msg.messages_written = bag.message_count if bag is not None else 0
+        msg.bytes_written = bag.bytes_written if bag is not None else 0
+        msg.messages_dropped = w.dropped
+        msg.ok = not w.failed
+        msg.error = w.error
+        msg.last_tick = min((self.last_tick.get(t, -1) for t in TICKED), default=-1)
+        if w.failed:
+            self.get_logger().error(f'recording failed: {w.error} ({w.dropped} messages dropped)',
+                                    throttle_duration_sec=5.0)
+        self.status_pub.publish(msg)
+        if self.bag_dir is not None:
+            self.writer.put(('write', RECORDER_STATUS, serialize_message(msg), self.get_clock().now().nanoseconds))
+
+    def close(self) -> None:
+        """Close the bag cleanly (SIGINT, SIGTERM): drain the queue, write summary and metadata.yaml."""
+        if self.settings['split'] == 'passage' and self.bag_dir is None and self.trigger_ns is not None:
+            self.open_bag(self._name(math.nan, math.nan))   # triggered, never decided: keep what came
+        self.writer.put(('stop',))
+        self.writer.join(timeout=30.0)
+        log = rclpy.logging.get_logger(self.NODE_NAME)  # the node's logger publishes to rosout, gone by now
+        for path in self.writer.closed_paths:
+            log.info(f'bag closed: {path}')
+        if self.writer.failed:
+            log.error(f'recording failed: {self.writer.error} ({self.writer.dropped} messages dropped)')
+
+
+def main(args: list[str] | None = None) -> int:
+    return run(RecorderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,20 @@
+"""`movingmass` commands as the tests run them: child processes, in a given environment."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+
+def movingmass(env, *args, timeout=600, check=True):
+    """Run ``python -m movingmass_ros.cli ARGS``; the CompletedProcess (exit 0 asserted with ``check``)."""
+    res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', *map(str, args)], env=env, capture_output=True,
+                         text=True, timeout=timeout, check=False)
+    if check:
+        assert res.returncode == 0, res.stderr[-2000:]
+    return res
+
+
+def sim_run(env, runs_root: Path, *args):
+    """``movingmass sim-run ARGS --json`` with bags under ``runs_root``; its JSON result."""
+    return json.loads(movingmass(env, 'sim-run', '--runs-root', runs_root, *args, '--json').stdout)
