@@ -31,6 +31,9 @@ test: setup lint
 demo: setup
 	$(PY) tools/demo.py
 
+bench: setup
+	$(PY) bench/run.py
+
 
 clean:
 	rm -rf build .pytest_cache

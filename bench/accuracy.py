@@ -49,8 +49,10 @@ def plant_convergence(cfg: params.RigConfig) -> None:
     print()
 
 
-def _riccati_reference(d: Design, load: tuple[Load, ...], t_f: float, check: np.ndarray) -> np.ndarray:
-    """Gains from LSODA on the Riccati ODE in x coordinates, at the normalised times ``check``."""
+def riccati_ivp(d: Design, load: tuple[Load, ...], t_f: float, tau: np.ndarray, method: str = 'LSODA',
+                rtol: float = 1e-12, atol: float = 1e-16) -> tuple[np.ndarray, float]:
+    """Gains from solve_ivp on the Riccati ODE in x coordinates at the normalised times ``tau``, and the
+    seconds it took (NaN gains when the solver fails)."""
     w, N = d.weights(), d.model.n_states
     S = np.outer(d.B, d.B) / w.R
 
@@ -59,8 +61,12 @@ def _riccati_reference(d: Design, load: tuple[Load, ...], t_f: float, check: np.
         A = d.model.state_matrices(load, np.array([t]))[0][0]
         return (-(A.T @ P + P @ A - P @ S @ P + w.Q)).ravel()
 
-    sol = solve_ivp(rhs, (t_f, 0.0), w.F.ravel(), method='LSODA', rtol=1e-12, atol=1e-16, t_eval=check[::-1] * t_f)
-    return (d.B @ sol.y.T[::-1].reshape(-1, N, N)) / w.R
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (t_f, 0.0), w.F.ravel(), method=method, rtol=rtol, atol=atol, t_eval=tau[::-1] * t_f)
+    dt = time.perf_counter() - t0
+    if sol.status != 0:
+        return np.full((tau.size, N), np.nan), dt
+    return (d.B @ sol.y.T[::-1].reshape(-1, N, N)) / w.R, dt
 
 
 def riccati_accuracy(cfg: params.RigConfig) -> None:
@@ -74,9 +80,7 @@ def riccati_accuracy(cfg: params.RigConfig) -> None:
             load = (Load(0.509, v, 0.0),)
             t_f = c.beam.length_m / v
             check = np.linspace(0.0, 1.0, 201)  # on every grid below
-            t0 = time.perf_counter()
-            K_ref = _riccati_reference(d, load, t_f, check)
-            t_ref = time.perf_counter() - t0
+            K_ref, t_ref = riccati_ivp(d, load, t_f, check)
             for points in (1001, 2001):
                 tau = np.linspace(0.0, 1.0, points)
                 t0 = time.perf_counter()

@@ -61,6 +61,10 @@
       lowpass_cutoff_hz: 10.0           # f_3dB = 10 Hz (paper 5.1)
       max_condition_number: 1000.0      # refuse a sensor layout whose Psi is worse conditioned. Not in the paper:
                                         # the rig's layout gives 3.7; noise is amplified by up to cond(Psi)
+      max_deflection_m: 0.01            # |w| beyond 10 mm is no measurement (the ILD1700-20 reads 20 mm, +-10 mm
+                                        # about the tared rest; the paper's peaks are 1.5 mm): the sensor is invalid
+      max_bridged_ticks: 2              # one or two lost samples (30 ms) are bridged by linear interpolation; a
+                                        # longer gap restarts the 10 Hz derivative filter (settles in ~0.3 s)
 
     loads:                              # the paper's experiments (paper 5.2, Tables 1-2)
       masses_kg: [0.261, 0.371, 0.509]  # steel balls

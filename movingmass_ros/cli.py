@@ -12,7 +12,19 @@ import sys
 from collections.abc import Sequence
 
 from movingmass_ros import __version__
-from movingmass_ros.commands import bag, gains, params_cmd, replay, sim_run, simulate, stability, table
+from movingmass_ros.commands import (
+    bag,
+    faults,
+    gains,
+    params_cmd,
+    play,
+    replay,
+    report,
+    sim_run,
+    simulate,
+    stability,
+    table,
+)
 from movingmass_ros.errors import MovingMassError
 
 
@@ -23,7 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
                     'gains, run the ROS 2 graph, replay and report on bags.')
     parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
-    for module in (simulate, table, gains, stability, sim_run, replay, bag, params_cmd):
+    for module in (simulate, table, gains, stability, sim_run, replay, report, play, bag, faults, params_cmd):
         module.add_parser(sub)
     return parser
 

@@ -125,6 +125,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('estimator.lowpass_order', int, '', 'order of the Butterworth low-pass on dw/dt', bounds=(1, 20)),
     _pos('estimator.lowpass_cutoff_hz', 'Hz', 'cut-off f_3dB of the low-pass'),
     _f('estimator.max_condition_number', '1', 'largest accepted condition number of Psi', 1.0),
+    _pos('estimator.max_deflection_m', 'm', 'a deflection beyond +- this is no measurement: that sensor is invalid'),
+    ParamSpec('estimator.max_bridged_ticks', int, 'ticks', 'missing samples bridged by interpolation; a longer '
+              'gap restarts the derivative filter', bounds=(0, 100)),
     # loads of the paper's experiments
     ParamSpec('loads.masses_kg', 'float[]', 'kg', 'masses of the experiments', bounds=(0.0, None),
               open_lower=True),
@@ -197,6 +200,10 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
         _pos('diagnostics_period_s', 's', 'window of the loop statistics', default=1.0),
         _f('deadline_s', 's', 'a state older than this when it arrives is a missed deadline', 0.0, open_lower=True,
            default=0.015),
+        _f('stale_after_s', 's', 'no modal state for this long (node clock): command 0 V every period until one '
+           'comes (2 periods by default)', 0.0, open_lower=True, default=0.03),
+        _f('max_state_age_s', 's', 'a state older than this is not answered (the latched history a restarted '
+           'controller receives)', 0.0, open_lower=True, default=0.5),
     ),
     'recorder': (
         ParamSpec('root', str, '', 'directory the bags go to (one subdirectory per run)', default='runs'),
@@ -278,6 +285,8 @@ class EstimatorParams:
     lowpass_order: int
     lowpass_cutoff_hz: float
     max_condition_number: float
+    max_deflection_m: float
+    max_bridged_ticks: int
 
 
 @dataclass(frozen=True)
@@ -336,6 +345,18 @@ class RigConfig:
         text = json.dumps(self.flat(), sort_keys=True, default=repr)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
+    def schedule_digest(self) -> str:
+        """A short hash of the values the gain schedule depends on (model, weights, grid, design).
+
+        Unlike :meth:`digest` it ignores what the controller may change at run time
+        (``controller.mode``, ``controller.post_passage``) and what only the simulator or the
+        estimator reads, so every run with the same gains carries the same hash.
+        """
+        flat = self.flat()
+        keys = sorted(k for k in flat if k.split('.')[0] in _SCHEDULE_GROUPS and k not in _RUNTIME_KEYS)
+        text = json.dumps({k: flat[k] for k in keys}, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
     def updated(self, overrides: Mapping[str, Any]) -> RigConfig:
         """A copy with some values replaced (``{'controller.design': 'continuous'}``), re-validated.
 
@@ -344,6 +365,9 @@ class RigConfig:
         """
         return validate({**self.flat(), **overrides}, source=self.source)
 
+
+_SCHEDULE_GROUPS = ('beam', 'shaker', 'controller')
+_RUNTIME_KEYS = ('controller.mode', 'controller.post_passage')
 
 _GROUPS: dict[str, type] = {
     'beam': BeamParams, 'sensors': SensorParams, 'shaker': ShakerParams, 'controller': ControllerParams,

@@ -6,6 +6,11 @@ A scenario file is YAML::
       - {mass_kg: 0.509, speed_m_s: 0.3, entry_s: 0.6}   # entry_s: time it reaches x = 0 (its light-gate
       - {mass_kg: 0.261, speed_m_s: 0.55, entry_s: 1.6}  #   pulses come before: entry_s >= (spacing + distance)/v)
     t_after_s: 1.0               # optional: simulated time after the last exit (default simulation.t_after_s)
+    faults:                      # optional: what the simulated rig does wrong (core/faults.py)
+      sensors:                   #   kind: nan, inf, error, out_of_range, stop; sensors: indices (default all)
+        - {kind: nan, start_s: 1.2, duration_s: 0.15, sensors: [1]}   # duration_s: .inf for ever
+      gates:                     #   kind: drop_first, drop_second, reverse, double, speed (with factor)
+        - {kind: speed, load: 0, factor: 3.0}
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from typing import Any
 import yaml
 
 from movingmass_ros.core.beam import Load
+from movingmass_ros.core.faults import GATE_KINDS, SENSOR_KINDS, Faults, GateFault, SensorFault
 from movingmass_ros.core.plant import Scenario, gate_lead_s
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
@@ -43,7 +49,7 @@ def scenario_from_dict(doc: Mapping[str, Any], cfg: RigConfig, source: str = 'sc
     """
     if not isinstance(doc, Mapping) or not isinstance(doc.get('loads'), list) or not doc['loads']:
         raise ConfigError(f'{source}: expected a mapping with a non-empty list "loads"')
-    unknown = sorted(set(doc) - {'loads', 't_after_s'})
+    unknown = sorted(set(doc) - {'loads', 't_after_s', 'faults'})
     if unknown:
         raise ConfigError(f'{source}: unknown key {unknown[0]!r}')
     loads = []
@@ -67,7 +73,43 @@ def scenario_from_dict(doc: Mapping[str, Any], cfg: RigConfig, source: str = 'sc
                               f'{gate_lead_s(cfg, ld.speed_m_s):.3g} s')
     after = _number(f'{source}: t_after_s', doc['t_after_s'], False) if 't_after_s' in doc else cfg.simulation.t_after_s
     last_exit = max(ld.exit_s(cfg.beam.length_m) for ld in loads)
-    return Scenario(tuple(sorted(loads, key=lambda ld: ld.entry_s)), last_exit + after)
+    faults = _faults(doc.get('faults', {}), len(loads), len(cfg.sensors.positions_m), source)
+    return Scenario(tuple(sorted(loads, key=lambda ld: ld.entry_s)), last_exit + after, faults)
+
+
+def _entries(doc: Any, key: str, source: str) -> list[Mapping[str, Any]]:
+    entries = doc.get(key, [])
+    if not isinstance(entries, list) or not all(isinstance(e, Mapping) for e in entries):
+        raise ConfigError(f'{source}: faults.{key}: expected a list of mappings')
+    return entries
+
+
+def _faults(doc: Any, n_loads: int, n_sensors: int, source: str) -> Faults:
+    if not isinstance(doc, Mapping) or set(doc) - {'sensors', 'gates'}:
+        raise ConfigError(f'{source}: faults: expected a mapping with "sensors" and/or "gates"')
+    sensors = []
+    for i, e in enumerate(_entries(doc, 'sensors', source)):
+        where = f'{source}: faults.sensors[{i}]'
+        if e.get('kind') not in SENSOR_KINDS:
+            raise ConfigError(f'{where}.kind = {e.get("kind")!r}: expected one of {", ".join(SENSOR_KINDS)}')
+        duration = e.get('duration_s')
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not duration > 0:
+            raise ConfigError(f'{where}.duration_s = {duration!r}: expected > 0 (.inf: for ever)')
+        idx = e.get('sensors', [])
+        if not isinstance(idx, list) or any(not isinstance(j, int) or not 0 <= j < n_sensors for j in idx):
+            raise ConfigError(f'{where}.sensors = {idx!r}: expected indices 0..{n_sensors - 1}')
+        sensors.append(SensorFault(e['kind'], _number(f'{where}.start_s', e.get('start_s'), False), float(duration),
+                                   tuple(idx)))
+    gates = []
+    for i, e in enumerate(_entries(doc, 'gates', source)):
+        where = f'{source}: faults.gates[{i}]'
+        if e.get('kind') not in GATE_KINDS:
+            raise ConfigError(f'{where}.kind = {e.get("kind")!r}: expected one of {", ".join(GATE_KINDS)}')
+        load = e.get('load')
+        if not isinstance(load, int) or not 0 <= load < n_loads:
+            raise ConfigError(f'{where}.load = {load!r}: expected a load index 0..{n_loads - 1}')
+        gates.append(GateFault(e['kind'], load, _number(f'{where}.factor', e.get('factor', 1.0), True)))
+    return Faults(tuple(sensors), tuple(gates))
 
 
 def load_scenario(path: Path | str, cfg: RigConfig) -> Scenario:
@@ -88,6 +130,13 @@ def load_scenario(path: Path | str, cfg: RigConfig) -> Scenario:
 def scenario_to_dict(scenario: Scenario, cfg: RigConfig) -> dict[str, Any]:
     """The YAML form of a scenario (inverse of :func:`scenario_from_dict`)."""
     last_exit = max((ld.exit_s(cfg.beam.length_m) for ld in scenario.loads), default=0.0)
-    return {'loads': [{'mass_kg': ld.mass_kg, 'speed_m_s': ld.speed_m_s, 'entry_s': ld.entry_s}
-                      for ld in scenario.loads],
-            't_after_s': max(0.0, scenario.duration_s - last_exit)}
+    out: dict[str, Any] = {
+        'loads': [{'mass_kg': ld.mass_kg, 'speed_m_s': ld.speed_m_s, 'entry_s': ld.entry_s} for ld in scenario.loads],
+        't_after_s': max(0.0, scenario.duration_s - last_exit)}
+    f = scenario.faults
+    if f.sensors or f.gates:
+        out['faults'] = {
+            'sensors': [{'kind': s.kind, 'start_s': s.start_s, 'duration_s': s.duration_s, 'sensors': list(s.sensors)}
+                        for s in f.sensors],
+            'gates': [{'kind': g.kind, 'load': g.load, 'factor': g.factor} for g in f.gates]}
+    return out

@@ -33,6 +33,12 @@ def _child_env(domain: int) -> dict[str, str]:
     return env
 
 
+@pytest.fixture(scope='session')
+def next_domain():
+    """A function that gives a fresh DDS domain per call (for a fixture that starts many runs)."""
+    return _next_domain
+
+
 @pytest.fixture
 def ros_domain() -> int:
     """A DDS domain id of this test alone."""
@@ -49,3 +55,17 @@ def ros_env(ros_domain: int) -> dict[str, str]:
 def module_ros_env() -> dict[str, str]:
     """Like ros_env, for a module's shared fixtures (a domain of the module alone)."""
     return _child_env(_next_domain())
+
+
+@pytest.fixture(scope='session')
+def recorded_runs(tmp_path_factory) -> dict[str, dict]:
+    """Recorded sim-runs (one process per node, lockstep) of 0.509 kg at 0.55 m/s under no control,
+    time-invariant and time-varying control: mode -> sim-run's JSON result (its 'bag' is the bag)."""
+    from cli_runs import sim_run
+
+    env = _child_env(_next_domain())
+    root = tmp_path_factory.mktemp('recorded') / 'runs'
+    runs = {c: sim_run(env, root, '--mass', '0.509', '--speed', '0.55', '--control', c) for c in ('none', 'ti', 'tv')}
+    for run in runs.values():
+        assert run['recorder_error'] == '' and run['missed_ticks'] == 0
+    return runs

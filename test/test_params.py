@@ -75,6 +75,9 @@ def test_overrides_and_digest():
     changed = cfg.updated({name: value})
     assert changed.controller.r_weight == 2e-4 and changed.digest() != cfg.digest()
     assert params.load().digest() == cfg.digest()
+    assert changed.schedule_digest() != cfg.schedule_digest()
+    runtime = cfg.updated({'controller.mode': 'off', 'controller.post_passage': 'off', 'simulation.seed': 3})
+    assert runtime.schedule_digest() == cfg.schedule_digest() and runtime.digest() != cfg.digest()
     with pytest.raises(ConfigError, match='unknown parameter'):
         params.parse_override('controller.rweight=1')
     with pytest.raises(ConfigError, match='NAME=VALUE'):

@@ -1,46 +1,58 @@
-"""make demo: the simulated rig, as a ROS 2 graph in lockstep, under the paper's loads.
+"""make demo: the main job on the simulated rig, as a ROS 2 graph in lockstep, under the paper's loads.
 
 For every mass and speed of loads.masses_kg x loads.speeds_m_s (the paper's Tables 1-2) and each of
 no control, time-invariant and time-varying control, `movingmass sim-run` passes one load across the
-simulated rig; the table of relative peak deflections at 0.25 m is printed at the end.
+simulated rig (one process per node) and the recorder writes the run's bag. `movingmass report`
+then reads the bags back and writes the report (table, deflection, voltage, gains, poles); the
+table and the report's path are printed at the end.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
+from datetime import datetime, timezone
+from pathlib import Path
 
 from movingmass_ros import params
+from movingmass_ros.analysis.report import build_report
+from movingmass_ros.analysis.tables import format_table
 from movingmass_ros.commands.sim_run import run_graph
-from movingmass_ros.commands.table import PAPER
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.progress import Progress
 
 CONTROLS = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog='make demo', description=__doc__.split('\n\n')[1])
+    parser.add_argument('--runs-root', default='runs', metavar='DIR',
+                        help='bags go to DIR/demo_<UTC time>/ (default: runs/)')
+    parser.add_argument('--report', default='report', metavar='DIR', help='report directory (default: report/)')
+    args = parser.parse_args(argv)
     cfg = params.load()
-    key = f'{cfg.sensors.evaluation_position_m:g}'
+    root = Path(args.runs_root) / datetime.now(timezone.utc).strftime('demo_%Y%m%dT%H%M%SZ')
     cases = [(v, m) for v in cfg.loads.speeds_m_s for m in cfg.loads.masses_kg]
     progress = Progress('demo')
-    rows = []
+    failed = []
     for i, (v, m) in enumerate(cases):
-        peaks = {}
-        for control, mode in CONTROLS.items():
-            run = run_graph(cfg.updated({'controller.mode': mode}), Scenario.single(cfg, m, v))
-            peaks[control] = run['peak_deflection'][key]
-            progress(3 * i + len(peaks), 3 * len(cases), f'({m} kg, {v} m/s, {control}: {run["ticks"]} ticks, '
-                                                         f'{run["missed_ticks"]} missed)')
-        rows.append((v, m, peaks))
-    print(f'\nThe simulated rig as a ROS 2 graph (5 nodes, lockstep, {cfg.controller.design} design): relative peak '
-          f'deflection at {key} m, percent of no control (model / paper)\n')
-    print('| v (m/s) | m (kg) | no control (mm) | TI | TI paper | TV | TV paper |')
-    print('|---:|---:|---:|---:|---:|---:|---:|')
-    for v, m, p in rows:
-        ti, tv = PAPER.get(v, {}).get(m, (float('nan'), float('nan')))
-        print(f'| {v:g} | {m:g} | {p["none"] * 1e3:.3f} | {100 * p["ti"] / p["none"]:.1f} | {ti:.1f} | '
-              f'{100 * p["tv"] / p["none"]:.1f} | {tv:.1f} |')
-    return 0
+        for j, (control, mode) in enumerate(CONTROLS.items(), start=1):
+            run = run_graph(cfg.updated({'controller.mode': mode}), Scenario.single(cfg, m, v), record_root=root)
+            if run['recorder_error'] or not run['bag']:
+                failed.append(f'{m} kg, {v} m/s, {control}: {run["recorder_error"] or "no bag"}')
+            progress(3 * i + j, 3 * len(cases), f'({m} kg, {v} m/s, {control}: {run["ticks"]} ticks, '
+                                                f'{run["missed_ticks"]} missed)')
+    if failed:
+        print('demo: recording failed for ' + '; '.join(failed), file=sys.stderr)
+        return 1
+    report = build_report([root], Path(args.report), Progress('report'))
+    print(f'\nThe simulated rig as a ROS 2 graph (6 nodes, lockstep, {cfg.controller.design} design), '
+          f'{3 * len(cases)} runs recorded in {root}/\n')
+    print(format_table(report.rows, report.position_m, source='bags'))
+    reproduced = sum(r['reproduced'] for r in report.runs)
+    print(f'\nreplay reproduces the recorded commands of {reproduced} of {len(report.runs)} runs')
+    print(f'report: {report.markdown} ({len(report.figures)} figures)')
+    return 0 if reproduced == len(report.runs) else 1
 
 
 if __name__ == '__main__':

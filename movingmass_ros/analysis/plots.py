@@ -67,17 +67,19 @@ def plot_gains(t: Mapping[str, Array], gains: Mapping[str, Array], state_names: 
 
 
 def plot_poles(poles: Array, path: str | Path, reference: Array | None = None, title: str = '',
-               max_abs_real: float = 5000.0) -> Path:
+               max_abs_real: float = 5000.0, t: Array | None = None) -> Path:
     """Frozen-time closed-loop poles along a passage in the complex plane (paper Fig. 9-10).
 
     Args:
         poles: (K, N) poles, 1/s; poles with |Re| > max_abs_real (the actuator pole) are left out.
         reference: time-invariant poles to mark with crosses.
+        t: (K,) time since the load entered, s, for the colours (default: the sample number).
     """
     fig, ax = plt.subplots(figsize=(7, 5.5))
     keep = np.abs(poles.real) <= max_abs_real
-    sc = ax.scatter(poles.real[keep], poles.imag[keep], c=np.broadcast_to(np.arange(poles.shape[0])[:, None],
-                    poles.shape)[keep], cmap='viridis', s=6)
+    when = np.arange(poles.shape[0]) if t is None else np.asarray(t)
+    sc = ax.scatter(poles.real[keep], poles.imag[keep], c=np.broadcast_to(when[:, None], poles.shape)[keep],
+                    cmap='viridis', s=6)
     if reference is not None:
         r = reference[np.abs(reference.real) <= max_abs_real]
         ax.plot(r.real, r.imag, 'kx', markersize=8, label='time-invariant loop')
@@ -89,7 +91,7 @@ def plot_poles(poles: Array, path: str | Path, reference: Array | None = None, t
     ax.set_xlabel('real part (1/s)')
     ax.set_ylabel('imaginary part (rad/s)')
     cbar = fig.colorbar(sc, ax=ax)
-    cbar.set_label('sample along the passage (entry -> exit)')
+    cbar.set_label('sample along the passage (entry -> exit)' if t is None else 'time since the load entered (s)')
     ax.grid(alpha=0.3)
     ax.set_title(title or 'closed-loop poles along the passage')
     return _save(fig, path)
@@ -142,26 +144,57 @@ def plot_sampled_rho(t: Array, rho: Array, path: str | Path, title: str = '') ->
 
 
 def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel: str, title: str = '',
-              scale: float = 1e3, vlines: Sequence[float] = ()) -> Path:
-    """Several runs' signals over time on one axis (paper Fig. 11-13 style).
+              scale: float = 1e3, vlines: Sequence[float] = (), xlabel: str = 'time (s)',
+              hlines: Sequence[float] = (), hline_label: str = '') -> Path:
+    """Several runs' sampled signals over time on one axis, each held over its sample period (steps;
+    paper Fig. 12 style).
 
     Args:
         runs: label ('none', 'ti', 'tv' or free text) -> (t in s, values).
         scale: factor applied to the values (1e3: m -> mm).
         vlines: times to mark (load entry and exit).
+        hlines: levels to mark (e.g. the saturation limits), in the values' unit before ``scale``.
     """
     fig, ax = plt.subplots(figsize=(8, 4))
     for label, (t, y) in runs.items():
         name, color, ls = _STYLE.get(label, (label, None, '-'))
-        ax.plot(t, np.asarray(y) * scale, ls, color=color, label=name, lw=1.2)
+        ax.step(t, np.asarray(y) * scale, ls, where='post', color=color, label=name, lw=1.2)
     for x in vlines:
         ax.axvline(x, color='k', lw=0.6, ls=':')
-    ax.set_xlabel('time (s)')
+    for i, y in enumerate(hlines):
+        ax.axhline(y * scale, color='0.4', lw=0.8, ls='--', label=hline_label if i == 0 and hline_label else None)
+    ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
     ax.legend(loc='best', fontsize=8)
     if title:
         ax.set_title(title)
+    return _save(fig, path)
+
+
+def plot_sensors(runs: Mapping[str, tuple[Array, Array]], positions_m: Sequence[float], path: str | Path,
+                 title: str = '', on_beam: tuple[float, float] | None = None) -> Path:
+    """Deflection at each sensor over time, one panel per sensor, one line per run (paper Fig. 11, 13).
+
+    Args:
+        runs: label ('none', 'ti', 'tv' or free text) -> (t in s, deflections (len(t), len(positions_m)) in m).
+        on_beam: (entry, exit) times of the load, shaded.
+    """
+    fig, axes = plt.subplots(len(positions_m), 1, figsize=(8, 2.3 * len(positions_m) + 0.6), sharex=True,
+                             squeeze=False)
+    for j, x in enumerate(positions_m):
+        ax = axes[j, 0]
+        for label, (t, w) in runs.items():
+            name, color, ls = _STYLE.get(label, (label, None, '-'))
+            ax.plot(t, np.asarray(w)[:, j] * 1e3, ls, color=color, label=name, lw=1.1)
+        if on_beam is not None:
+            ax.axvspan(*on_beam, color='0.92', zorder=0)
+        ax.set_ylabel(f'w at {x:g} m (mm)')
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(loc='lower right', fontsize=8, ncol=len(runs))
+    axes[-1, 0].set_xlabel('time since the load entered the beam (s)' + ('; grey: load on the beam' if on_beam else ''))
+    if title:
+        axes[0, 0].set_title(title)
     return _save(fig, path)
 
 

@@ -21,8 +21,9 @@ import yaml
 from numpy.typing import NDArray
 
 from movingmass_ros import params
-from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.control import STALE_REASON, ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
+from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
@@ -57,6 +58,7 @@ class RecordedRun:
     u_applied: Array
     passages: list[tuple[float, Passage]]
     rejected: list[str]
+    stale_after: set[int]           # ticks after which the controller commanded 0 V for want of a state
     diagnostics: list[Any] = field(default_factory=list)
 
     @property
@@ -105,6 +107,7 @@ def load_run(path: Path | str) -> RecordedRun:
     deflection: dict[int, Any] = {}
     state: dict[int, Any] = {}
     command: dict[int, Any] = {}
+    stale: set[int] = set()
     applied: dict[int, float] = {}
     passages: list[tuple[float, Passage]] = []
     rejected: list[str] = []
@@ -117,7 +120,10 @@ def load_run(path: Path | str) -> RecordedRun:
         elif m.topic == '/beam/modal_state':
             state[msg.tick] = msg
         elif m.topic == '/shaker/command':
-            command[msg.tick] = msg
+            if msg.reason.startswith(STALE_REASON):
+                stale.add(msg.tick)          # 0 V while no state came, after this tick
+            else:
+                command.setdefault(msg.tick, msg)
         elif m.topic == '/shaker/status' and msg.watchdog == 0:
             applied.setdefault(msg.tick, msg.voltage)
         elif m.topic == '/load/passage':
@@ -149,7 +155,7 @@ def load_run(path: Path | str) -> RecordedRun:
         mode=[_MODE.get(command[k].mode, '?') if k in command else '-' for k in ticks],
         gain=arr(command, 'gain', 2 * n + 1), load_position=col(command, 'load_position'),
         u_applied=np.array([applied.get(k, np.nan) for k in ticks]), passages=passages, rejected=rejected,
-        diagnostics=diagnostics)
+        stale_after=stale, diagnostics=diagnostics)
 
 
 @dataclass(frozen=True)
@@ -178,16 +184,18 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
     cfg = cfg if cfg is not None else run.cfg
     schedule = schedule if schedule is not None else GainSchedule.build(cfg)
     estimator = ModalEstimator.from_config(cfg)
-    law = ControlLaw(cfg, schedule)
+    law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
     law.set_mode(run.requested_mode)
     n = cfg.controller.n_modes
     K = run.ticks.size
     q, qdot, u = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K)
     for i in range(K):
-        est = estimator.step(run.w[i], run.valid[i])
+        est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         known = [p for announced, p in run.passages if announced <= run.t[i] + 1e-9]
         cmd = law.step(float(run.t[i]), est, known)
         q[i], qdot[i], u[i] = est.q, est.qdot, cmd.voltage
+        if int(run.ticks[i]) in run.stale_after:
+            law.stale(0.0)
 
     def diff(a: Array, b: Array) -> float:
         both = np.isfinite(a) & np.isfinite(b)

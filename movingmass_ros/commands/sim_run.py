@@ -6,6 +6,7 @@ import argparse
 import os
 import tempfile
 import time
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,7 @@ from movingmass_ros.commands.common import (
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.graph import SIM
-from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, make_executor
+from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, make_executor
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.launcher import Processes, RunError, RunFiles, pick_domain, ros_environment, write_run_files
 from movingmass_ros.run.observer import Observer
@@ -36,10 +37,10 @@ _MODE = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('sim-run', help='run the simulated rig as a ROS 2 graph (sim_plant and the nodes)',
-                       description='Start sim_plant, estimator, light_gate, controller and shaker_driver (each its '
-                                   'own process, or all in this one), wait until every node is up, pass the load(s), '
-                                   'shut everything down and report metrics computed from the exchanged messages. '
-                                   'DDS stays on loopback in a domain of its own.')
+                       description='Start sim_plant, estimator, light_gate, controller, shaker_driver and recorder '
+                                   '(each its own process, or all in this one), wait until every node is up, pass the '
+                                   'load(s), shut everything down and report metrics computed from the exchanged '
+                                   'messages. DDS stays on loopback in a domain of its own.')
     add_load_arguments(p)
     p.add_argument('--control', choices=tuple(_MODE), default='tv', help='controller mode (default: tv)')
     p.add_argument('--clock', choices=('lockstep', 'realtime'), default='lockstep',
@@ -95,11 +96,15 @@ def run(args: argparse.Namespace) -> int:
 def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_process: bool = False,
               run_dir: Path | None = None, domain: int | None = None, timeout_s: float = 600.0,
               progress: Progress | None = None, trace: bool = False,
-              record_root: Path | None = None, split: str = 'session') -> dict[str, Any]:
+              record_root: Path | None = None, split: str = 'session',
+              hook: Callable[[Observer, Processes | None], None] | None = None,
+              settings: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
-    'passage' one bag per passage ('bags' lists them all).
+    'passage' one bag per passage ('bags' lists them all). ``hook(observer, processes)`` is called
+    between executor turns while the scenario runs (to inject faults); ``settings`` adds node settings
+    (``{'controller': {'stale_after_s': 0.05}}``).
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -110,14 +115,20 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     recording = record_root is not None
     graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
     extra = 1 if recording else 0
-    settings = {
+    node_settings: dict[str, Any] = {
         'sim_plant': {'clock_mode': 'lockstep' if lockstep else 'realtime',
                       # estimator + observer (+ recorder); light_gate (+ recorder)
-                      'expected_subscribers': [f'{DEFLECTION}={2 + extra}', f'{GATE_PULSE}={1 + extra}'],
+                      'expected_subscribers': [f'{DEFLECTION}={2 + extra}', f'{GATE_PULSE}={1 + extra}',
+                                               f'{MASS}={1 + extra}'] + ([f'{TRUTH}=1'] if recording else []),
                       'wait_for_start': True},
         'recorder': {'root': str(record_root), 'split': split, 'scenario_file': str(files.scenario_file)},
     }
-    write_run_files(files, cfg, scenario, graph, lockstep, settings)
+    for name, extra_settings in (settings or {}).items():
+        settings_of_node = dict(node_settings.get(name, {}))
+        settings_of_node.update(extra_settings)
+        node_settings[name] = settings_of_node
+    write_run_files(files, cfg, scenario, graph, lockstep, node_settings)
+    before = _bags_in(record_root)
     env = ros_environment(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # this process joins the graph too
     context = rclpy.Context()
@@ -135,17 +146,18 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                 executor.add_node(in_process[-1])
         else:
             processes = Processes(graph, files, env)
-        before = _bags_in(record_root)
         _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
                         recording=recording, bag_at_start=split == 'session')
         observer.start()
         up = time.monotonic()
         reported = 0
         recorder_died = False
-        while not observer.finished(n_ticks):
+        while not observer.finished(n_ticks, linger_s=1.0 if not lockstep else 10.0):
             executor.spin_once(timeout_sec=0.05)
             if processes is not None and 'recorder' in processes.check(optional=('recorder',)):
                 recorder_died = True     # the loop runs on; the bag needs `movingmass bag recover`
+            if hook is not None:
+                hook(observer, processes)
             done = len(observer.applied)
             if progress is not None and done >= reported + 50:
                 reported = done
@@ -153,7 +165,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
             if time.monotonic() - started > timeout_s:
                 raise RunError(f'timed out after {timeout_s:g} s at tick {len(observer.applied)} of {n_ticks}')
         drain = time.monotonic() + 20.0
-        while recording and not recorder_died and not observer.recorded_up_to(n_ticks - 1) \
+        last = min(n_ticks - 1, max(observer.deflection, default=-1), max(observer.command, default=-1))
+        while recording and not recorder_died and not observer.recorded_up_to(last) \
                 and time.monotonic() < drain:
             executor.spin_once(timeout_sec=0.05)     # the recorder catches up before it is stopped
         bag = observer.recorder.bag_path if recording and observer.recorder is not None else None
@@ -190,15 +203,18 @@ def _bags_in(root: Path | None) -> set[Path]:
 
 def _wait_for_nodes(observer: Observer, executor: rclpy.executors.Executor, processes: Processes | None,
                     names: list[str], deadline: float, recording: bool, bag_at_start: bool) -> None:
-    """Until every node of the graph is visible, the observer's streams are matched and the recorder
-    reports (with its bag open, when it opens one at start) (no sleeps: the executor waits on events)."""
+    """Until every node reports its inputs matched (the plant checks its own subscribers), the
+    observer's streams are matched and the recorder reports (with its bag open, when it opens one at
+    start). No sleeps: the executor waits on events."""
+    watched = [n for n in names if n != 'sim_plant']
     while True:
-        seen = set(observer.get_node_names())
-        if set(names) <= seen and observer.matched() and (not recording or observer.recording(bag_at_start)):
+        waiting = observer.not_ready(watched)
+        if not waiting and observer.matched() and (not recording or observer.recording(bag_at_start)):
             return
         if processes is not None:
             processes.check()
         if time.monotonic() > deadline:
-            raise RunError(f'nodes not up in time: {sorted(set(names) - seen)}')
+            raise RunError('nodes not ready in time: ' + ('; '.join(waiting) or 'the observer\'s or recorder\'s '
+                                                                               'streams are not matched'))
         executor.spin_once(timeout_sec=0.05)
 

@@ -14,8 +14,7 @@ from movingmass_ros.commands.common import (
     positive,
     to_json,
 )
-from movingmass_ros.core.design import Design
-from movingmass_ros.core.stability import MODELS, passage_poles, sampled_loop, stability_map
+from movingmass_ros.core.stability import MODELS, passage_poles, sampled_loop, stability_map, ti_poles
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.progress import Progress
 
@@ -70,12 +69,10 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError('--mass and --speed are required (or --map)')
     poles = passage_poles(cfg, args.mass, args.speed, model=args.model)
     loop = sampled_loop(cfg, args.mass, args.speed) if not args.no_sampled else None
-    ti = Design(cfg)
     if args.plot:
         from movingmass_ros.analysis.plots import plot_poles, plot_sampled_rho
 
-        ref = np.linalg.eigvals(ti.model.unloaded_A() - np.outer(ti.B, ti.ti().K * ti.mask))
-        plot_poles(poles.poles, args.plot, reference=ref if args.model == 'design' else None,
+        plot_poles(poles.poles, args.plot, reference=ti_poles(cfg) if args.model == 'design' else None,
                    title=f'poles along the passage, m = {args.mass:g} kg, v = {args.speed:g} m/s '
                          f'({cfg.controller.design} design, {args.model} model)')
         if loop is not None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from movingmass_ros.analysis.tables import format_table, paper_percent
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
@@ -17,12 +18,6 @@ from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.simulate import gains_for, simulate
 from movingmass_ros.params import RigConfig
 from movingmass_ros.progress import Progress
-
-# Relative maximum deflection at x_s2 = 0.25 m in percent (paper Tables 1 and 2): (time-invariant, time-varying)
-PAPER: dict[float, dict[float, tuple[float, float]]] = {
-    0.3: {0.261: (96.9, 88.0), 0.371: (97.7, 85.7), 0.509: (96.6, 83.2)},
-    0.55: {0.261: (99.2, 87.2), 0.371: (97.1, 83.0), 0.509: (92.0, 82.1)},
-}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -52,30 +47,15 @@ def compute(cfg: RigConfig, progress: Progress | None = None) -> list[dict[str, 
             peaks[control] = met['peak_deflection'][key]
             truth[control] = met['peak_deflection_truth'][key]
             volts[control] = met['peak_voltage']
-        paper = PAPER.get(v, {}).get(m)
         rows.append({
             'speed_m_s': v, 'mass_kg': m, 'peak_m': peaks, 'peak_truth_m': truth, 'peak_voltage_v': volts,
             'relative_percent': {c: 100.0 * peaks[c] / peaks['none'] for c in peaks},
             'relative_truth_percent': {c: 100.0 * truth[c] / truth['none'] for c in truth},
-            'paper_percent': {'none': 100.0, 'ti': paper[0], 'tv': paper[1]} if paper else None,
+            'paper_percent': paper_percent(v, m),
         })
         if progress is not None:
             progress(i, len(cases), f'(m = {m} kg, v = {v} m/s)')
     return rows
-
-
-def format_table(rows: list[dict[str, Any]], position: float) -> str:
-    """The rows as a Markdown table, one line per load, model beside paper."""
-    lines = [f'Relative maximum deflection at x = {position:g} m in percent of no control '
-             '(model: sensor samples every period / paper)',
-             '',
-             '| v (m/s) | m (kg) | no control: peak (mm) | TI model | TI paper | TV model | TV paper |',
-             '|---:|---:|---:|---:|---:|---:|---:|']
-    for r in rows:
-        rel, paper = r['relative_percent'], r['paper_percent'] or {'ti': float('nan'), 'tv': float('nan')}
-        lines.append(f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['peak_m']['none'] * 1e3:.3f} | "
-                     f"{rel['ti']:.1f} | {paper['ti']:.1f} | {rel['tv']:.1f} | {paper['tv']:.1f} |")
-    return '\n'.join(lines)
 
 
 def run(args: argparse.Namespace) -> int:

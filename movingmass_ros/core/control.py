@@ -10,7 +10,9 @@ Used unchanged by the offline simulator and the controller node. Modes (paper 5.
 x = [q_1..q_n, qdot_1..qdot_n, z]: q and qdot from the estimator, z from the actuator model
 (dz/dt = -alpha z + beta u integrated exactly over each held period), since no sensor measures it.
 Only the fed-back states' gains are non-zero. The loop fails safe: an invalid estimate, a needed
-state that is NaN or a non-finite result commands 0 V, with the reason in the command.
+state that is NaN or a non-finite result commands 0 V, with the reason in the command. With a
+``guard`` (``core.guard.StabilityGuard``), a load whose scheduled loop is predicted unstable is not
+controlled time-varying, and a time-invariant law predicted unstable is replaced by 0 V.
 
 The last tick before t_f: with the continuous design the Riccati gain rises steeply in the last
 20-30 ms (F = Q) and a 15 ms hold would apply that short-horizon gain for a whole period, most of
@@ -23,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +37,17 @@ from movingmass_ros.params import RigConfig
 Array = NDArray[np.float64]
 
 MODES = ('off', 'ti', 'tv')
+STALE_REASON = 'no modal state for'  # how a command without a fresh state begins its reason
+
+
+class Guard(Protocol):
+    """What the law asks before it applies a gain (``core.guard.StabilityGuard``)."""
+
+    def check(self, mass_kg: float, speed_m_s: float) -> str:
+        """Why a passage of this load must not be controlled time-varying ('' if it may)."""
+
+    def ti_reason(self) -> str:
+        """Why the time-invariant law must not run ('' if it may)."""
 
 
 @dataclass(frozen=True)
@@ -91,11 +105,15 @@ class ControlLaw:
     Args:
         cfg: the configuration (period, saturation, actuator, post-passage law, final-tick rule).
         schedule: the gain schedule (its ``ti_gain`` is the time-invariant law).
+        guard: refuses loads (and a time-invariant law) predicted unstable; None: no check (the
+            stability analysis itself studies the unguarded law).
     """
 
-    def __init__(self, cfg: RigConfig, schedule: GainSchedule) -> None:
+    def __init__(self, cfg: RigConfig, schedule: GainSchedule, guard: Guard | None = None) -> None:
         ctl, shaker = cfg.controller, cfg.shaker
         self.schedule = schedule
+        self.guard = guard
+        self.ti_refused = guard.ti_reason() if guard is not None else ''
         self.n = ctl.n_modes
         self.period = ctl.period_s
         self.u_max = shaker.voltage_limit_v
@@ -138,25 +156,44 @@ class ControlLaw:
         if requested == 'off':
             return 'off', '', self._zero, None, np.nan
         if requested == 'ti':
+            if self.ti_refused:
+                return 'off', self.ti_refused, self._zero, None, np.nan
             return 'ti', '', self.schedule.ti_gain, None, np.nan
         passage = self._active(t_s, passages)
-        reason = ''
-        if passage is None:
-            reason = 'no load on the beam'
-        elif not np.isfinite(passage.mass_kg):
-            reason = f'passage {passage.passage_id}: mass unknown'
-        elif not self.schedule.covers(passage.mass_kg):
-            s = self.schedule
-            reason = (f'passage {passage.passage_id}: mass {passage.mass_kg:g} kg outside the gain schedule '
-                      f'({s.masses[0]:g}-{s.masses[-1]:g} kg)')
-        elif self.final_tick_post and t_s + self.period > passage.exit_s + 1e-12:
+        reason = 'no load on the beam' if passage is None else self.refusal(passage)
+        if not reason and self.final_tick_post and t_s + self.period > passage.exit_s + 1e-12:
             reason = f'passage {passage.passage_id}: hold of the last tick outlasts t_f'
-        else:
+        if not reason:
             tau = (t_s - passage.entry_s) / passage.traverse_s
             return 'tv', '', self.schedule.gain(passage.mass_kg, passage.speed_m_s, tau), passage, tau
         fallback = self.post_passage
+        if fallback == 'ti' and self.ti_refused:
+            return 'off', f'{reason}; {self.ti_refused}', self._zero, passage, np.nan
         gain = self.schedule.ti_gain if fallback == 'ti' else self._zero
         return fallback, reason, gain, passage, np.nan
+
+    def refusal(self, passage: Passage) -> str:
+        """Why this passage cannot be controlled time-varying ('' if it can): its mass is unknown or
+        outside the schedule, or the guard predicts an unstable loop."""
+        s = self.schedule
+        if not np.isfinite(passage.mass_kg):
+            return f'passage {passage.passage_id}: mass unknown'
+        if not s.covers(passage.mass_kg):
+            return (f'passage {passage.passage_id}: mass {passage.mass_kg:g} kg outside the gain schedule '
+                    f'({s.masses[0]:g}-{s.masses[-1]:g} kg)')
+        if self.guard is not None:
+            why = self.guard.check(passage.mass_kg, passage.speed_m_s)
+            if why:
+                return f'passage {passage.passage_id}: {why}'
+        return ''
+
+    def stale(self, age_s: float) -> Command:
+        """The command while no state comes (the last one is ``age_s`` old): 0 V, the actuator model
+        restarted (the shaker is taken back to rest)."""
+        self.reset()
+        return Command(voltage=0.0, voltage_unsaturated=0.0, requested_mode=self.mode, mode='off',
+                       reason=f'{STALE_REASON} {age_s * 1e3:.0f} ms', passage_id=0, schedule_mass_kg=np.nan,
+                       schedule_speed_m_s=np.nan, load_position_m=np.nan, gain=self._zero.copy(), state_ok=False)
 
     def step(self, t_s: float, estimate: ModalEstimate | None, passages: Sequence[Passage] = ()) -> Command:
         """The command for the tick at time t_s (the sample time of ``estimate``)."""

@@ -2,9 +2,11 @@
 
 wdot is the backward difference of the sampled deflection through a causal low-pass filter
 (paper 5.1: 10th-order, f_3dB = 10 Hz), one filter channel per sensor. When sensors drop out
-(invalid, NaN), the remaining ones estimate fewer modes, by least squares over the sensors that
-are valid and whose derivative filter has settled; a sensor that returns is used again once its
-restarted filter has settled. Modes that cannot be estimated are NaN.
+(invalid, NaN, or a deflection beyond ``max_deflection_m``), the remaining ones estimate fewer modes,
+by least squares over the sensors that are valid and whose derivative filter has settled; a sensor
+that returns is used again once its restarted filter has settled. Modes that cannot be estimated
+are NaN. Samples that never came (a gap in the ticks) are bridged by linear interpolation up to
+``max_bridged_ticks``; after a longer gap every channel restarts.
 """
 
 from __future__ import annotations
@@ -49,14 +51,19 @@ class ModalEstimator:
         period_s: sampling period T, s.
         lowpass_order, lowpass_cutoff_hz: the derivative's Butterworth low-pass.
         max_condition_number: largest accepted cond(Psi).
+        max_deflection_m: largest plausible |w|, m; beyond it a sample is invalid.
+        max_bridged_ticks: longest gap of missing samples that is interpolated.
 
     Raises:
         ModelError: the full sensor layout gives an ill-conditioned Psi.
     """
 
     def __init__(self, positions_m: Sequence[float], length_m: float, n_modes: int, period_s: float,
-                 lowpass_order: int, lowpass_cutoff_hz: float, max_condition_number: float) -> None:
+                 lowpass_order: int, lowpass_cutoff_hz: float, max_condition_number: float,
+                 max_deflection_m: float = np.inf, max_bridged_ticks: int = 0) -> None:
         self.positions = tuple(float(x) for x in positions_m)
+        self.max_deflection = float(max_deflection_m)
+        self.max_bridged = int(max_bridged_ticks)
         self.n = int(n_modes)
         self.period = float(period_s)
         self.max_cond = float(max_condition_number)
@@ -76,7 +83,8 @@ class ModalEstimator:
     def from_config(cls, cfg: RigConfig) -> ModalEstimator:
         est = cfg.estimator
         return cls(cfg.sensors.positions_m, cfg.beam.length_m, cfg.controller.n_modes, cfg.controller.period_s,
-                   est.lowpass_order, est.lowpass_cutoff_hz, est.max_condition_number)
+                   est.lowpass_order, est.lowpass_cutoff_hz, est.max_condition_number, est.max_deflection_m,
+                   est.max_bridged_ticks)
 
     def reset(self) -> None:
         """Start again from rest: no previous sample, filters at zero, every sensor settled."""
@@ -98,15 +106,30 @@ class ModalEstimator:
             self._inverses[subset] = best
         return self._inverses[subset]
 
-    def step(self, w: Array, valid: Sequence[bool]) -> ModalEstimate:
-        """One sample: deflections w (m) and per-sensor validity -> modal estimate."""
+    def restart(self) -> None:
+        """Forget the past samples: every channel restarts and is trusted once settled."""
+        self.filter.reset()
+        self._w_prev[:] = np.nan
+        self._unsettled[:] = self.settle_ticks
+
+    def step(self, w: Array, valid: Sequence[bool], elapsed_ticks: int = 1) -> ModalEstimate:
+        """One sample: deflections w (m) and per-sensor validity -> modal estimate.
+
+        ``elapsed_ticks``: periods since the previous sample (2: one sample never came).
+        """
         w = np.asarray(w, dtype=float)
-        ok = np.asarray(valid, dtype=bool) & np.isfinite(w)
+        with np.errstate(invalid='ignore'):
+            ok = np.asarray(valid, dtype=bool) & np.isfinite(w) & (np.abs(w) <= self.max_deflection)
+        if self._started and elapsed_ticks > self.max_bridged + 1:
+            self.restart()
         if not self._started:  # the first sample: the beam is taken to be at rest
             self._w_prev = np.where(ok, w, np.nan)
             self._started = True
+        steps = max(1, int(elapsed_ticks)) if np.isfinite(self._w_prev).any() else 1
         have_prev = ok & np.isfinite(self._w_prev)
-        dw = np.where(have_prev, (w - self._w_prev) / self.period, 0.0)
+        dw = np.where(have_prev, (w - self._w_prev) / (self.period * steps), 0.0)
+        for _ in range(steps - 1):  # the missing samples, on the line between the two received
+            self.filter.step(dw)
         wdot = self.filter.step(dw)
         for i in np.nonzero(~ok)[0]:  # a lost sensor: restart its channel; trust it only once settled
             self.filter.reset(int(i))

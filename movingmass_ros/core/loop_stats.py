@@ -58,6 +58,10 @@ class LoopStats:
         if not state_valid:
             self.invalid += 1
 
+    def stale(self) -> None:
+        """A period passed without a state: 0 V was commanded (counts as an invalid-state tick)."""
+        self.invalid += 1
+
     def take_window(self, now_s: float) -> WindowStats:
         """Statistics since the last call; starts a new window."""
         start = self._window_start if self._window_start is not None else now_s

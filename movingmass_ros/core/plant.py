@@ -9,12 +9,13 @@ between samples (the truth peak).
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from movingmass_ros.core.beam import BeamModel, Load, event_times
+from movingmass_ros.core.faults import Faults
 from movingmass_ros.core.ltv import SampledMaps, sampled_maps
 from movingmass_ros.params import RigConfig
 
@@ -23,10 +24,11 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class Scenario:
-    """Loads and the simulated time span [0, duration_s]."""
+    """Loads, the simulated time span [0, duration_s], and the faults the simulated rig injects."""
 
     loads: tuple[Load, ...]
     duration_s: float
+    faults: Faults = field(default_factory=Faults)
 
     @classmethod
     def for_loads(cls, cfg: RigConfig, loads: Sequence[Load]) -> Scenario:

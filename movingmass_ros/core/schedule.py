@@ -38,7 +38,7 @@ class GainSchedule:
         gains: (M, S, T, N) masked gains.
         ti_gain: (N,) masked time-invariant gain of the same design.
         design: 'discrete' or 'continuous'.
-        digest: hash of the configuration it was computed from.
+        digest: :meth:`RigConfig.schedule_digest` of the configuration it was computed from.
     """
 
     masses: Array
@@ -65,7 +65,7 @@ class GainSchedule:
                 gains[i, j] = design.tv(m, v, tau) * design.mask
                 if progress is not None:
                     progress(i * speeds.size + j + 1, total)
-        return cls(masses, speeds, tau, gains, design.ti().K * design.mask, ctl.design, cfg.digest())
+        return cls(masses, speeds, tau, gains, design.ti().K * design.mask, ctl.design, cfg.schedule_digest())
 
     def covers(self, mass_kg: float) -> bool:
         """Whether the mass lies within the grid (the schedule never extrapolates in mass)."""
@@ -108,10 +108,10 @@ class GainSchedule:
     def cached(cls, cfg: RigConfig, cache_dir: Path, progress: Progress | None = None) -> GainSchedule:
         """The schedule of this configuration from ``cache_dir`` (keyed by the config hash), computed
         and stored there when missing or unreadable."""
-        path = Path(cache_dir) / f'schedule-{cfg.digest()}.npz'
+        path = Path(cache_dir) / f'schedule-{cfg.schedule_digest()}.npz'
         try:
             schedule = cls.load(path)
-            if schedule.digest == cfg.digest():
+            if schedule.digest == cfg.schedule_digest():
                 return schedule
         except (OSError, KeyError, ValueError):
             pass

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
+from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
@@ -131,7 +132,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         raise ValueError(f'control {control!r}: expected one of {", ".join(CONTROLS)}')
     plant = plant if plant is not None else SampledPlant(cfg, scenario)
     schedule = schedule if schedule is not None else gains_for(cfg, scenario.loads, 'exact')
-    law = ControlLaw(cfg, schedule)
+    law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
     law.set_mode(_MODE_OF[control])
     estimator = ModalEstimator.from_config(cfg)
     sensors = SimulatedSensors.from_config(cfg, noise_m, seed)

@@ -89,9 +89,28 @@ def passage_poles(cfg: RigConfig, mass_kg: float, speed_m_s: float, *, model: st
     K = design.tv(mass_kg, speed_m_s, tau) * design.mask
     t = np.linspace(0.0, t_f, samples, endpoint=False)
     Kt = np.stack([np.interp(t / t_f, tau, K[:, j]) for j in range(K.shape[1])], axis=1)
-    A = truth.state_matrices((Load(mass_kg, speed_m_s, 0.0),), t)[0]
-    Acl = A - truth.B[None, :, None] * (Kt @ S)[:, None, :]
+    return _frozen_poles(truth, S, mass_kg, speed_m_s, t, Kt)
+
+
+def _frozen_poles(model: BeamModel, S: Array, mass_kg: float, speed_m_s: float, t: Array, gains: Array) -> PassagePoles:
+    A = model.state_matrices((Load(mass_kg, speed_m_s, 0.0),), t)[0]
+    Acl = A - model.B[None, :, None] * (gains @ S)[:, None, :]
     return PassagePoles(t, np.linalg.eigvals(Acl))
+
+
+def applied_gain_poles(cfg: RigConfig, mass_kg: float, speed_m_s: float, t_since_entry: Array,
+                       gains: Array) -> PassagePoles:
+    """Frozen-time poles of the continuous loop (design model) with the gains a controller applied,
+    e.g. recorded in a bag: ``gains`` (K, 2n+1) at ``t_since_entry`` (K,) s after the load entered."""
+    design = Design(cfg)
+    t = np.asarray(t_since_entry, float)
+    return _frozen_poles(design.model, np.eye(design.model.n_states), mass_kg, speed_m_s, t, np.asarray(gains, float))
+
+
+def ti_poles(cfg: RigConfig) -> Array:
+    """Poles of the time-invariant loop on the unloaded design model (paper eq. 16), 1/s."""
+    design = Design(cfg)
+    return np.linalg.eigvals(design.model.unloaded_A() - np.outer(design.B, design.ti().K * design.mask))
 
 
 def _filter_state_space(est: ModalEstimator) -> tuple[Array, Array, Array, Array]:
@@ -112,57 +131,44 @@ def _filter_state_space(est: ModalEstimator) -> tuple[Array, Array, Array, Array
     return Ad, Bd, Cd, Dd
 
 
-def sampled_loop(cfg: RigConfig, mass_kg: float, speed_m_s: float, *, with_estimator: bool = True) -> SampledLoop:
-    """Spectral radii of the per-tick maps of the sampled loop over the passage of one load.
+@dataclass(frozen=True)
+class LoopStructure:
+    """The parts of the sampled loop's per-tick map that do not change along a passage.
 
-    ``with_estimator=False`` feeds the controller the true state (through S, no filter): the
-    setting in which the continuous full-state gain's z entry destabilises the 15 ms hold.
+    The loop state is xi = [x (plant, N), w_prev (sensors), filter states, z_hat] (with the
+    estimator) or [x, z_hat] (without); ``L`` gives the controller's state x_hat = L xi, ``base``
+    the map of everything but the plant and the input, ``u_col`` where the voltage enters.
     """
-    est = ModalEstimator.from_config(cfg)
+
+    n_plant: int
+    base: Array
+    L: Array
+    u_col: Array
+
+    def tick_map(self, Phi: Array, Gamma: Array, gain: Array) -> Array:
+        """The loop's map over one tick with plant map (Phi, Gamma) and gain row (2n+1,)."""
+        N = self.n_plant
+        M = self.base.copy()
+        M[:N, :N] = Phi
+        gain_row = -(gain @ self.L)                   # u = gain_row @ xi
+        M[:N] += np.outer(Gamma, gain_row)
+        M += np.outer(self.u_col, gain_row)
+        return M
+
+
+def loop_structure(cfg: RigConfig, est: ModalEstimator, C: Array, *, with_estimator: bool = True,
+                   S: Array | None = None) -> LoopStructure:
+    """The sampled loop around a plant with N = C.shape[1] states whose sensors read C x.
+
+    ``with_estimator=False`` feeds the controller S x (no difference, no filter).
+    """
     T = cfg.controller.period_s
-    L_beam = cfg.beam.length_m
-    load = Load(mass_kg, speed_m_s, 0.0)
-    plant = SampledPlant(cfg, Scenario((load,), load.exit_s(L_beam)))
-    truth = plant.model
-    S = _spillover_map(cfg, truth, est)
-    # The gain of every tick exactly as the control law picks it (schedule lookup, final-tick rule).
-    law = ControlLaw(cfg, GainSchedule.build(cfg, masses=[mass_kg], speeds=[speed_m_s]))
-    law.set_mode('tv')
-    passage = Passage(1, 0.0, speed_m_s, mass_kg, L_beam)
-    ticks = plant.t[plant.t < passage.exit_s]
-    K = np.stack([law.law_at(float(t), [passage])[2] for t in ticks])
-    N, n, ns = truth.n_states, cfg.controller.n_modes, len(cfg.sensors.positions_m)
-    C = plant.C_sensors
-    Pinv = np.linalg.pinv(est.psi)
+    N, n, ns = C.shape[1], cfg.controller.n_modes, C.shape[0]
     a_z = np.exp(-cfg.shaker.pole_rad_s * T)
     b_z = cfg.shaker.input_gain / cfg.shaker.pole_rad_s * (1.0 - a_z)
-    if with_estimator:
-        Ad, Bd, Cd, Dd = _filter_state_space(est)
-        nf = Ad.shape[0]
-        # xi = [x (N), w_prev (ns), filter states (ns * nf), z_hat]; the law reads q_hat, qdot_hat, z_hat.
-        dim = N + ns + ns * nf + 1
-        i_w, i_f, i_z = N, N + ns, N + ns + ns * nf
-        L = np.zeros((2 * n + 1, dim))          # x_hat = L xi
-        L[:n, :N] = Pinv @ C
-        # wdot = Cd f + Dd (w - w_prev) / T per channel
-        for c in range(ns):
-            row = np.zeros(dim)
-            row[i_f + c * nf:i_f + (c + 1) * nf] = Cd
-            row[:N] += Dd / T * C[c]
-            row[i_w + c] -= Dd / T
-            L[n:2 * n] += np.outer(Pinv[:, c], row)
-        L[2 * n, i_z] = 1.0
-        base = np.zeros((dim, dim))
-        base[i_w:i_w + ns, :N] = C
-        for c in range(ns):
-            blk = slice(i_f + c * nf, i_f + (c + 1) * nf)
-            base[blk, blk] = Ad
-            base[blk, :N] += np.outer(Bd / T, C[c])
-            base[blk, i_w + c] -= Bd / T
-        base[i_z, i_z] = a_z
-        u_col = np.zeros(dim)
-        u_col[i_z] = b_z
-    else:
+    if not with_estimator:
+        if S is None:
+            raise ValueError('with_estimator=False needs the map S of the true state to what the controller sees')
         dim, i_z = N + 1, N
         L = np.zeros((2 * n + 1, dim))
         L[:, :N] = S[:, :N]
@@ -171,22 +177,69 @@ def sampled_loop(cfg: RigConfig, mass_kg: float, speed_m_s: float, *, with_estim
         base[i_z, i_z] = a_z
         u_col = np.zeros(dim)
         u_col[i_z] = b_z
+        return LoopStructure(N, base, L, u_col)
+    Pinv = np.linalg.pinv(est.psi)
+    Ad, Bd, Cd, Dd = _filter_state_space(est)
+    nf = Ad.shape[0]
+    dim = N + ns + ns * nf + 1
+    i_w, i_f, i_z = N, N + ns, N + ns + ns * nf
+    L = np.zeros((2 * n + 1, dim))
+    L[:n, :N] = Pinv @ C
+    # wdot = Cd f + Dd (w - w_prev) / T per channel
+    for c in range(ns):
+        row = np.zeros(dim)
+        row[i_f + c * nf:i_f + (c + 1) * nf] = Cd
+        row[:N] += Dd / T * C[c]
+        row[i_w + c] -= Dd / T
+        L[n:2 * n] += np.outer(Pinv[:, c], row)
+    L[2 * n, i_z] = 1.0
+    base = np.zeros((dim, dim))
+    base[i_w:i_w + ns, :N] = C
+    for c in range(ns):
+        blk = slice(i_f + c * nf, i_f + (c + 1) * nf)
+        base[blk, blk] = Ad
+        base[blk, :N] += np.outer(Bd / T, C[c])
+        base[blk, i_w + c] -= Bd / T
+    base[i_z, i_z] = a_z
+    u_col = np.zeros(dim)
+    u_col[i_z] = b_z
+    return LoopStructure(N, base, L, u_col)
+
+
+def spectral_radius(M: Array) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+def sampled_loop(cfg: RigConfig, mass_kg: float, speed_m_s: float, *, with_estimator: bool = True) -> SampledLoop:
+    """Spectral radii of the per-tick maps of the sampled loop over the passage of one load.
+
+    ``with_estimator=False`` feeds the controller the true state (through S, no filter): the
+    setting in which the continuous full-state gain's z entry destabilises the 15 ms hold.
+    """
+    est = ModalEstimator.from_config(cfg)
+    L_beam = cfg.beam.length_m
+    load = Load(mass_kg, speed_m_s, 0.0)
+    plant = SampledPlant(cfg, Scenario((load,), load.exit_s(L_beam)))
+    S = _spillover_map(cfg, plant.model, est)
+    # The gain of every tick exactly as the control law picks it (schedule lookup, final-tick rule).
+    law = ControlLaw(cfg, GainSchedule.build(cfg, masses=[mass_kg], speeds=[speed_m_s]))
+    law.set_mode('tv')
+    passage = Passage(1, 0.0, speed_m_s, mass_kg, L_beam)
+    ticks = plant.t[plant.t < passage.exit_s]
+    K = np.stack([law.law_at(float(t), [passage])[2] for t in ticks])
+    loop = loop_structure(cfg, est, plant.C_sensors, with_estimator=with_estimator, S=S)
     rho = np.empty(ticks.size)
-    prod = np.eye(dim)
+    prod = np.eye(loop.base.shape[0])
     log_scale = 0.0
     for k in range(ticks.size):
-        M = base.copy()
-        M[:N, :N] = plant.maps.Phi[k]
-        gain_row = -(K[k] @ L)                        # u = gain_row @ xi
-        M[:N] += np.outer(plant.maps.Gamma[k], gain_row)
-        M += np.outer(u_col, gain_row)
-        rho[k] = np.max(np.abs(np.linalg.eigvals(M)))
+        M = loop.tick_map(plant.maps.Phi[k], plant.maps.Gamma[k], K[k])
+        rho[k] = spectral_radius(M)
         prod = M @ prod
         scale = np.abs(prod).max()
         if scale > 0:
             prod /= scale
             log_scale += np.log(scale)
-    lead = np.max(np.abs(np.linalg.eigvals(prod)))
+    lead = spectral_radius(prod)
     growth = float(np.exp((np.log(lead) + log_scale) / ticks.size)) if lead > 0 else 0.0
     return SampledLoop(ticks, rho, growth)
 

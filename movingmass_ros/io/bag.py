@@ -316,8 +316,18 @@ class BagMessage:
     msg: Any
 
 
-def read_bag(directory: Path, topics: Sequence[str] | None = None) -> Iterator[BagMessage]:
-    """The messages of a bag in log-time order, read and decoded with rosbags.
+@dataclass(frozen=True)
+class RawMessage:
+    """A message as stored: topic, type, log time (ns), CDR bytes."""
+
+    topic: str
+    msgtype: str
+    log_ns: int
+    data: bytes
+
+
+def read_raw(directory: Path, topics: Sequence[str] | None = None) -> Iterator[RawMessage]:
+    """The serialized messages of a bag in log-time order, read with rosbags.
 
     Raises:
         BagError: not a readable rosbag2 bag.
@@ -325,14 +335,44 @@ def read_bag(directory: Path, topics: Sequence[str] | None = None) -> Iterator[B
     from rosbags.rosbag2 import Reader
     from rosbags.rosbag2.errors import ReaderError
 
-    store = typestore()
     try:
         with Reader(Path(directory)) as reader:
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for conn, log_ns, raw in reader.messages(connections=conns):
-                yield BagMessage(conn.topic, conn.msgtype, log_ns, store.deserialize_cdr(raw, conn.msgtype))
+                yield RawMessage(conn.topic, conn.msgtype, log_ns, bytes(raw))
     except ReaderError as err:
         raise BagError(f'{directory}: {err}') from None
+
+
+def read_bag(directory: Path, topics: Sequence[str] | None = None) -> Iterator[BagMessage]:
+    """The messages of a bag in log-time order, decoded with rosbags and this package's types.
+
+    Raises:
+        BagError: not a readable rosbag2 bag.
+    """
+    store = typestore()
+    for m in read_raw(directory, topics):
+        yield BagMessage(m.topic, m.msgtype, m.log_ns, store.deserialize_cdr(m.data, m.msgtype))
+
+
+def bag_topics(directory: Path) -> dict[str, tuple[str, list[dict[str, Any]], int]]:
+    """Topic -> (type, offered QoS profiles, message count), from the bag's metadata.yaml.
+
+    Raises:
+        BagError: no readable metadata.yaml (a bag killed before close: ``movingmass bag recover`` it).
+    """
+    path = Path(directory) / 'metadata.yaml'
+    try:
+        info = yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
+        return {t['topic_metadata']['name']: (t['topic_metadata']['type'],
+                                              list(t['topic_metadata'].get('offered_qos_profiles') or []),
+                                              int(t['message_count']))
+                for t in info['topics_with_message_count']}
+    except FileNotFoundError:
+        raise BagError(f'{directory}: no metadata.yaml (not closed? complete it with: movingmass bag recover '
+                       f'{directory})') from None
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
+        raise BagError(f'{path}: unreadable: {err}') from None
 
 
 def run_metadata(directory: Path) -> dict[str, str]:

@@ -2,8 +2,11 @@
 
 Modes off / ti / tv (parameter ``controller.mode``, changeable at run time). The time-varying gain
 schedule is computed at start-up, or read from ``schedule_cache`` keyed by the configuration's hash.
-A state repeated with the same tick is answered with the same command again. Diagnostics every
-``diagnostics_period_s``: periods on the node's clock, compute time, missed deadlines, faults.
+A state repeated with the same tick is answered with the same command again; one older than
+``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
+``stale_after_s`` (the sensors or the estimator stopped): 0 V is commanded every period until one
+comes, so the shaker does not wait for its watchdog. Diagnostics every ``diagnostics_period_s``:
+periods on the node's clock, compute time, missed deadlines, faults.
 """
 
 from __future__ import annotations
@@ -16,9 +19,11 @@ from typing import Any
 import numpy as np
 from movingmass_interfaces.msg import ControllerDiagnostics, LoadPassage, ModalState, RecorderStatus, ShakerCommand
 from rclpy.node import Node
+from std_msgs.msg import Header
 
-from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.control import STALE_REASON, Command, ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimate
+from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.nodes.common import (
@@ -36,6 +41,7 @@ from movingmass_ros.nodes.common import (
     run,
     seconds,
 )
+from movingmass_ros.nodes.readiness import InputWatch
 
 MODE_CODES = {'off': ShakerCommand.MODE_OFF, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV}
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
@@ -55,19 +61,28 @@ class ControllerNode(Node):
             f'{cfg.controller.design} design, states {",".join(cfg.controller.states)}; gain schedule '
             f'{len(schedule.masses)} masses x {len(schedule.speeds)} speeds ({time.monotonic() - started:.2f} s), '
             f'mode {cfg.controller.mode}')
-        self.law = ControlLaw(cfg, schedule)
+        self.law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
+        if self.law.ti_refused:
+            self.get_logger().error(f'{self.law.ti_refused}: 0 V instead of the time-invariant law')
         self.length = cfg.beam.length_m
         self.default_mass = settings['default_mass_kg']
         self.stats = LoopStats(settings['deadline_s'])
         self.passages: dict[int, Passage] = {}
         self.last: ShakerCommand | None = None
         self.recorder_fault = ''
+        self.stale_after = settings['stale_after_s']
+        self.max_age = settings['max_state_age_s']
+        self.period = cfg.controller.period_s
+        self.stale_sent_s = 0.0
+        self.last_state_s: float | None = None    # node-clock time of the last state
         self.pub = self.create_publisher(ShakerCommand, COMMAND, STREAM_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, DIAGNOSTICS, STREAM_QOS)
-        self.create_subscription(ModalState, MODAL_STATE, self.on_state, STREAM_QOS)
-        self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
+        self.inputs = InputWatch(self, {
+            MODAL_STATE: self.create_subscription(ModalState, MODAL_STATE, self.on_state, STREAM_QOS),
+            PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)})
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
         self.create_timer(settings['diagnostics_period_s'], self.publish_diagnostics)
+        self.create_timer(cfg.controller.period_s / 3, self.on_watch)  # a stop is seen within a third of a tick
         on_parameter_change(self, self.on_parameter)
 
     def on_parameter(self, name: str, value: Any) -> None:
@@ -82,7 +97,11 @@ class ControllerNode(Node):
             self.get_logger().warning(f'light gates: passage rejected: {msg.reason}; the time base is not used')
             return
         mass = msg.mass if math.isfinite(msg.mass) else self.default_mass
-        self.passages[msg.passage_id] = Passage(msg.passage_id, seconds(msg.entry_stamp), msg.speed, mass, self.length)
+        passage = Passage(msg.passage_id, seconds(msg.entry_stamp), msg.speed, mass, self.length)
+        self.passages[msg.passage_id] = passage
+        refusal = self.law.refusal(passage)  # decided now, before the load reaches the beam
+        if refusal and self.law.mode == 'tv':
+            self.get_logger().warning(f'{refusal}: not controlled time-varying, {self.law.post_passage} instead')
 
     def on_recorder(self, msg: RecorderStatus) -> None:
         self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
@@ -94,15 +113,22 @@ class ControllerNode(Node):
                 self.pub.publish(self.last)
             return
         t = seconds(msg.header.stamp)
-        self.stats.arrival(msg.tick, now_s(self), t)
+        if now_s(self) - t > self.max_age:
+            return                                 # history from before this node started: too late to answer
+        self.last_state_s = now_s(self)
+        self.stats.arrival(msg.tick, self.last_state_s, t)
         estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,
                                  tuple(msg.sensor_index), msg.status)
         for pid in [p for p, passage in self.passages.items() if t > passage.exit_s + _KEEP_AFTER_EXIT_S]:
             del self.passages[pid]
         cmd = self.law.step(t, estimate, list(self.passages.values()))
+        self.publish(cmd, msg.header, msg.tick)
+        self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+
+    def publish(self, cmd: Command, header: Header, tick: int) -> None:
         out = ShakerCommand()
-        out.header = msg.header
-        out.tick = msg.tick
+        out.header = header
+        out.tick = tick
         out.voltage, out.voltage_unsaturated = cmd.voltage, cmd.voltage_unsaturated
         out.requested_mode, out.mode = MODE_CODES[cmd.requested_mode], MODE_CODES[cmd.mode]
         out.reason = cmd.reason
@@ -112,7 +138,22 @@ class ControllerNode(Node):
         out.gain = cmd.gain.tolist()
         self.pub.publish(out)
         self.last = out
-        self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+
+    def on_watch(self) -> None:
+        """0 V while no state comes (once the first one came: before it, the shaker is idle anyway)."""
+        if self.last_state_s is None or self.last is None:
+            return
+        now = now_s(self)
+        age = now - self.last_state_s
+        first = not self.last.reason.startswith(STALE_REASON)
+        if age < self.stale_after or (not first and now - self.stale_sent_s < self.period - 1e-3):
+            return
+        self.stale_sent_s = now
+        header = Header(stamp=self.get_clock().now().to_msg())
+        self.publish(self.law.stale(age), header, self.last.tick)  # the same tick: the plant does not step
+        self.stats.stale()
+        if first:
+            self.get_logger().warning(f'{self.last.reason} (last tick {self.last.tick}): commanding 0 V')
 
     def publish_diagnostics(self) -> None:
         window = self.stats.take_window(now_s(self))

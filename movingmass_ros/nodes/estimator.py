@@ -2,7 +2,8 @@
 
 Subscribes /beam/deflection, publishes /beam/modal_state with the sample's stamp and tick. A sample
 repeated with the same tick (the lockstep plant resends a tick that got no answer) is answered with
-the same state again, without stepping the filter twice.
+the same state again, without stepping the filter twice; a gap in the ticks (samples that never
+came) is passed to the core, which bridges or restarts.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from rclpy.node import Node
 
 from movingmass_ros.core.estimator import ModalEstimate, ModalEstimator
 from movingmass_ros.nodes.common import DEFLECTION, MODAL_STATE, STREAM_QOS, declare_rig, run
+from movingmass_ros.nodes.readiness import InputWatch
 
 
 class EstimatorNode(Node):
@@ -27,6 +29,7 @@ class EstimatorNode(Node):
         self.positions = np.array(cfg.sensors.positions_m)
         self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
         self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.on_deflection, STREAM_QOS)
+        self.inputs = InputWatch(self, {DEFLECTION: self.sub})
         self.last: ModalState | None = None
         self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '
                                f'cond(Psi) = {self.core.condition_number:.2f}, derivative filter settles in '
@@ -42,7 +45,8 @@ class EstimatorNode(Node):
                                 f'sensor layout {list(msg.sensor_position)} m differs from the configured '
                                 f'{self.positions.tolist()} m')
         else:
-            est = self.core.step(np.asarray(msg.deflection, dtype=float), list(msg.valid))
+            elapsed = msg.tick - self.last.tick if self.last is not None else 1
+            est = self.core.step(np.asarray(msg.deflection, dtype=float), list(msg.valid), elapsed)
         self.last = self.to_msg(msg, est)
         self.pub.publish(self.last)
 

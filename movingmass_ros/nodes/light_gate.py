@@ -30,6 +30,7 @@ from movingmass_ros.nodes.common import (
     seconds,
     to_time,
 )
+from movingmass_ros.nodes.readiness import InputWatch
 
 _POLL_S = 0.005  # how often the pending gate-1 pulse is checked for its timeout (and the DAQ polled)
 
@@ -45,14 +46,15 @@ class LightGateNode(Node):
         self.next_mass = math.nan
         self.seen: set[tuple[int, int]] = set()
         self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
-        self.create_subscription(LoadMass, MASS, self.on_mass, EVENT_QOS)
+        inputs = {MASS: self.create_subscription(LoadMass, MASS, self.on_mass, EVENT_QOS)}
         self.device = None
         if settings['backend'] == 'topic':
-            self.create_subscription(GatePulse, GATE_PULSE, self.on_pulse, STREAM_QOS)
+            inputs[GATE_PULSE] = self.create_subscription(GatePulse, GATE_PULSE, self.on_pulse, STREAM_QOS)
         else:
             self.device = NidaqmxGates(settings['nidaqmx_counter'], tuple(settings['nidaqmx_terminals']),
                                        self.detector.timeout_s)
         self.create_timer(_POLL_S, self.on_poll)
+        self.inputs = InputWatch(self, inputs)
         g = cfg.light_gates
         self.get_logger().info(f'backend {settings["backend"]}: gates {g.spacing_m:g} m apart, '
                                f'{g.distance_to_beam_m:g} m before the beam, {g.min_speed_m_s:g}-'

@@ -67,6 +67,7 @@ from movingmass_ros.nodes.common import (
     declare_settings,
     run,
 )
+from movingmass_ros.nodes.readiness import InputWatch
 
 # What is recorded: topic -> (message class, type name, QoS the publishers offer).
 RECORDED: dict[str, tuple[type, str, Any]] = {
@@ -86,6 +87,9 @@ OWN: dict[str, tuple[str, Any]] = {
     RUN_INFO: ('movingmass_interfaces/msg/RunInfo', EVENT_QOS),
 }
 TICKED = (DEFLECTION, TRUTH, MODAL_STATE, COMMAND, STATUS)
+# The inputs the recorder reports ready on: what every graph has, simulated or not (the others are
+# recorded when present).
+NEEDED = (DEFLECTION, MODAL_STATE, COMMAND, STATUS, DIAGNOSTICS, PASSAGE)
 _STATUS_S = 0.25
 
 
@@ -206,8 +210,9 @@ class RecorderNode(Node):
         self.passage_end_ns: int | None = None
         self.pre_trigger_ns = round(self.settings['pre_trigger_s'] * 1e9)
         self.settle_ns = round(self.settings['settle_s'] * 1e9)
-        for topic, (cls, _msgtype, qos) in RECORDED.items():
-            self.create_subscription(cls, topic, self._recorder_for(topic), qos, raw=True)
+        subs = {topic: self.create_subscription(cls, topic, self._recorder_for(topic), qos, raw=True)
+                for topic, (cls, _msgtype, qos) in RECORDED.items()}
+        self.inputs = InputWatch(self, {t: subs[t] for t in NEEDED})
         self.status_pub = self.create_publisher(RecorderStatus, RECORDER_STATUS, STREAM_QOS)
         self.info_pub = self.create_publisher(RunInfo, RUN_INFO, EVENT_QOS)
         # On the steady clock: in lockstep /clock starts only after the recorder reported its bag open.
@@ -242,7 +247,7 @@ class RecorderNode(Node):
     def open_bag(self, name: str) -> None:
         self.bag_dir = self._unique(name)
         info = RunInfo(run_id=self.bag_dir.name, package_version=__version__, git_revision=self.revision,
-                       schedule_hash=self.cfg.digest(),
+                       schedule_hash=self.cfg.schedule_digest(),
                        parameters_yaml=yaml.safe_dump(params.parameter_file(self.cfg), sort_keys=False),
                        scenario_yaml=self.scenario_yaml)
         info.header.stamp = self.get_clock().now().to_msg()

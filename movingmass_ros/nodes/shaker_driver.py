@@ -19,6 +19,7 @@ from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
 from movingmass_ros.nodes.common import COMMAND, STATUS, STREAM_QOS, declare_rig, declare_settings, now_s, run
+from movingmass_ros.nodes.readiness import InputWatch
 
 
 class ShakerDriverNode(Node):
@@ -34,7 +35,8 @@ class ShakerDriverNode(Node):
         self.backend = settings['backend']
         self.tick = 0
         self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
-        self.create_subscription(ShakerCommand, COMMAND, self.on_command, STREAM_QOS)
+        self.inputs = InputWatch(self, {COMMAND: self.create_subscription(ShakerCommand, COMMAND, self.on_command,
+                                                                          STREAM_QOS)})
         self.create_timer(cfg.controller.period_s, self.on_timer)
         self.get_logger().info(f'backend {self.backend}, limit +-{limit:g} V, watchdog '
                                f'{settings["watchdog_timeout_s"]:g} s')

@@ -14,6 +14,9 @@ Clock modes (``clock_mode``):
   and as fast as the graph answers.
 - ``realtime``: a wall-clock timer at the control period, the last applied voltage held.
 
+The scenario's ``faults`` (core/faults.py) corrupt or withhold the published deflections and change
+the light-gate pulses, as a misbehaving rig would.
+
 It starts once the subscribers in ``expected_subscribers`` are matched (no sleeps), so the first
 samples and gate pulses reach them, and, with ``wait_for_start``, once /sim/start arrives.
 """
@@ -57,10 +60,12 @@ def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str
     announced at the first pulse) of every load, in time order."""
     g = cfg.light_gates
     events = []
-    for ld in scenario.loads:
+    for i, ld in enumerate(scenario.loads):
         first = ld.entry_s - gate_lead_s(cfg, ld.speed_m_s)
         second = ld.entry_s - g.distance_to_beam_m / ld.speed_m_s
-        events += [(first, 'mass', 0, ld.mass_kg), (first, 'gate', 0, 0.0), (second, 'gate', 1, 0.0)]
+        events += scenario.faults.apply_gates(
+            i, [(first, 'mass', 0, ld.mass_kg), (first, 'gate', 0, 0.0), (second, 'gate', 1, 0.0)],
+            g.spacing_m, ld.speed_m_s)
     return sorted(events, key=lambda e: (e[0], e[1] != 'mass'))
 
 
@@ -82,6 +87,10 @@ class SimPlantNode(Node):
         self.period = cfg.controller.period_s
         self.events = scenario_events(cfg, scenario)
         self.lockstep = settings['clock_mode'] == 'lockstep'
+        self.faults = scenario.faults
+        if self.lockstep and self.faults.stops_samples:
+            raise ConfigError('scenario faults: a sensor fault "stop" needs clock_mode realtime (in lockstep the '
+                              'plant waits for the answer to every sample)')
         self.resend, self.timeout = settings['resend_s'], settings['tick_timeout_s']
         self.expected = self._expected(settings['expected_subscribers'])
         self.start_timeout = settings['start_timeout_s']
@@ -209,20 +218,22 @@ class SimPlantNode(Node):
                 pulse.header.stamp = to_time(self.t0 + t_event)
                 out.append((self.pub_gate, pulse))
         w_true = self.plant.C_sensors @ self.x
-        out.append((self.pub_truth, self._sample(stamp, w_true)))
-        out.append((self.pub_w, self._sample(stamp, self.sensors.read(w_true))))
+        out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
+        w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))
+        if publish:
+            out.append((self.pub_w, self._sample(stamp, w, valid)))
         self.outbox = out
         self.sent_at = time.monotonic()
         self.send(out)
 
-    def _sample(self, stamp: object, w: np.ndarray) -> BeamDeflection:
+    def _sample(self, stamp: object, w: np.ndarray, valid: list[bool]) -> BeamDeflection:
         msg = BeamDeflection()
         msg.header.stamp = stamp
         msg.header.frame_id = 'beam'
         msg.tick = self.k
         msg.sensor_position = self.positions
         msg.deflection = w.tolist()
-        msg.valid = [True] * len(self.positions)
+        msg.valid = valid
         msg.sample_count = [1] * len(self.positions)
         return msg
 

@@ -85,12 +85,32 @@ class Processes:
 
     def __init__(self, graph: Sequence[GraphNode], files: RunFiles, env: Mapping[str, str]) -> None:
         self.children: dict[str, subprocess.Popen[bytes]] = {}
+        self.nodes = {node.name: node for node in graph}
         self.files = files
+        self.env = dict(env)
+        self.killed: set[str] = set()       # stopped on purpose (a fault injected): not an error
         for node in graph:
-            log = files.log(node.name).open('wb')
-            cmd = [sys.executable, '-m', node.module, '--ros-args', '--params-file', str(files.params_file)]
-            self.children[node.name] = subprocess.Popen(cmd, env=dict(env), stdout=log, stderr=subprocess.STDOUT)
-            log.close()
+            self._spawn(node, 'wb')
+
+    def _spawn(self, node: GraphNode, mode: str) -> None:
+        log = self.files.log(node.name).open(mode)
+        cmd = [sys.executable, '-m', node.module, '--ros-args', '--params-file', str(self.files.params_file)]
+        self.children[node.name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT)
+        log.close()
+
+    def pid(self, name: str) -> int:
+        return self.children[name].pid
+
+    def kill(self, name: str, sig: int = signal.SIGKILL) -> None:
+        """Stop one node on purpose (``check`` does not count it as a failure)."""
+        self.killed.add(name)
+        self.children[name].send_signal(sig)
+        self.children[name].wait(timeout=10)
+
+    def restart(self, name: str) -> None:
+        """Start a killed node again (its log is continued)."""
+        self.killed.discard(name)
+        self._spawn(self.nodes[name], 'ab')
 
     def check(self, optional: Sequence[str] = ()) -> list[str]:
         """The ``optional`` nodes that exited (the loop runs on without them).
@@ -103,6 +123,8 @@ class Processes:
             if proc.poll() is not None:
                 if name in optional:
                     gone.append(name)
+                    continue
+                if name in self.killed:
                     continue
                 lines = self.files.log(name).read_text(errors='replace').strip().splitlines()
                 last = lines[-1] if lines else '(no output)'

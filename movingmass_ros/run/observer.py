@@ -12,6 +12,7 @@ from movingmass_interfaces.msg import (
     BeamDeflection,
     ControllerDiagnostics,
     LoadPassage,
+    NodeReady,
     RecorderStatus,
     ShakerCommand,
     ShakerStatus,
@@ -31,8 +32,10 @@ from movingmass_ros.nodes.common import (
     START,
     STATUS,
     STREAM_QOS,
+    TRUTH,
     seconds,
 )
+from movingmass_ros.nodes.readiness import GRAPH_READY, READY_LISTEN_QOS
 from movingmass_ros.params import RigConfig
 
 
@@ -55,13 +58,28 @@ class Observer(Node):
             self.create_subscription(ControllerDiagnostics, DIAGNOSTICS, self.diagnostics.append, STREAM_QOS),
         ]
         self.create_subscription(LoadPassage, PASSAGE, self.passages.append, EVENT_QOS)
+        self.plant_tick = -1                # the plant's last tick (its noise-free samples always come)
+        self.plant_tick_at = 0.0
+        self.create_subscription(BeamDeflection, TRUTH, self.on_truth, STREAM_QOS)
         self.recorder: RecorderStatus | None = None
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
+        self.readiness: dict[str, NodeReady] = {}
+        self.create_subscription(NodeReady, GRAPH_READY, lambda m: self.readiness.__setitem__(m.node, m),
+                                 READY_LISTEN_QOS)
         self.start_pub = self.create_publisher(Empty, START, EVENT_QOS)
 
     def matched(self) -> bool:
         """Every stream the observer needs has its publisher matched."""
         return all(sub.get_publisher_count() >= 1 for sub in self.subs)
+
+    def not_ready(self, names: list[str]) -> list[str]:
+        """Of these nodes, those that have not reported every input matched ('node (waiting for ...)')."""
+        out = []
+        for name in names:
+            msg = self.readiness.get(name)
+            if msg is None or not msg.ready:
+                out.append(name + (f' (waiting for {", ".join(msg.waiting_for)})' if msg is not None else ''))
+        return out
 
     def start(self) -> None:
         """Release the plant (latched, so the plant gets it whenever it matches)."""
@@ -88,17 +106,25 @@ class Observer(Node):
         self.deflection[msg.tick] = msg
 
     def on_command(self, msg: ShakerCommand) -> None:
-        if msg.tick not in self.command:
+        if msg.tick not in self.command:   # the tick's answer (a repeat, or 0 V for want of a state, keeps it)
             self._arrived(COMMAND, msg.header.stamp)
-        self.command[msg.tick] = msg
+            self.command[msg.tick] = msg
 
     def on_status(self, msg: ShakerStatus) -> None:
         if msg.tick not in self.applied and msg.watchdog == ShakerStatus.WATCHDOG_OK:
             self._arrived(STATUS, msg.header.stamp)
             self.applied[msg.tick] = msg.voltage  # the answer to the tick's command: what the plant integrates
 
-    def finished(self, n_ticks: int) -> bool:
-        return n_ticks - 1 in self.applied and n_ticks - 1 in self.command
+    def on_truth(self, msg: BeamDeflection) -> None:
+        if msg.tick > self.plant_tick:
+            self.plant_tick, self.plant_tick_at = msg.tick, time.monotonic()
+
+    def finished(self, n_ticks: int, linger_s: float = 1.0) -> bool:
+        """The last tick was answered, or the plant has sent it ``linger_s`` ago (the answer is not
+        coming: the sensors stopped, or a node was killed)."""
+        if n_ticks - 1 in self.applied and n_ticks - 1 in self.command:
+            return True
+        return self.plant_tick >= n_ticks - 1 and time.monotonic() - self.plant_tick_at > linger_s
 
     def metrics(self, cfg: RigConfig, scenario: Scenario, n_ticks: int) -> dict[str, Any]:
         """The keys of `movingmass simulate`'s metrics, from the exchanged messages."""
@@ -124,6 +150,8 @@ class Observer(Node):
             'ticks': len(ticks),
             'missed_ticks': n_ticks - len(self.command),
             'faults': sorted({f for d in self.diagnostics for f in d.faults}),
+            'missed_deadlines': max((d.missed_deadlines for d in self.diagnostics), default=0),
+            'invalid_state_ticks': max((d.invalid_state_ticks for d in self.diagnostics), default=0),
         }
 
     def trace(self) -> dict[str, list[Any]]:

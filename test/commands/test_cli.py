@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from movingmass_ros.commands.table import PAPER
+from movingmass_ros.analysis.tables import PAPER
 
 PARAM_KEYS = {'L', 'rhoA', 'EI', 'zeta', 'n_modes', 'x_sensors', 'x_a', 'k_a', 'c_a', 'alpha', 'beta', 'gamma',
               'Q', 'R', 'F', 'dt', 'u_max', 't_after'}
@@ -20,10 +20,18 @@ def _cli(*args, check=True):
     return res
 
 
-def test_help_lists_every_subcommand():
+def test_help_lists_every_subcommand_and_each_has_help():
+    from movingmass_ros.cli import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if a.dest == 'command']
     out = _cli('--help').stdout
-    for cmd in ('simulate', 'table', 'gains', 'stability'):
+    assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
+                                'bag', 'faults', 'params'}
+    for cmd in sub.choices:
         assert cmd in out
+        text = _cli(cmd, '--help').stdout
+        assert text.startswith(f'usage: movingmass {cmd}') and len(text.splitlines()) > 5, cmd
+    for cmd in ('simulate', 'table', 'gains', 'stability', 'sim-run'):
         assert '--params' in _cli(cmd, '--help').stdout
 
 

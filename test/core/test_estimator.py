@@ -61,3 +61,27 @@ def test_ill_conditioned_layout_is_refused_with_its_condition_number(cfg):
     with pytest.raises(ModelError, match=r'condition number [0-9.e+]+ .*max_condition_number'):
         _estimator(cfg, positions_m=(0.15, 0.1501, 0.35))  # nearly so: cond ~ 1e4
     assert _estimator(cfg).condition_number == pytest.approx(3.70, abs=0.01)  # the rig's layout
+
+
+def test_a_deflection_beyond_the_plausible_range_is_an_invalid_sensor(cfg):
+    est = _estimator(cfg, max_deflection_m=0.01)
+    est.step(np.zeros(3), [True] * 3)
+    out = est.step(np.array([0.0, 0.05, np.inf]), [True] * 3)
+    assert out.sensors == (0,) and 'invalid sensor 1 (0.25 m), 2 (0.35 m)' in out.status
+
+
+def test_a_short_gap_is_bridged_by_interpolation_and_a_long_one_restarts(cfg):
+    """Two lost samples of a ramp: the bridged estimate equals the one that saw every sample."""
+    psi = mode_shape_matrix(cfg.sensors.positions_m, 0.6, 3)
+    ramp = [psi @ np.array([-1e-5 * k, 2e-6 * k, 0.0]) for k in range(60)]
+    full, bridged = _estimator(cfg, max_bridged_ticks=2), _estimator(cfg, max_bridged_ticks=2)
+    for k, w in enumerate(ramp):
+        a = full.step(w, [True] * 3)
+        if k not in (40, 41):
+            b = bridged.step(w, [True] * 3, 3 if k == 42 else 1)
+    np.testing.assert_allclose(b.qdot, a.qdot, rtol=1e-12, atol=1e-15)
+    out = bridged.step(ramp[-1], [True] * 3, 4)                  # three lost samples: start again
+    assert not out.valid and 'settling sensor 0' in out.status
+    for _ in range(bridged.settle_ticks - 1):
+        out = bridged.step(ramp[-1], [True] * 3)
+    assert out.valid and out.status == ''

@@ -1,13 +1,7 @@
-"""The recorder in the running graph: bags of real runs, read back by rosbags and by mcap; crash
-safety; write failures off the control path; replay of the recorded run."""
+"""The recorder in the running graph: bags of real runs, read back by rosbags and by mcap; the
+passage split; replay of the recorded run. (Crash safety and write failures: the fault campaign.)"""
 
 import json
-import os
-import resource
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -18,7 +12,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import config_of
-from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover, run_metadata
+from movingmass_ros.io.bag import MCAP_NAME, read_bag, run_metadata
 
 pytestmark = pytest.mark.integration
 
@@ -28,14 +22,9 @@ ALL_TOPICS = {*TICKED, '/clock', '/controller/diagnostics', '/gate/pulse', '/loa
 
 
 @pytest.fixture(scope='module')
-def runs(module_ros_env, tmp_path_factory):
-    """A time-varying and a no-control run of 0.509 kg at 0.55 m/s, one process per node, recorded."""
-    root = tmp_path_factory.mktemp('runs')
-    out = {}
-    for control in ('tv', 'none'):
-        out[control] = sim_run(module_ros_env, root, '--mass', '0.509', '--speed', '0.55', '--control', control)
-        assert out[control]['recorder_error'] == '' and out[control]['missed_ticks'] == 0
-    return out
+def runs(recorded_runs):
+    """0.509 kg at 0.55 m/s, one process per node, recorded (test/conftest.py)."""
+    return recorded_runs
 
 
 def test_rosbags_decodes_every_message_and_every_tick_is_there(runs):
@@ -55,6 +44,12 @@ def test_rosbags_decodes_every_message_and_every_tick_is_there(runs):
     assert len(by_topic['/gate/pulse']) == 2
     (info,) = by_topic['/run_info']
     assert info.msg.run_id == Path(run['bag']).name
+    # the controller had the passage before the load arrived: time-varying law from entry to exit
+    passage = by_topic['/load/passage'][0].msg
+    entry, exit_ = (s.sec + 1e-9 * s.nanosec for s in (passage.entry_stamp, passage.exit_stamp))
+    on_beam = [m.msg for m in by_topic['/shaker/command']
+               if entry < m.msg.header.stamp.sec + 1e-9 * m.msg.header.stamp.nanosec < exit_ - 0.015]
+    assert len(on_beam) > 60 and {c.mode for c in on_beam} == {2}, {c.reason for c in on_beam}
 
 
 def test_mcap_ros2_decodes_every_message_with_header_stamps_as_publish_times(runs):
@@ -85,7 +80,8 @@ def test_the_bag_carries_the_runs_parameters_versions_and_scenario(runs):
     meta = run_metadata(run['bag'])
     cfg = config_of(meta, run['bag'])
     assert cfg.controller.mode == 'tv'
-    assert meta['schedule_hash'] == cfg.digest() == params.load().updated({'controller.mode': 'tv'}).digest()
+    assert cfg.digest() == params.load().updated({'controller.mode': 'tv'}).digest()
+    assert meta['schedule_hash'] == cfg.schedule_digest() == params.load().schedule_digest()
     assert len(meta['git_revision']) in (40, 7) or meta['git_revision'] == 'unknown'
     assert yaml.safe_load(meta['scenario_yaml'])['loads'][0] == pytest.approx(
         {'mass_kg': 0.509, 'speed_m_s': 0.55, 'entry_s': run['scenario']['loads'][0]['entry_s']})
@@ -112,96 +108,7 @@ def test_replay_catches_a_changed_gain(runs, module_ros_env):
     assert not out['reproduced'] and out['config_changed'] and out['max_command_difference_v'] > 1e-5
 
 
-def _realtime_run(ros_env, tmp_path, on_tick):
-    """A 5 s real-time sim-run; ``on_tick(tick, run_dir)`` is called in this process for every deflection
-    sample it receives. Returns sim-run's JSON result."""
-    import rclpy
-    from movingmass_interfaces.msg import BeamDeflection
-
-    from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS
-
-    scenario = tmp_path / 'five_seconds.yaml'
-    scenario.write_text('loads:\n  - {mass_kg: 0.509, speed_m_s: 0.3, entry_s: 0.6}\nt_after_s: 2.4\n')
-    run_dir = tmp_path / 'run'
-    domain = int(ros_env['ROS_DOMAIN_ID'])
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = rclpy.create_node('recording_test_watch', context=context)
-    node.create_subscription(BeamDeflection, DEFLECTION, lambda m: on_tick(m.tick, run_dir), STREAM_QOS)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', '--scenario', str(scenario),
-                             '--clock', 'realtime', '--run-dir', str(run_dir), '--runs-root', str(tmp_path / 'runs'),
-                             '--domain', str(domain), '--json'],
-                            env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        deadline = time.monotonic() + 300
-        while proc.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-    assert proc.returncode == 0, err[-2000:]
-    return json.loads(out)
-
-
-def _recorder_pid(run_dir):
-    res = subprocess.run(['pgrep', '-f', f'movingmass_ros.nodes.recorder --ros-args --params-file {run_dir}/'],
-                         capture_output=True, text=True, check=False)
-    (pid,) = res.stdout.split()
-    return int(pid)
-
-
-def test_a_recorder_killed_mid_run_loses_at_most_the_last_second(ros_env, tmp_path):
-    killed = {}
-
-    def kill_at_tick_150(tick, run_dir):
-        if tick >= 150 and not killed:
-            os.kill(_recorder_pid(run_dir), signal.SIGKILL)
-            killed['tick'] = tick
-
-    out = _realtime_run(ros_env, tmp_path, kill_at_tick_150)
-    assert 'died' in out['recorder_error'] and out['missed_ticks'] == 0 and out['ticks'] >= 330  # the loop ran on
-    assert not (Path(out['bag']) / 'metadata.yaml').exists()
-    res = movingmass(ros_env, 'bag', 'recover', out['bag'])
-    assert 'recovered' in res.stdout
-    ticks = [m.msg.tick for m in read_bag(out['bag'], ['/beam/deflection'])]
-    assert ticks == list(range(len(ticks)))
-    lost_s = (killed['tick'] - ticks[-1]) * 0.015
-    assert lost_s <= 1.0, lost_s
-
-
-def test_a_full_disk_is_reported_on_the_diagnostics_and_the_loop_runs_on(ros_env, tmp_path):
-    """"Full" by a file size limit on the recorder process (RLIMIT_FSIZE; Python ignores SIGXFSZ, so a
-    write past it fails with EFBIG the way one on a full disk fails with ENOSPC)."""
-    limited = {}
-
-    def limit_at_tick_60(tick, run_dir):
-        if tick >= 60 and not limited:
-            (bag,) = (tmp_path / 'runs').iterdir()
-            size = (bag / MCAP_NAME).stat().st_size + 20_000
-            resource.prlimit(_recorder_pid(run_dir), resource.RLIMIT_FSIZE, (size, size))
-            limited['bytes'] = size
-
-    out = _realtime_run(ros_env, tmp_path, limit_at_tick_60)
-    assert out['missed_ticks'] == 0 and out['ticks'] >= 330
-    assert 'File too large' in out['recorder_error']
-    assert any(f.startswith('recorder: File too large') for f in out['faults']), out['faults']
-    log = (tmp_path / 'run' / 'recorder.log').read_text()
-    assert 'recording failed: File too large' in log
-    counts = recover(out['bag'])                 # what reached the disk is still a bag
-    assert 60 - 0.5 / 0.015 <= counts['/beam/deflection'] < out['ticks']   # flushed every 0.5 s until the limit
-    assert (Path(out['bag']) / MCAP_NAME).stat().st_size <= limited['bytes'] + 50_000
-
-
-def test_an_unwritable_runs_root_is_reported_and_the_run_completes(ros_env, tmp_path):
-    (tmp_path / 'a_file').write_text('not a directory')
-    out = sim_run(ros_env, tmp_path / 'a_file' / 'runs', '--mass', '0.371', '--speed', '0.55', '--single-process')
-    assert out['missed_ticks'] == 0 and 'Not a directory' in out['recorder_error']
-    assert any(f.startswith('recorder: ') and 'Not a directory' in f for f in out['faults']), out['faults']
+# A killed recorder, a full disk and an unwritable root: the fault campaign (test/run/test_campaign.py).
 
 
 def test_passage_split_writes_one_bag_per_load(ros_env, tmp_path):

@@ -1,0 +1,293 @@
+"""The benchmarks of docs/performance.md: `make bench` (about 4 minutes) writes bench/results.json.
+
+Each number is measured against a baseline in the same run, on this machine:
+
+- tick latency: sample stamp -> shaker command received, through the real nodes in real time (a process
+  per node; the recorder's receive times), against a bare rclpy publisher -> subscriber hop of the same
+  message between two processes (the middleware's floor);
+- compute per tick of estimator + control law, no middleware, on the samples of that run;
+- gain synthesis: the continuous Riccati sweep against scipy's default solver (RK45, the MATLAB ode45
+  way) at a tolerance that reaches the same accuracy, both against LSODA at rtol 1e-12;
+- the stability map over a mass x speed grid;
+- the full graph in lockstep and the offline simulator, as multiples of real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.py`
+
+from movingmass_ros import params
+from movingmass_ros.analysis.replay import load_run
+from movingmass_ros.commands.sim_run import run_graph
+from movingmass_ros.core.beam import Load
+from movingmass_ros.core.control import ControlLaw
+from movingmass_ros.core.design import Design
+from movingmass_ros.core.estimator import ModalEstimator
+from movingmass_ros.core.guard import StabilityGuard
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.core.simulate import simulate
+from movingmass_ros.core.stability import stability_map
+from movingmass_ros.io.bag import read_bag
+from movingmass_ros.run.launcher import pick_domain
+
+HERE = Path(__file__).resolve().parent
+FLOOR_MESSAGES = 600       # 9 s at 66.7 Hz
+HOPS = 3                   # sim_plant -> estimator -> controller -> recorder
+
+
+def _stats_ms(values_s: np.ndarray) -> dict[str, float]:
+    return {'p50': float(np.percentile(values_s, 50) * 1e3), 'p99': float(np.percentile(values_s, 99) * 1e3),
+            'max': float(np.max(values_s) * 1e3)}
+
+
+def _talker(domain: int, count: int, period_s: float) -> None:
+    """The floor's publisher: BeamDeflection stamped at publish time, at the control period."""
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    import rclpy
+    from movingmass_interfaces.msg import BeamDeflection
+
+    from movingmass_ros.nodes.common import STREAM_QOS
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('floor_talker', context=context)
+    pub = node.create_publisher(BeamDeflection, '/bench/floor', STREAM_QOS)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    while pub.get_subscription_count() < 1:            # matched, not slept for
+        executor.spin_once(timeout_sec=0.01)
+    msg = BeamDeflection(sensor_position=[0.15, 0.25, 0.35], deflection=[1e-3, 1e-3, 1e-3], valid=[True] * 3,
+                         sample_count=[1] * 3)
+    start = time.monotonic()
+    for k in range(count):
+        while time.monotonic() < start + k * period_s:
+            time.sleep(0.0005)
+        msg.tick = k
+        msg.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(msg)
+    pub.wait_for_all_acked()
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def middleware_floor(domain: int, period_s: float) -> np.ndarray:
+    """One hop between two processes: receive time - publish stamp, s."""
+    import rclpy
+    from movingmass_interfaces.msg import BeamDeflection
+
+    from movingmass_ros.nodes.common import STREAM_QOS
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node('floor_listener', context=context)
+    delays: list[float] = []
+    node.create_subscription(BeamDeflection, '/bench/floor',
+                             lambda m: delays.append(time.time_ns() * 1e-9 - (m.header.stamp.sec
+                                                                             + m.header.stamp.nanosec * 1e-9)),
+                             STREAM_QOS)
+    talker = multiprocessing.get_context('spawn').Process(target=_talker, args=(domain, FLOOR_MESSAGES, period_s))
+    talker.start()
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    deadline = time.monotonic() + 120
+    while len(delays) < FLOOR_MESSAGES and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    talker.join(timeout=30)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return np.array(delays[20:])          # the first ones meet a fresh connection
+
+
+def pipeline_latency(cfg: params.RigConfig, work: Path, domain: int) -> tuple[np.ndarray, Path, float]:
+    """A 10 s real-time run, a process per node: command receive time (recorder) - sample stamp, s."""
+    scenario = Scenario((Load(0.509, 0.3, 1.0),), 10.0)
+    result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=False, run_dir=work / 'latency',
+                       domain=domain, record_root=work / 'runs')
+    bag = Path(result['bag'])
+    delays = [(m.log_ns - (m.msg.header.stamp.sec * 10**9 + m.msg.header.stamp.nanosec)) * 1e-9
+              for m in read_bag(bag, ['/shaker/command'])]
+    return np.array(delays[20:]), bag, result['rates']['/beam/deflection']['mean_period_wall_s']
+
+
+def compute_per_tick(bag: Path) -> np.ndarray:
+    """Estimator + control law per recorded sample, s (the controller node's work without rclpy)."""
+    run = load_run(bag)
+    cfg = run.cfg
+    schedule = GainSchedule.build(cfg)
+    est, law = ModalEstimator.from_config(cfg), ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
+    law.set_mode(run.requested_mode)
+    out = []
+    for i in range(run.ticks.size):
+        known = [p for announced, p in run.passages if announced <= run.t[i] + 1e-9]
+        for p in known:
+            law.refusal(p)   # as the node: decided when the gates announce the load, not in a tick
+        t0 = time.perf_counter()
+        e = est.step(run.w[i], run.valid[i])
+        law.step(float(run.t[i]), e, known)
+        out.append(time.perf_counter() - t0)
+    return np.array(out[5:])
+
+
+def synthesis(cfg: params.RigConfig) -> dict[str, Any]:
+    c = cfg.updated({'controller.design': 'continuous'})
+    d = Design(c)
+    m, v = 0.509, 0.55
+    load, t_f = (Load(m, v, 0.0),), c.beam.length_m / v
+    tau = np.linspace(0.0, 1.0, c.controller.schedule_points)
+    check = tau[:: (tau.size - 1) // 200]
+    ref, _ = riccati_ivp(d, load, t_f, check, 'LSODA', 1e-12, 1e-16)
+
+    def rel_error(K: np.ndarray) -> float:
+        return float((np.abs(K - ref).max(axis=0) / np.abs(ref).max(axis=0)).max())
+
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        K = d.tv(m, v, tau)
+        times.append(time.perf_counter() - t0)
+    ours = rel_error(K[:: (tau.size - 1) // 200])
+    # ode45's way: RK45, tightened until it is as accurate as the sweep (its default 1e-3 fails here).
+    baseline: dict[str, Any] = {}
+    for rtol in (1e-3, 1e-6, 1e-8):
+        K_b, dt = riccati_ivp(d, load, t_f, check, 'RK45', rtol, rtol * 1e-3)
+        err = rel_error(K_b) if np.isfinite(K_b).all() else float('inf')
+        baseline = {'rtol': rtol, 's': dt, 'rel_error': err}
+        if err <= ours:
+            break
+    t0 = time.perf_counter()
+    schedule = GainSchedule.build(cfg)
+    schedule_s = time.perf_counter() - t0
+    d_disc = Design(cfg)
+    t0 = time.perf_counter()
+    d_disc.tv(m, v, tau)
+    discrete_s = time.perf_counter() - t0
+    return {'one_gain_s': float(np.median(times)), 'baseline_one_gain_s': baseline['s'],
+            'speedup': baseline['s'] / float(np.median(times)), 'rel_error': ours,
+            'baseline_rel_error': baseline['rel_error'], 'baseline_rtol': baseline['rtol'],
+            'schedule_points': int(schedule.masses.size * schedule.speeds.size), 'schedule_s': schedule_s,
+            'discrete_one_gain_s': discrete_s, 'grid_points_per_gain': int(tau.size)}
+
+
+def stability(cfg: params.RigConfig) -> dict[str, Any]:
+    masses, speeds = np.linspace(0.25, 0.55, 4), np.linspace(0.2, 1.0, 4)
+    t0 = time.perf_counter()
+    result = stability_map(cfg, masses, speeds, sampled=True)
+    return {'points': int(masses.size * speeds.size), 's': time.perf_counter() - t0,
+            'unstable_points': int(np.sum(result.growth >= 1.0))}
+
+
+def offline_rtf(cfg: params.RigConfig) -> float:
+    c = cfg.updated({'controller.mode': 'tv'})
+    scenario = Scenario.single(c, 0.509, 0.55)
+    schedule = GainSchedule.build(c)
+    t0 = time.perf_counter()
+    simulate(c, scenario, 'tv', schedule=schedule)
+    return scenario.duration_s / (time.perf_counter() - t0)
+
+
+def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int) -> float:
+    scenario = Scenario.single(cfg, 0.509, 0.3)
+    result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=True, run_dir=work / 'lockstep',
+                       domain=domain, record_root=work / 'runs')
+    return float(result['realtime_factor'])
+
+
+def performance_md(r: dict[str, Any]) -> str:
+    """docs/performance.md: the results against their targets."""
+    t, f, c, s = r['tick_latency_ms'], r['floor_latency_ms'], r['compute_per_tick_ms'], r['synthesis']
+
+    def met(ok: bool) -> str:
+        return 'yes' if ok else '**no**'
+
+    rows = [
+        ('tick latency: sample stamp -> command received, through the real nodes (p50 / p99 / max)',
+         f"{t['p50']:.2f} / {t['p99']:.2f} / {t['max']:.2f} ms over {r['hops']} hops",
+         f"floor: one bare rclpy hop {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} ms; pipeline minus "
+         f"{r['hops']} floors: {r['overhead_over_floor_ms']['p50']:.2f} / {r['overhead_over_floor_ms']['p99']:.2f} ms",
+         'p99 < 2 ms', met(t['p99'] < 2.0)),
+        ('estimator + control law compute per tick, no middleware (p50 / p99)',
+         f"{c['p50'] * 1e3:.0f} / {c['p99'] * 1e3:.0f} us", '-', 'p99 < 0.2 ms', met(c['p99'] < 0.2)),
+        ('time-varying gains for one (mass, speed), continuous Riccati sweep',
+         f"{s['one_gain_s']:.3f} s, relative gain error {s['rel_error']:.1e} (vs LSODA rtol 1e-12), "
+         f"{s['grid_points_per_gain']} points",
+         f"RK45 (ode45's method) at rtol {s['baseline_rtol']:g}: {s['baseline_one_gain_s']:.1f} s, error "
+         f"{s['baseline_rel_error']:.1e}: speed-up {s['speedup']:.0f}x", '>= 10x at equal accuracy',
+         met(s['speedup'] >= 10)),   # the baseline is as accurate, or it is slower and less accurate
+        ('the full gain schedule (configured grid; discrete design, the default)',
+         f"{s['schedule_points']} points in {s['schedule_s']:.2f} s (one discrete gain "
+         f"{s['discrete_one_gain_s']:.3f} s)",
+         '-', '-', '-'),
+        ('stability map (continuous poles + sampled loop per point)',
+         f"{r['stability_map']['points']} points in {r['stability_map']['s']:.1f} s", '-', '-', '-'),
+        ('full node graph in lockstep (a process per node, recorded)', f"{r['lockstep_rtf']:.1f}x real time", '-',
+         '>= 10x', met(r['lockstep_rtf'] >= 10)),
+        ('offline simulator (one passage, 8-mode truth, estimator, control)', f"{r['offline_rtf']:.0f}x real time",
+         '-', '>= 500x', met(r['offline_rtf'] >= 500)),
+    ]
+    lines = ['# Performance', '',
+             f"Measured by `make bench` (`bench/run.py`, results in `bench/results.json`) on this machine: "
+             f"{r['machine']['cpus']} cores, Python {r['machine']['python']}. Each number beside its baseline from "
+             f"the same run. The real-time run kept a mean period of {r['realtime_period_ms']:.3f} ms.", '',
+             '| what | measured | baseline (same run) | target | met |', '|---|---|---|---|---|']
+    lines += [f'| {a} | {b} | {c_} | {d} | {e} |' for a, b, c_, d, e in rows]
+    return '\n'.join(lines) + '\n'
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--out', default=str(HERE / 'results.json'), help='results file (default bench/results.json)')
+    parser.add_argument('--doc', default=str(HERE.parent / 'docs' / 'performance.md'),
+                        help='Markdown table (default docs/performance.md)')
+    args = parser.parse_args()
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    cfg = params.load()
+    work = Path(tempfile.mkdtemp(prefix='movingmass-bench-'))
+    domain = pick_domain() % 200 + 1
+    started = time.monotonic()
+
+    def say(what: str) -> None:
+        print(f'bench: {what} ({time.monotonic() - started:.0f} s)', flush=True)
+
+    floor = middleware_floor(domain, cfg.controller.period_s)
+    say('middleware floor')
+    latency, bag, period = pipeline_latency(cfg, work, domain + 1)
+    say('tick latency')
+    compute = compute_per_tick(bag)
+    say('compute per tick')
+    synth = synthesis(cfg)
+    say('synthesis')
+    stab = stability(cfg)
+    say('stability map')
+    off = offline_rtf(cfg)
+    lock = lockstep_rtf(cfg, work, domain + 2)
+    say('simulation speed')
+    results = {
+        'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform()},
+        'tick_latency_ms': _stats_ms(latency), 'floor_latency_ms': _stats_ms(floor), 'hops': HOPS,
+        'overhead_over_floor_ms': {k: _stats_ms(latency)[k] - HOPS * _stats_ms(floor)[k] for k in ('p50', 'p99')},
+        'realtime_period_ms': period * 1e3,
+        'compute_per_tick_ms': {k: v for k, v in _stats_ms(compute).items() if k != 'max'},
+        'synthesis': synth, 'stability_map': stab, 'lockstep_rtf': lock, 'offline_rtf': off,
+    }
+    Path(args.out).write_text(json.dumps(results, indent=2) + '\n')
+    Path(args.doc).write_text(performance_md(results))
+    print(json.dumps(results, indent=2))
+    print(f'bench: {args.out}, {args.doc}')
+
+
+if __name__ == '__main__':
+    main()

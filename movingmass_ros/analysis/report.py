@@ -1,0 +1,310 @@
+"""A report over recorded runs: Markdown and PNG figures in the style of the paper's section 6.
+
+Bags are grouped by load (mass and speed of the run's first load) and controller mode. Per load:
+the deflection at each sensor for no control / time-invariant / time-varying (Fig. 11, 13) and the
+control voltage (Fig. 12); per speed, the gains k(t) the time-varying controller applied for each
+mass (Fig. 8); per time-varying run, the frozen-time closed-loop poles along the passage with
+those gains (Fig. 9); over all loads, the relative peak deflection table (Tables 1-2). Every run is
+also replayed (analysis/replay.py), so the report says whether the recorded commands are
+reproduced by the code that writes it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros import __version__
+from movingmass_ros.analysis import plots
+from movingmass_ros.analysis.replay import RecordedRun, load_run, replay
+from movingmass_ros.analysis.tables import format_table, paper_percent
+from movingmass_ros.core.design import state_mask
+from movingmass_ros.core.schedule import GainSchedule
+from movingmass_ros.core.stability import applied_gain_poles, ti_poles
+from movingmass_ros.errors import BagError
+from movingmass_ros.io.bag import MCAP_NAME
+from movingmass_ros.params import state_names
+
+Array = NDArray[np.float64]
+Progress = Callable[[int, int, str], None]
+MODES = ('none', 'ti', 'tv')
+_MODE_OF = {'off': 'none', 'ti': 'ti', 'tv': 'tv'}
+REPLAY_TOLERANCE_V = 1e-9
+
+
+def find_bags(paths: Sequence[Path | str]) -> list[Path]:
+    """The bags named, or inside the directories named (e.g. a runs/ root), in name order.
+
+    Raises:
+        BagError: a path is neither a bag nor a directory holding bags.
+    """
+    bags: list[Path] = []
+    for p in map(Path, paths):
+        if (p / MCAP_NAME).is_file():
+            bags.append(p)
+        elif p.is_dir() and (inner := sorted(d for d in p.iterdir() if (d / MCAP_NAME).is_file())):
+            bags.extend(inner)
+        else:
+            raise BagError(f'{p}: not a bag (no {MCAP_NAME}) and no bags in it')
+    return bags
+
+
+def _load_key(run: RecordedRun) -> tuple[float, float]:
+    mass, speed = run.label()
+    return round(mass, 3), round(speed, 3)
+
+
+def entry_time(run: RecordedRun) -> float:
+    """When the run's (first) load entered the beam, s on the run's clock: the light gates' prediction,
+    else the scenario's entry time, else the first sample."""
+    if run.passages:
+        return run.passages[0][1].entry_s
+    loads = run.scenario.get('loads') or []
+    if loads:
+        return float(run.t[0] - run.ticks[0] * run.cfg.controller.period_s + loads[0]['entry_s'])
+    return float(run.t[0])
+
+
+@dataclass
+class LoadCase:
+    """The runs of one load (mass kg, speed m/s), by mode."""
+
+    mass_kg: float
+    speed_m_s: float
+    runs: dict[str, RecordedRun] = field(default_factory=dict)
+
+    @property
+    def slug(self) -> str:
+        return f'{self.mass_kg:.3f}kg_{self.speed_m_s:.3f}mps'
+
+    def traverse_s(self) -> float:
+        return next(iter(self.runs.values())).cfg.beam.length_m / self.speed_m_s
+
+
+@dataclass
+class Report:
+    """What `movingmass report` wrote: the Markdown file, the figures, the numbers."""
+
+    directory: Path
+    markdown: Path
+    figures: list[Path]
+    position_m: float
+    rows: list[dict[str, Any]]
+    runs: list[dict[str, Any]]
+    notes: list[str]
+
+
+def group(runs: Sequence[RecordedRun]) -> tuple[list[LoadCase], list[str]]:
+    """Runs by load and mode; a later bag of the same load and mode replaces an earlier one (noted)."""
+    cases: dict[tuple[float, float], LoadCase] = {}
+    notes = []
+    for run in runs:
+        mass, speed = _load_key(run)
+        if not (math.isfinite(mass) and math.isfinite(speed)):
+            notes.append(f'{run.path.name}: no load with a known mass and speed; left out')
+            continue
+        case = cases.setdefault((mass, speed), LoadCase(mass, speed))
+        mode = _MODE_OF.get(run.requested_mode, run.requested_mode)
+        if mode in case.runs:
+            notes.append(f'{case.runs[mode].path.name} and {run.path.name} are both {mode} runs of '
+                         f'{mass:g} kg at {speed:g} m/s; the report uses {run.path.name}')
+        case.runs[mode] = run
+    return sorted(cases.values(), key=lambda c: (c.speed_m_s, c.mass_kg)), notes
+
+
+def relative_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str, Any]]:
+    """Tables 1-2 rows: peak |w| at the sensor at ``position_m`` per mode, and relative to no control."""
+    rows = []
+    for case in cases:
+        peaks = {}
+        for mode, run in case.runs.items():
+            j = int(np.argmin(np.abs(np.asarray(run.cfg.sensors.positions_m) - position_m)))
+            peaks[mode] = float(np.nanmax(np.abs(run.w[:, j])))
+        base = peaks.get('none')
+        rows.append({'speed_m_s': case.speed_m_s, 'mass_kg': case.mass_kg, 'peak_m': peaks,
+                     'relative_percent': {m: 100.0 * p / base for m, p in peaks.items()} if base else {},
+                     'paper_percent': paper_percent(case.speed_m_s, case.mass_kg)})
+    return rows
+
+
+def _since_entry(run: RecordedRun) -> Array:
+    return run.t - entry_time(run)
+
+
+def _case_figures(case: LoadCase, out: Path) -> list[Path]:
+    """Deflection per sensor (Fig. 11/13) and voltage (Fig. 12) of one load."""
+    runs = {m: case.runs[m] for m in MODES if m in case.runs}
+    any_run = next(iter(runs.values()))
+    t_f = case.traverse_s()
+    title = f'm = {case.mass_kg:g} kg, v = {case.speed_m_s:g} m/s'
+    figs = [plots.plot_sensors({m: (_since_entry(r), r.w) for m, r in runs.items()}, any_run.cfg.sensors.positions_m,
+                               out / f'deflection_{case.slug}.png', title=f'deflection, {title}', on_beam=(0.0, t_f))]
+    controlled = {m: (_since_entry(r), np.nan_to_num(r.u_applied)) for m, r in runs.items() if m != 'none'}
+    if controlled:
+        limit = any_run.cfg.shaker.voltage_limit_v
+        peak = max(float(np.max(np.abs(u))) for _, u in controlled.values())
+        near = peak > 0.5 * limit
+        figs.append(plots.plot_runs(controlled, out / f'voltage_{case.slug}.png', 'shaker voltage u (V)', scale=1.0,
+                                    title=f'control voltage, {title}' + ('' if near else
+                                                                         f' (limit +-{limit:g} V not reached)'),
+                                    vlines=(0.0, t_f), xlabel='time since the load entered the beam (s); '
+                                                              'dotted: entry and exit',
+                                    hlines=(-limit, limit) if near else (), hline_label='saturation'))
+    return figs
+
+
+def _tv_gains(run: RecordedRun) -> tuple[Array, Array]:
+    """Times since entry and applied gain rows of the ticks the time-varying law ran."""
+    tv = np.array([m == 'tv' for m in run.mode])
+    return _since_entry(run)[tv], run.gain[tv]
+
+
+def _gain_figures(cases: Sequence[LoadCase], out: Path) -> list[Path]:
+    """k(t) per speed, one line per mass (Fig. 8), from the recorded commands."""
+    figs = []
+    for speed in sorted({c.speed_m_s for c in cases}):
+        tv = [c for c in cases if c.speed_m_s == speed and 'tv' in c.runs and _tv_gains(c.runs['tv'])[0].size]
+        if not tv:
+            continue
+        cfg = tv[0].runs['tv'].cfg
+        mask = state_mask(cfg)
+        names = [n for n, m in zip(state_names(cfg.controller.n_modes), mask, strict=True) if m]
+        t, k = {}, {}
+        for c in tv:
+            label = f'm = {c.mass_kg:g} kg'
+            t[label], gains = _tv_gains(c.runs['tv'])
+            k[label] = gains[:, mask]
+        figs.append(plots.plot_gains(t, k, names, out / f'gains_{speed:.3f}mps.png',
+                                     title=f'time-varying gains applied, v = {speed:g} m/s ({cfg.controller.design} '
+                                           'design)'))
+    return figs
+
+
+def _pole_figure(case: LoadCase, out: Path) -> Path | None:
+    """Frozen-time poles along the passage with the gains the time-varying run applied (Fig. 9)."""
+    run = case.runs.get('tv')
+    if run is None:
+        return None
+    t, k = _tv_gains(run)
+    on = (t >= 0.0) & (t < case.traverse_s())
+    if not on.any():
+        return None
+    poles = applied_gain_poles(run.cfg, case.mass_kg, case.speed_m_s, t[on], k[on])
+    verdict = 'stable' if poles.max_real < 0 else f'UNSTABLE (max Re {poles.max_real:.3g} 1/s)'
+    return plots.plot_poles(poles.poles, out / f'poles_{case.slug}.png', reference=ti_poles(run.cfg), t=poles.t,
+                            title=f'closed-loop poles with the applied gains, m = {case.mass_kg:g} kg, '
+                                  f'v = {case.speed_m_s:g} m/s: {verdict}')
+
+
+def _run_rows(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
+    rows = []
+    schedules: dict[str, GainSchedule] = {}     # runs with the same parameters share one
+    for case in cases:
+        base = case.runs.get('none')
+        for mode in MODES:
+            run = case.runs.get(mode)
+            if run is None:
+                continue
+            digest = run.cfg.schedule_digest()
+            if digest not in schedules:
+                schedules[digest] = GainSchedule.build(run.cfg)
+            result = replay(run, schedule=schedules[digest], baseline=base if mode != 'none' else None)
+            rows.append({**result.metrics, 'bag': str(run.path), 'mode': mode, 'mass_kg': case.mass_kg,
+                         'speed_m_s': case.speed_m_s, 'run_id': run.metadata.get('run_id', ''),
+                         'git_revision': run.metadata.get('git_revision', ''),
+                         'schedule_hash': run.metadata.get('schedule_hash', ''),
+                         'replay_max_difference_v': result.max_command_difference,
+                         'reproduced': result.reproduces(REPLAY_TOLERANCE_V)})
+    return rows
+
+
+def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: dict[str, list[Path]],
+              position_m: float, notes: list[str], out: Path) -> str:
+    now = datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
+    lines = ['# movingmass report', '',
+             f'{len(runs)} runs of {len(rows)} loads, written {now} by movingmass_ros {__version__}. '
+             'Figures in the style of the paper (Fig. 8, 9, 11-13; Tables 1-2), from the recorded messages.', '',
+             '## Relative maximum deflection', '',
+             format_table(rows, position_m, source='bags'), '']
+    if any(not r['relative_percent'] for r in rows):
+        lines += ['A load without a no-control bag has no relative values.', '']
+    lines += ['## Runs', '',
+              '| bag | mode | m (kg) | v (m/s) | ticks | missed | peak u (V) | RMS u (V) | saturated (s) | '
+              'replay |',
+              '|---|---|---:|---:|---:|---:|---:|---:|---:|---|']
+    for r in runs:
+        verdict = 'reproduced' if r['reproduced'] else f'differs by {r["replay_max_difference_v"]:.3g} V'
+        lines.append(f"| {Path(r['bag']).name} | {r['mode']} | {r['mass_kg']:g} | {r['speed_m_s']:g} | {r['ticks']} | "
+                     f"{r['missed_ticks']} | {r['peak_voltage']:.4f} | {r['rms_voltage']:.4f} | "
+                     f"{r['saturation_time']:.3f} | {verdict} |")
+    revisions = sorted({r['git_revision'][:12] for r in runs})
+    hashes = sorted({r['schedule_hash'] for r in runs})
+    lines += ['', f'Recorded at git revision(s) {", ".join(revisions)}; gain schedule hash(es) {", ".join(hashes)}. '
+              f'"reproduced": replaying the bag with its recorded parameters gives the recorded commands within '
+              f'{REPLAY_TOLERANCE_V:g} V.', '']
+    captions = {
+        'deflection': ('Deflection at the sensors', 'Measured deflection at each laser sensor (paper Fig. 11, 13).'),
+        'voltage': ('Control voltage', 'Voltage applied to the shaker amplifier (paper Fig. 12).'),
+        'gains': ('Gains k(t)', 'Gains the time-varying controller applied, per mass (paper Fig. 8).'),
+        'poles': ('Closed-loop poles along the passage', 'Frozen-time poles of the design model with the applied '
+                  'gains, entry to exit; crosses: the time-invariant loop (paper Fig. 9).'),
+    }
+    for key, (heading, caption) in captions.items():
+        if not figures.get(key):
+            continue
+        lines += [f'## {heading}', '', caption, '']
+        lines += [f'![{p.stem}]({p.relative_to(out).as_posix()})' for p in figures[key]]
+        lines.append('')
+    if notes:
+        lines += ['## Notes', ''] + [f'- {n}' for n in notes] + ['']
+    return '\n'.join(lines)
+
+
+def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | None = None) -> Report:
+    """Read the bags, write ``out``/report.md and its figures.
+
+    Raises:
+        BagError: a path is not a bag, or no bag has a load of known mass and speed.
+    """
+    bags = find_bags(paths)
+    steps = len(bags) + 3
+    done = 0
+
+    def step(detail: str) -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, steps, detail)
+
+    loaded = []
+    for bag in bags:
+        loaded.append(load_run(bag))
+        step(f'read {bag.name}')
+    cases, notes = group(loaded)
+    if not cases:
+        raise BagError('none of the bags has a load of known mass and speed: nothing to report')
+    out.mkdir(parents=True, exist_ok=True)
+    position = loaded[0].cfg.sensors.evaluation_position_m
+    rows = relative_rows(cases, position)
+    runs = _run_rows(cases)
+    step('replayed every run')
+    figures: dict[str, list[Path]] = {'deflection': [], 'voltage': [], 'poles': []}
+    for case in cases:
+        for fig in _case_figures(case, out):
+            figures[fig.stem.split('_')[0]].append(fig)
+        pole = _pole_figure(case, out)
+        if pole is not None:
+            figures['poles'].append(pole)
+    step('deflection, voltage and pole figures')
+    figures['gains'] = _gain_figures(cases, out)
+    markdown = out / 'report.md'
+    markdown.write_text(_markdown(rows, runs, figures, position, notes, out))
+    step(f'wrote {markdown}')
+    return Report(out, markdown, [p for ps in figures.values() for p in ps], position, rows, runs, notes)

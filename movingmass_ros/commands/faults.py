@@ -1,0 +1,46 @@
+"""`movingmass faults`: the fault campaign on the real graph; writes docs/reliability.md."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import os
+import tempfile
+from pathlib import Path
+
+from movingmass_ros.commands.common import to_json
+from movingmass_ros.progress import Progress
+from movingmass_ros.run.campaign import CASES, markdown, run_campaign
+from movingmass_ros.run.launcher import pick_domain
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser('faults', help='inject every fault into the real graph and measure what the loop did',
+                       description='Run the fault campaign (about 3 min): sensors that read NaN, inf, out of range '
+                                   'or stop, light-gate faults, loads outside the schedule or predicted unstable, a '
+                                   'killed controller, bad parameter files, a killed recorder, a full disk, busy '
+                                   'CPUs. Each case starts the simulated rig (real nodes, DDS on loopback, a bag) '
+                                   'and is measured from its bag. Cases: ' + ', '.join(c.name for c in CASES))
+    p.add_argument('--only', nargs='+', metavar='CASE', help='run only these cases')
+    p.add_argument('--out', metavar='FILE', help='write the Markdown table here (e.g. docs/reliability.md)')
+    p.add_argument('--work', metavar='DIR', help='keep the runs and bags here (default: a temporary directory)')
+    p.add_argument('--json', action='store_true', help='print the outcomes as JSON')
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix='movingmass-faults-'))
+    domains = itertools.count(pick_domain())       # each run its own domain, wrapped into 1-232
+    outcomes = run_campaign(work, lambda: next(domains) % 232 + 1, args.only,
+                            progress=None if args.json else Progress('faults'))
+    if args.out:
+        Path(args.out).write_text(markdown(outcomes, 'movingmass faults --out ' + args.out))
+    if args.json:
+        print(to_json({name: {'ok': o.ok, 'measured': o.measured, 'values': o.values} for name, o in outcomes.items()}))
+    else:
+        for name, o in outcomes.items():
+            print(f'{"ok  " if o.ok else "FAIL"} {name}: {o.measured}')
+        print(f'{sum(o.ok for o in outcomes.values())} of {len(outcomes)} cases met their expectation; runs in {work}'
+              + (f'; table in {args.out}' if args.out else ''))
+    return 0 if all(o.ok for o in outcomes.values()) else 1

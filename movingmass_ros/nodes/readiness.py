@@ -1,0 +1,53 @@
+"""Readiness of a node's inputs, published for whoever starts the graph (and for operators).
+
+A node is ready when every subscription it needs has a matched publisher. Matching is done by the
+middleware's threads, so the count is current without spinning; a steady-clock timer looks at it
+every 0.1 s and publishes the node's NodeReady on /graph/ready (latched) whenever it changes.
+sim-run releases the plant only when every node is ready, so no passage or command is published
+before its subscriber has matched (the cause of a time-varying run that never saw its passage).
+Operators see what a node still waits for with ``ros2 topic echo /graph/ready``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+from movingmass_interfaces.msg import NodeReady
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
+
+GRAPH_READY = '/graph/ready'
+# Publishers keep their latest state for late subscribers. A subscriber needs room for a message of
+# every node (a keyless topic is one instance: with depth 1 one node's message would replace another's).
+READY_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+READY_LISTEN_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+_CHECK_S = 0.1
+
+
+class InputWatch:
+    """Publishes ``node``'s readiness over ``inputs`` (topic -> the subscription that needs a publisher)."""
+
+    def __init__(self, node: Node, inputs: Mapping[str, Subscription]) -> None:
+        self.node = node
+        self.inputs = dict(inputs)
+        self.pub = node.create_publisher(NodeReady, GRAPH_READY, READY_QOS)
+        self.last: list[str] | None = None
+        node.create_timer(_CHECK_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.check()
+
+    def waiting_for(self) -> list[str]:
+        """The inputs without a matched publisher."""
+        return [topic for topic, sub in self.inputs.items() if sub.get_publisher_count() < 1]
+
+    def check(self) -> None:
+        waiting = self.waiting_for()
+        if waiting == self.last:
+            return
+        self.last = waiting
+        msg = NodeReady(node=self.node.get_name(), ready=not waiting, waiting_for=waiting)
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(msg)

@@ -1,0 +1,527 @@
+"""The fault campaign: every fault of docs/reliability.md injected into the real graph and measured.
+
+Each case starts the simulated rig (real nodes, real DDS on loopback, a bag recorded), injects one
+fault (through the scenario's ``faults``, a bad parameter file, a killed process, or load on the
+CPUs), and measures from the recorded bag what the loop did: ticks to 0 V, ticks to resume, the law
+on the beam, messages lost. ``movingmass faults`` runs the campaign and writes the table;
+``test/run/test_campaign.py`` runs the same cases and asserts each outcome.
+
+Ticks are 15 ms. "Tick 0" of a sensor fault is the first sample it corrupts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import multiprocessing
+import resource
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from movingmass_ros import params
+from movingmass_ros.commands.sim_run import run_graph
+from movingmass_ros.core.control import STALE_REASON
+from movingmass_ros.errors import ConfigError
+from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
+from movingmass_ros.params import RigConfig
+from movingmass_ros.run.launcher import ros_environment
+from movingmass_ros.scenario import scenario_from_dict
+
+T = 0.015                        # s, the control period of config/rig.yaml (checked in Context)
+MASS, SPEED, ENTRY = 0.509, 0.55, 0.6
+FAULT_AT = 0.9                   # s: 0.3 s after the load entered, mid-passage
+_MODES = {0: 'off', 1: 'ti', 2: 'tv'}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What a case measured: the table's text, whether it met the expectation, the numbers."""
+
+    measured: str
+    ok: bool
+    values: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    fault: str
+    injected: str
+    expected: str
+    run: Callable[[Context], Outcome]
+
+
+@dataclass
+class Recorded:
+    """A case's run: sim-run's result and what its bag holds, per tick (first command of each tick)."""
+
+    result: dict[str, Any]
+    deflection: dict[int, Any]
+    state: dict[int, Any]
+    command: dict[int, Any]
+    stale: list[tuple[int, Any]]              # (log ns, command) of the 0 V commands for want of a state
+    status: list[tuple[int, Any]]             # (log ns, status)
+    deflection_log: dict[int, int]            # tick -> log ns
+    passages: list[Any]
+    command_log: list[tuple[int, Any]] = field(default_factory=list)   # (log ns, command), all of them
+
+    def ticks_on_beam(self, entry_s: float = ENTRY, speed: float = SPEED, length: float = 0.6) -> list[int]:
+        return [k for k in sorted(self.command) if entry_s <= k * T < entry_s + length / speed]
+
+    def mode(self, k: int) -> str:
+        return _MODES[self.command[k].mode] if k in self.command else '-'
+
+
+class Context:
+    """Runs cases: a scratch directory, and a fresh DDS domain per run from ``domains()``."""
+
+    def __init__(self, work: Path, domains: Callable[[], int], cfg: RigConfig | None = None) -> None:
+        self.work = work
+        self.domains = domains
+        self.cfg = cfg if cfg is not None else params.load()
+        if abs(self.cfg.controller.period_s - T) > 1e-12:
+            raise ValueError(f'the campaign is written for a {T} s period, not {self.cfg.controller.period_s}')
+        self.runs = 0
+
+    def next_dir(self, name: str) -> Path:
+        self.runs += 1
+        d = self.work / f'{self.runs:02d}_{name}'
+        d.mkdir(parents=True, exist_ok=True)
+        return d
+
+    def run(self, name: str, doc: Mapping[str, Any], *, control: str = 'tv', lockstep: bool = True,
+            single_process: bool = True, overrides: Mapping[str, Any] | None = None,
+            settings: Mapping[str, Mapping[str, Any]] | None = None,
+            hook: Callable[[Any, Any], None] | None = None, record_root: Path | None = None) -> Recorded:
+        cfg = self.cfg.updated({'controller.mode': {'none': 'off'}.get(control, control), **(overrides or {})})
+        scenario = scenario_from_dict(doc, cfg, name)
+        d = self.next_dir(name)
+        root = record_root if record_root is not None else d / 'runs'
+        result = run_graph(cfg, scenario, lockstep=lockstep, single_process=single_process, run_dir=d / 'run',
+                           domain=self.domains(), timeout_s=300.0, record_root=root, hook=hook,
+                           settings=settings)
+        return _read(result)
+
+
+def _read(result: dict[str, Any]) -> Recorded:
+    rec = Recorded(result, {}, {}, {}, [], [], {}, [])
+    if not result['bag'] or not (Path(result['bag']) / 'metadata.yaml').exists():
+        return rec
+    for m in read_bag(Path(result['bag'])):
+        msg = m.msg
+        if m.topic == '/beam/deflection':
+            rec.deflection.setdefault(msg.tick, msg)
+            rec.deflection_log.setdefault(msg.tick, m.log_ns)
+        elif m.topic == '/beam/modal_state':
+            rec.state.setdefault(msg.tick, msg)
+        elif m.topic == '/shaker/command':
+            rec.command_log.append((m.log_ns, msg))
+            if msg.reason.startswith(STALE_REASON):
+                rec.stale.append((m.log_ns, msg))
+            else:
+                rec.command.setdefault(msg.tick, msg)
+        elif m.topic == '/shaker/status':
+            rec.status.append((m.log_ns, msg))
+        elif m.topic == '/load/passage':
+            rec.passages.append(msg)
+    return rec
+
+
+def _load(mass: float = MASS, speed: float = SPEED, entry: float = ENTRY, after: float = 0.5,
+          faults: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    doc: dict[str, Any] = {'loads': [{'mass_kg': mass, 'speed_m_s': speed, 'entry_s': entry}], 't_after_s': after}
+    if faults:
+        doc['faults'] = dict(faults)
+    return doc
+
+
+# A 5 s real-time run (0.509 kg at 0.3 m/s): long enough for several flushes and diagnostics.
+_FIVE_SECONDS = _load(speed=0.3, after=2.4)
+
+
+# ---- sensors ---------------------------------------------------------------------------------
+
+def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool) -> Callable[[Context], Outcome]:
+    """A sensor fault in lockstep from FAULT_AT for ``ticks`` ticks (inf: for ever)."""
+
+    def run(ctx: Context) -> Outcome:
+        fault = {'kind': kind, 'start_s': FAULT_AT, 'duration_s': ticks * T if math.isfinite(ticks) else math.inf,
+                 'sensors': list(sensors)}
+        rec = ctx.run(f'sensor_{kind}', _load(faults={'sensors': [fault]}))
+        k0 = round(FAULT_AT / T)
+        k1 = k0 + int(ticks) if math.isfinite(ticks) else max(rec.command) + 1
+        during = [k for k in range(k0, min(k1, max(rec.command) + 1)) if k in rec.command]
+        zero = [k for k in during if rec.command[k].voltage == 0.0]
+        if degrade:
+            valid = all(rec.state[k].valid for k in during)
+            fewer = max((3 - len(rec.state[k].sensor_index) for k in during), default=0)
+            back = next((k for k in sorted(rec.state) if k >= k1 and len(rec.state[k].sensor_index) == 3), None)
+            ok = valid and not zero and all(rec.mode(k) == 'tv' for k in during)
+            measured = (f'state valid on {len(during)}/{len(during)} fault ticks with {3 - fewer} sensors, 0 V on '
+                        f'{len(zero)} ticks, law tv throughout; sensor back in use {back - k1} ticks after the fault'
+                        if ok and back is not None else
+                        f'valid {valid}, 0 V ticks {len(zero)}, modes {sorted({rec.mode(k) for k in during})}')
+            return Outcome(measured, ok and back is not None,
+                           {'zero_ticks': len(zero), 'back_after_ticks': None if back is None else back - k1})
+        first_zero = next((k for k in during if rec.command[k].voltage == 0.0 and rec.mode(k) == 'off'), None)
+        to_zero = None if first_zero is None else first_zero - k0
+        all_zero = len(zero) == len(during)
+        resumed = (next((k for k in sorted(rec.command) if k >= k1 and rec.mode(k) == 'tv'
+                         and rec.command[k].voltage != 0.0), None) if math.isfinite(ticks) else None)
+        ok = to_zero is not None and to_zero <= 2 and all_zero and (resumed is not None or not math.isfinite(ticks))
+        why = rec.command[first_zero].reason if first_zero is not None else ''
+        text = f'0 V {to_zero} ticks after the first bad sample ("{why}"), on {len(zero)}/{len(during)} fault ticks'
+        if math.isfinite(ticks):
+            text += (f'; tv again {resumed - k1} ticks after the last (the derivative filter re-settles)'
+                     if resumed is not None else '; never resumed')
+        else:
+            text += ' until the end of the run'
+        return Outcome(text, ok, {'ticks_to_zero': to_zero, 'resumed_after_ticks':
+                                  None if resumed is None else resumed - k1})
+
+    return run
+
+
+def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
+    """The deflection stream stops (real time: nothing to answer in lockstep)."""
+
+    def run(ctx: Context) -> Outcome:
+        fault = {'kind': 'stop', 'start_s': FAULT_AT, 'duration_s': ticks * T if math.isfinite(ticks) else math.inf}
+        rec = ctx.run('sensor_stop', _load(faults={'sensors': [fault]}), lockstep=False)
+        k0 = round(FAULT_AT / T)
+        last = max((k for k in rec.deflection if k < k0), default=None)
+        missing = [k for k in range(k0, k0 + int(ticks) if math.isfinite(ticks) else k0 + 1)
+                   if k not in rec.deflection]
+        stale = [(ns, c) for ns, c in rec.stale if last is not None and c.tick == last]
+        zero_after = None
+        if stale and last is not None:
+            zero_after = (stale[0][0] - rec.deflection_log[last]) / 1e9 - T  # after the first missing sample
+        if ticks <= 2:                      # bridged: the estimator interpolates, the loop goes on
+            nxt = min((k for k in rec.command if k >= k0 + ticks), default=None)
+            ok = len(missing) == ticks and nxt is not None and rec.command[nxt].voltage != 0.0 \
+                and rec.state[nxt].valid
+            text = (f'{len(missing)} sample lost; {"0 V commanded once, " if stale else ""}the next state is valid '
+                    f'(gap bridged) and tv goes on' if ok else f'missing {missing}, stale {len(stale)}')
+            return Outcome(text, ok, {'missing': len(missing), 'stale_commands': len(stale)})
+        ok = zero_after is not None and zero_after <= 2 * T
+        resumed = None
+        if math.isfinite(ticks):
+            resumed = next((k for k in sorted(rec.command) if k >= k0 + ticks and rec.command[k].voltage != 0.0),
+                           None)
+            ok = ok and resumed is not None
+        text = (f'0 V {zero_after * 1e3:.0f} ms ({zero_after / T:.1f} ticks) after the first missing sample, '
+                f'{len(stale)} commands of 0 V' if zero_after is not None else 'no 0 V command')
+        if resumed is not None:
+            text += f'; control again {resumed - k0 - int(ticks)} ticks after the samples return'
+        return Outcome(text, ok, {'zero_after_s': zero_after, 'stale_commands': len(stale)})
+
+    return run
+
+
+# ---- light gates and the schedule ------------------------------------------------------------
+
+def _law_on_beam(rec: Recorded, entry: float = ENTRY, speed: float = SPEED) -> dict[str, int]:
+    modes: dict[str, int] = {}
+    for k in rec.ticks_on_beam(entry, speed):
+        modes[rec.mode(k)] = modes.get(rec.mode(k), 0) + 1
+    return modes
+
+
+def _gate_case(kind: str, factor: float = 1.0, reject: str = '') -> Callable[[Context], Outcome]:
+
+    def run(ctx: Context) -> Outcome:
+        rec = ctx.run(f'gate_{kind}', _load(faults={'gates': [{'kind': kind, 'load': 0, 'factor': factor}]}))
+        rejected = [p.reason for p in rec.passages if not p.valid]
+        accepted = [p for p in rec.passages if p.valid]
+        modes = _law_on_beam(rec)
+        if reject:
+            ok = any(reject in r for r in rejected) and not accepted and modes.get('tv', 0) == 0
+            text = (f'rejected: "{rejected[0]}"; on the beam {modes.get("ti", 0)} ticks ti (the fallback), 0 tv'
+                    if rejected else 'not rejected')
+        else:   # a bounce: ignored, the passage keeps the first pulse's time base
+            good = [p for p in accepted if abs(p.speed - SPEED) < 1e-6]
+            ok = bool(good) and any('dead time' in r for r in rejected) and modes.get('tv', 0) > 0
+            text = (f'bounce rejected ("{rejected[0]}"); passage measured at {good[0].speed:.4f} m/s, '
+                    f'{modes.get("tv", 0)} ticks tv' if ok else f'passages {rec.passages}')
+        return Outcome(text, ok, {'rejected': rejected, 'modes_on_beam': modes})
+
+    return run
+
+
+def _schedule_case(mass: float, overrides: Mapping[str, Any], reason: str) -> Callable[[Context], Outcome]:
+
+    def run(ctx: Context) -> Outcome:
+        rec = ctx.run(f'mass_{mass:g}', _load(mass=mass), overrides=overrides)
+        modes = _law_on_beam(rec)
+        reasons = {rec.command[k].reason for k in rec.ticks_on_beam()}
+        hit = sorted(r for r in reasons if reason in r)
+        ok = bool(hit) and modes.get('tv', 0) == 0 and modes.get('ti', 0) > 0
+        text = f'refused: "{hit[0]}"; on the beam {modes.get("ti", 0)} ticks ti, 0 tv' if ok else f'modes {modes}'
+        return Outcome(text, ok, {'modes_on_beam': modes, 'reasons': sorted(reasons)})
+
+    return run
+
+
+# ---- the controller killed -------------------------------------------------------------------
+
+def _controller_killed(ctx: Context) -> Outcome:
+    """Real time, a process per node: SIGKILL the controller mid-passage, start it again at once."""
+    events: dict[str, float] = {}
+    cache = ctx.work / 'schedule_cache'
+
+    def hook(observer: Any, processes: Any) -> None:
+        k = observer.plant_tick
+        if 'killed' not in events and k * T >= 1.0:
+            processes.kill('controller')
+            events['killed'] = time.time_ns()       # the recorder's log times are on this clock
+            processes.restart('controller')
+
+    speed, entry = 0.2, 0.8        # a slow load (t_f 3 s): the new process is up while it is on the beam
+    rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
+                  single_process=False, settings={'controller': {'schedule_cache': str(cache)}}, hook=hook)
+    killed_ns = events.get('killed', 0)
+    timeout = 0.05 + 0.03                                  # watchdog_timeout_s + ramp_time_s
+    last_ok = max((ns for ns, st in rec.status if st.watchdog == 0 and ns < killed_ns), default=None)
+    zero_ns = min((ns for ns, st in rec.status if ns > killed_ns and st.voltage == 0.0), default=None)
+    to_zero = (zero_ns - last_ok) / 1e9 if zero_ns is not None and last_ok is not None else None
+    before = max((c.tick for ns, c in rec.command_log if ns <= killed_ns), default=-1)
+    # The new process first answers the estimator's latched history (older ticks: the shaker ignores them).
+    back = min((c.tick for ns, c in rec.command_log if ns > killed_ns and c.tick > before), default=None)
+    exit_tick = (entry + 0.6 / speed) / T
+    applied = [c.voltage for _ns, c in rec.status]
+    steps = [abs(b - a) for a, b in itertools.pairwise(applied)]
+    limit = ctx.cfg.shaker.voltage_limit_v
+    after = [rec.command[k] for k in sorted(rec.command) if back is not None and k >= back]
+    ok = (to_zero is not None and to_zero <= timeout + 2 * T and back is not None and back < exit_tick
+          and max(steps, default=0.0) <= limit and all(abs(c.voltage_unsaturated) <= limit for c in after))
+    tv_again = next((k for k in sorted(rec.command) if back is not None and k >= back and rec.mode(k) == 'tv'), None)
+    ok = ok and tv_again is not None and tv_again < exit_tick
+    text = (f'watchdog: 0 V {to_zero * 1e3:.0f} ms after the last command (timeout + ramp {timeout * 1e3:.0f} ms); '
+            f'restarted controller commands again from tick {back} ({rec.mode(back)} until the latched passage '
+            f'arrives), tv from tick {tv_again} (load on the beam until tick {exit_tick:.0f}); largest step of '
+            f'the applied voltage {max(steps, default=0.0):.3f} V '
+            f'(limit {limit:g} V), no saturation' if ok else
+            f'to_zero {to_zero}, back {back} ({rec.command[back].reason if back in rec.command else "-"}, '
+            f'{rec.mode(back) if back is not None else "-"}), steps {max(steps, default=0.0):.3f}, '
+            f'commands {len(rec.command_log)}, statuses {len(rec.status)}')
+    return Outcome(text, ok, {'to_zero_s': to_zero, 'back_tick': back, 'max_step_v': max(steps, default=0.0)})
+
+
+# ---- configuration ---------------------------------------------------------------------------
+
+def _config_case(mutate: Callable[[dict[str, Any]], None], key: str, node: str = 'estimator'
+                 ) -> Callable[[Context], Outcome]:
+
+    def run(ctx: Context) -> Outcome:
+        doc = params.parameter_file(ctx.cfg)
+        mutate(doc['/**']['ros__parameters'])
+        path = ctx.next_dir(f'config_{key}') / 'bad.yaml'
+        path.write_text(yaml.safe_dump(doc))
+        env = ros_environment(ctx.domains())
+        res = subprocess.run([sys.executable, '-m', f'movingmass_ros.nodes.{node}', '--ros-args', '--params-file',
+                              str(path)], env=env, capture_output=True, text=True, timeout=120, check=False)
+        lines = [line for line in (res.stdout + res.stderr).splitlines() if line.strip()]
+        ok = res.returncode == 2 and len(lines) == 1 and key in lines[0] and 'refusing to start' in lines[0]
+        text = f'exit {res.returncode}, one line: `{lines[0] if lines else ""}`'
+        return Outcome(text.replace('|', '\\|'), ok, {'exit_code': res.returncode, 'lines': lines})
+
+    return run
+
+
+# ---- the recorder ----------------------------------------------------------------------------
+
+def _recorder_killed(ctx: Context) -> Outcome:
+    events: dict[str, int] = {}
+
+    def hook(observer: Any, processes: Any) -> None:
+        if 'tick' not in events and observer.plant_tick >= 150:
+            processes.kill('recorder')
+            events['tick'] = observer.plant_tick
+
+    rec = ctx.run('recorder_killed', _FIVE_SECONDS, single_process=False, lockstep=False, hook=hook)
+    bag = rec.result['bag']
+    counts = recover(Path(bag))
+    kept = [m.msg.tick for m in read_bag(Path(bag), ['/beam/deflection'])]
+    lost_s = (events['tick'] - max(kept)) * T
+    ok = rec.result['missed_ticks'] == 0 and 'died' in rec.result['recorder_error'] and lost_s <= 1.0 \
+        and kept == list(range(len(kept)))
+    text = (f'the loop ran on ({rec.result["missed_ticks"]} missed ticks); `bag recover` kept {len(kept)} samples '
+            f'in order, {counts["/shaker/command"]} commands: lost the last {lost_s:.2f} s before the kill')
+    return Outcome(text, ok, {'lost_s': lost_s})
+
+
+def _limit_file_size(pid: int, size: int) -> None:
+    resource.prlimit(pid, resource.RLIMIT_FSIZE, (size, size))
+
+
+def _recorder_disk_full(ctx: Context) -> Outcome:
+    """"Full" by a file-size limit on the recorder process: a write past it fails with EFBIG as one on a
+    full disk fails with ENOSPC (Python ignores SIGXFSZ)."""
+    events: dict[str, int] = {}
+
+    def hook(observer: Any, processes: Any) -> None:
+        if 'size' not in events and observer.plant_tick >= 60 and observer.recorder is not None \
+                and observer.recorder.bag_path:
+            size = (Path(observer.recorder.bag_path) / MCAP_NAME).stat().st_size + 20_000
+            _limit_file_size(processes.pid('recorder'), size)
+            events['size'] = size
+
+    rec = ctx.run('recorder_disk_full', _FIVE_SECONDS, single_process=False, lockstep=False, hook=hook)
+    faults = rec.result['faults']
+    ok = rec.result['missed_ticks'] == 0 and 'File too large' in rec.result['recorder_error'] \
+        and any(f.startswith('recorder: File too large') for f in faults)
+    text = (f'reported on /recorder/status and the controller\'s diagnostics ("{faults[0] if faults else ""}"); '
+            f'{rec.result["missed_ticks"]} missed ticks' if ok else f'faults {faults}')
+    return Outcome(text, ok, {'faults': faults, 'missed_ticks': rec.result['missed_ticks']})
+
+
+def _recorder_unwritable(ctx: Context) -> Outcome:
+    blocker = ctx.work / 'not_a_directory'
+    blocker.write_text('a file where the runs root should be\n')
+    rec = ctx.run('recorder_unwritable', _load(), record_root=blocker / 'runs')
+    faults = rec.result['faults']
+    ok = rec.result['missed_ticks'] == 0 and bool(rec.result['recorder_error']) and any(
+        f.startswith('recorder:') for f in faults)
+    text = (f'"{rec.result["recorder_error"]}" on /recorder/status and in the diagnostics; '
+            f'{rec.result["missed_ticks"]} missed ticks, {rec.result["ticks"]} ticks run')
+    return Outcome(text, ok, {'faults': faults})
+
+
+# ---- timing ----------------------------------------------------------------------------------
+
+def _spin() -> None:
+    while True:
+        pass
+
+
+@contextmanager
+def cpu_load(n: int) -> Iterator[None]:
+    """``n`` processes that keep a core busy each."""
+    procs = [multiprocessing.get_context('spawn').Process(target=_spin, daemon=True) for _ in range(n)]
+    for p in procs:
+        p.start()
+    try:
+        yield
+    finally:
+        for p in procs:
+            p.kill()
+            p.join()
+
+
+def _cpu_loaded(ctx: Context) -> Outcome:
+    with cpu_load(2):
+        rec = ctx.run('cpu_loaded', _FIVE_SECONDS, lockstep=False, single_process=False)
+    missed_ticks = rec.result['missed_ticks']
+    period = rec.result['rates'].get('/beam/deflection', {}).get('mean_period_wall_s', math.nan)
+    stamps = sorted(rec.deflection)
+    gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
+    diag = rec.result.get('missed_deadlines', None)
+    ok = abs(period - T) < 0.05 * T
+    text = (f'mean period {period * 1e3:.2f} ms; the controller counted {diag} missed deadlines, '
+            f'{missed_ticks} ticks without a command, {gaps} samples lost')
+    return Outcome(text, ok, {'period_s': period, 'missed_deadlines': diag, 'missed_ticks': missed_ticks})
+
+
+CASES: tuple[Case, ...] = (
+    Case('sensor-nan-1', 'a sensor reads NaN, 1 tick', 'scenario fault `nan` on sensor 1 (0.25 m), valid flag set',
+         'sensor dropped, 2 sensors give q1, q2 (the states fed back): control goes on',
+         _sensor_case('nan', 1, [1], degrade=True)),
+    Case('sensor-out-of-range-10', 'a sensor reads 50 mm, 10 ticks', 'fault `out_of_range` on sensor 2 (0.35 m)',
+         'beyond estimator.max_deflection_m: dropped, control goes on with 2 sensors',
+         _sensor_case('out_of_range', 10, [2], degrade=True)),
+    Case('sensor-inf-10', 'two sensors read +inf, 10 ticks', 'fault `inf` on sensors 0, 1',
+         'one sensor cannot give q2: state invalid, 0 V within 2 ticks, control again once valid',
+         _sensor_case('inf', 10, [0, 1], degrade=False)),
+    Case('sensor-error-forever', 'every sensor reports an error code, for ever', 'fault `error` (invalid, NaN)',
+         'state invalid: 0 V within 2 ticks, to the end', _sensor_case('error', math.inf, [], degrade=False)),
+    Case('sensor-stop-1', 'the deflection stream stops, 1 tick', 'fault `stop`, real time',
+         'the gap is bridged by interpolation, control goes on', _stop_case(1)),
+    Case('sensor-stop-10', 'the deflection stream stops, 10 ticks', 'fault `stop`, real time',
+         'controller: no state for 30 ms, 0 V within 2 ticks; control again after the filter re-settles',
+         _stop_case(10)),
+    Case('sensor-stop-forever', 'the deflection stream stops for ever', 'fault `stop`, real time',
+         '0 V within 2 ticks, every tick to the end', _stop_case(math.inf)),
+    Case('gate-drop-first', 'gate 1 pulse missing', 'fault `drop_first`',
+         'rejected ("gate 2 without gate 1"); the fallback law (ti), no tv time base',
+         _gate_case('drop_first', reject='gate 2 without gate 1')),
+    Case('gate-drop-second', 'gate 2 pulse missing', 'fault `drop_second`', 'rejected after the timeout; ti',
+         _gate_case('drop_second', reject='no gate 2 pulse')),
+    Case('gate-reverse', 'pulses reversed', 'fault `reverse`', 'rejected; ti', _gate_case('reverse', reject='gate')),
+    Case('gate-double', 'gate 1 triggers twice (a bounce)', 'fault `double`, 5 ms apart',
+         'the bounce is rejected, the passage keeps the first pulse: tv', _gate_case('double')),
+    Case('gate-speed', 'implausible speed (pulses 3x too close)', 'fault `speed`, factor 3 (1.65 m/s)',
+         'rejected (outside 0.15-1.5 m/s); ti', _gate_case('speed', 3.0, reject='outside')),
+    Case('mass-outside-schedule', 'a 0.8 kg load (schedule 0.261-0.509 kg)', 'scenario mass 0.8 kg',
+         'tv refused with the reason, ti', _schedule_case(0.8, {}, 'outside the gain schedule')),
+    Case('mass-unstable', 'an 8 kg load, schedule up to 8 kg', 'controller.schedule_masses_kg [0.25, 0.55, 4, 8]; '
+         'estimator.max_deflection_m 0.05', 'the guard predicts the scheduled loop unstable: tv refused, ti',
+         _schedule_case(8.0, {'controller.schedule_masses_kg': [0.25, 0.55, 4.0, 8.0],
+                              'estimator.max_deflection_m': 0.05}, 'predicted unstable')),
+    Case('controller-killed', 'the controller is killed mid-passage, restarted', 'SIGKILL, real time, then a new '
+         'process (schedule from the cache)', 'watchdog 0 V within timeout + ramp; the new controller resumes '
+         'tv on the latched passage without a jump', _controller_killed),
+    Case('config-missing', 'a key missing', '`beam.length_m` deleted from the parameter file',
+         'the node refuses to start, one line naming the key', _config_case(
+             lambda p: p['beam'].pop('length_m'), 'beam.length_m')),
+    Case('config-type', 'a wrong type', '`controller.r_weight: "small"`', 'refuses, one line',
+         _config_case(lambda p: p['controller'].update(r_weight='small'), 'controller.r_weight', 'controller')),
+    Case('config-negative', 'a negative length', '`beam.length_m: -0.6`', 'refuses, one line',
+         _config_case(lambda p: p['beam'].update(length_m=-0.6), 'beam.length_m')),
+    Case('config-singular', 'sensors that make Psi singular', 'two sensors at 0.15 m',
+         'refuses, one line with the condition number',
+         _config_case(lambda p: p['sensors'].update(positions_m=[0.15, 0.15, 0.35]), 'sensors.positions_m')),
+    Case('config-actuator-node', 'actuator at a node of a controlled mode', '`shaker.position_m: 0.3` (mode 2 node)',
+         'refuses, one line', _config_case(lambda p: p['shaker'].update(position_m=0.3), 'shaker.position_m',
+                                           'controller')),
+    Case('recorder-killed', 'the recorder is killed', 'SIGKILL at tick 150, real time', 'the loop runs on; '
+         '`bag recover` keeps all but at most the last 1 s', _recorder_killed),
+    Case('recorder-disk-full', 'the disk fills up', 'RLIMIT_FSIZE on the recorder at tick 60, real time',
+         'reported on the diagnostics and in the log; the loop runs on', _recorder_disk_full),
+    Case('recorder-unwritable', 'the bag directory cannot be created', 'runs root below a regular file',
+         'reported; the loop runs on', _recorder_unwritable),
+    Case('cpu-loaded', 'both cores busy with other work', 'two spinning processes during a real-time run',
+         'missed deadlines counted and reported; the mean period stays 15 ms', _cpu_loaded),
+)
+
+
+def run_campaign(work: Path, domains: Callable[[], int], names: Sequence[str] | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> dict[str, Outcome]:
+    """Run the cases (all, or those named) in order; their outcomes by name."""
+    chosen = [c for c in CASES if names is None or c.name in names]
+    unknown = set(names or ()) - {c.name for c in CASES}
+    if unknown:
+        raise ConfigError(f'unknown case {sorted(unknown)[0]!r}: expected one of {", ".join(c.name for c in CASES)}')
+    ctx = Context(work, domains)
+    out = {}
+    for i, case in enumerate(chosen):
+        try:
+            out[case.name] = case.run(ctx)
+        except Exception as err:  # a case that crashes is a finding of the campaign, not its end
+            out[case.name] = Outcome(f'the case failed: {type(err).__name__}: {err}', False)
+        if progress is not None:
+            progress(i + 1, len(chosen))
+    return out
+
+
+def markdown(outcomes: Mapping[str, Outcome], command: str) -> str:
+    """docs/reliability.md: the table of the campaign."""
+    lines = ['# Reliability: the fault campaign', '',
+             f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}: every row is a run of '
+             'the real nodes (DDS on loopback, a bag recorded), the fault injected as the second column says, the '
+             'last column measured from the recorded bag. A tick is 15 ms. `test/run/test_campaign.py` runs the same '
+             'cases and fails unless each meets its expectation.', '',
+             '| fault | how injected | expected | measured | met |', '|---|---|---|---|---|']
+    for case in CASES:
+        if case.name in outcomes:
+            o = outcomes[case.name]
+            lines.append(f'| {case.fault} | {case.injected} | {case.expected} | {o.measured} | '
+                         f'{"yes" if o.ok else "**no**"} |')
+    return '\n'.join(lines) + '\n'
