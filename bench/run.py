@@ -35,7 +35,7 @@ from movingmass_ros.core.control import ControlLaw
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import simulate
 from movingmass_ros.core.stability import stability_map
@@ -199,11 +199,26 @@ def offline_rtf(cfg: params.RigConfig) -> float:
     return scenario.duration_s / (time.perf_counter() - t0)
 
 
-def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int) -> float:
+def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process: bool = False) -> float:
     scenario = Scenario.single(cfg, 0.509, 0.3)
-    result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=True, run_dir=work / 'lockstep',
-                       domain=domain, record_root=work / 'runs')
+    result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=True, single_process=single_process,
+                       run_dir=work / f'lockstep_{single_process}', domain=domain, record_root=work / 'runs')
     return float(result['realtime_factor'])
+
+
+def offline_breakdown(cfg: params.RigConfig) -> dict[str, float]:
+    """Where the offline simulator's time goes, per simulated second: the truth plant's maps, the loop."""
+    c = cfg.updated({'controller.mode': 'tv'})
+    scenario = Scenario.single(c, 0.509, 0.55)
+    schedule = GainSchedule.build(c)
+    t0 = time.perf_counter()
+    plant = SampledPlant(c, scenario)
+    maps = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulate(c, scenario, 'tv', schedule=schedule, plant=plant)
+    loop = time.perf_counter() - t0
+    return {'plant_maps_s_per_s': maps / scenario.duration_s, 'loop_s_per_s': loop / scenario.duration_s,
+            'loop_only_rtf': scenario.duration_s / loop}
 
 
 def performance_md(r: dict[str, Any]) -> str:
@@ -233,10 +248,14 @@ def performance_md(r: dict[str, Any]) -> str:
          '-', '-', '-'),
         ('stability map (continuous poles + sampled loop per point)',
          f"{r['stability_map']['points']} points in {r['stability_map']['s']:.1f} s", '-', '-', '-'),
-        ('full node graph in lockstep (a process per node, recorded)', f"{r['lockstep_rtf']:.1f}x real time", '-',
+        ('full node graph in lockstep (a process per node, recorded)', f"{r['lockstep_rtf']:.1f}x real time",
+         f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x; each tick is 4 hops in series "
+         f"(plant, estimator, controller, shaker), at the floor's p50 {4 * f['p50']:.1f} ms of 15",
          '>= 10x', met(r['lockstep_rtf'] >= 10)),
         ('offline simulator (one passage, 8-mode truth, estimator, control)', f"{r['offline_rtf']:.0f}x real time",
-         '-', '>= 500x', met(r['offline_rtf'] >= 500)),
+         f"truth-plant maps {r['offline_breakdown']['plant_maps_s_per_s']:.3f} s and the per-tick loop "
+         f"{r['offline_breakdown']['loop_s_per_s']:.3f} s per simulated second (loop alone "
+         f"{r['offline_breakdown']['loop_only_rtf']:.0f}x)", '>= 500x', met(r['offline_rtf'] >= 500)),
     ]
     lines = ['# Performance', '',
              f"Measured by `make bench` (`bench/run.py`, results in `bench/results.json`) on this machine: "
@@ -273,7 +292,9 @@ def main() -> None:
     stab = stability(cfg)
     say('stability map')
     off = offline_rtf(cfg)
+    breakdown = offline_breakdown(cfg)
     lock = lockstep_rtf(cfg, work, domain + 2)
+    lock_single = lockstep_rtf(cfg, work, domain + 3, single_process=True)
     say('simulation speed')
     results = {
         'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform()},
@@ -282,6 +303,7 @@ def main() -> None:
         'realtime_period_ms': period * 1e3,
         'compute_per_tick_ms': {k: v for k, v in _stats_ms(compute).items() if k != 'max'},
         'synthesis': synth, 'stability_map': stab, 'lockstep_rtf': lock, 'offline_rtf': off,
+        'lockstep_rtf_single_process': lock_single, 'offline_breakdown': breakdown,
     }
     Path(args.out).write_text(json.dumps(results, indent=2) + '\n')
     Path(args.doc).write_text(performance_md(results))

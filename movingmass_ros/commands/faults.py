@@ -16,7 +16,7 @@ from movingmass_ros.run.launcher import pick_domain
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('faults', help='inject every fault into the real graph and measure what the loop did',
-                       description='Run the fault campaign (about 3 min): sensors that read NaN, inf, out of range '
+                       description='Run the fault campaign (about 1.5 min): sensors that read NaN, inf, out of range '
                                    'or stop, light-gate faults, loads outside the schedule or predicted unstable, a '
                                    'killed controller, bad parameter files, a killed recorder, a full disk, busy '
                                    'CPUs. Each case starts the simulated rig (real nodes, DDS on loopback, a bag) '

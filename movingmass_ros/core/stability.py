@@ -25,7 +25,6 @@ from movingmass_ros.core.beam import BeamModel, Load
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.estimator import ModalEstimator
-from movingmass_ros.core.lowpass import LowPass
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.params import RigConfig
@@ -113,24 +112,6 @@ def ti_poles(cfg: RigConfig) -> Array:
     return np.linalg.eigvals(design.model.unloaded_A() - np.outer(design.B, design.ti().K * design.mask))
 
 
-def _filter_state_space(est: ModalEstimator) -> tuple[Array, Array, Array, Array]:
-    """(Ad, Bd, Cd, Dd) of one channel of the estimator's SOS filter, read off its step function."""
-    sos = est.filter.sos
-    probe = LowPass(sos, 1)
-    ns = 2 * sos.shape[0]
-
-    def run(state: Array, e: float) -> tuple[Array, float]:
-        probe.z[:] = state.reshape(probe.z.shape)
-        y = float(probe.step(np.array([e]))[0])
-        return probe.z.reshape(-1).copy(), y
-
-    Ad, Cd = np.empty((ns, ns)), np.empty(ns)
-    for i in range(ns):
-        Ad[:, i], Cd[i] = run(np.eye(ns)[i], 0.0)
-    Bd, Dd = run(np.zeros(ns), 1.0)
-    return Ad, Bd, Cd, Dd
-
-
 @dataclass(frozen=True)
 class LoopStructure:
     """The parts of the sampled loop's per-tick map that do not change along a passage.
@@ -179,7 +160,8 @@ def loop_structure(cfg: RigConfig, est: ModalEstimator, C: Array, *, with_estima
         u_col[i_z] = b_z
         return LoopStructure(N, base, L, u_col)
     Pinv = np.linalg.pinv(est.psi)
-    Ad, Bd, Cd, Dd = _filter_state_space(est)
+    f = est.filter
+    Ad, Bd, Cd, Dd = f.A, f.B, f.C, f.D
     nf = Ad.shape[0]
     dim = N + ns + ns * nf + 1
     i_w, i_f, i_z = N, N + ns, N + ns + ns * nf

@@ -8,6 +8,8 @@ and one log per node.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import random
 import signal
@@ -80,6 +82,15 @@ def write_run_files(files: RunFiles, cfg: RigConfig, scenario: Scenario, graph: 
     files.params_file.write_text(yaml.safe_dump(params.parameter_file(cfg, sections), sort_keys=False))
 
 
+_PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): a signal for the child when its parent dies
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: SIGTERM when the launching process dies (killed sim-run: no orphans)."""
+    libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 class Processes:
     """The graph as child processes: started, watched, stopped (SIGINT, then SIGTERM, then SIGKILL)."""
 
@@ -95,7 +106,8 @@ class Processes:
     def _spawn(self, node: GraphNode, mode: str) -> None:
         log = self.files.log(node.name).open(mode)
         cmd = [sys.executable, '-m', node.module, '--ros-args', '--params-file', str(self.files.params_file)]
-        self.children[node.name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT)
+        self.children[node.name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                                    preexec_fn=_die_with_parent)
         log.close()
 
     def pid(self, name: str) -> int:

@@ -71,3 +71,32 @@ def test_time_stretched_gain_tracks_the_gain_for_the_exact_speed(speed, ros_doma
     assert len(tv) > 20
     # docs/model.md, sec. 9: continuous design 0.044 at 0.22 m/s, 0.774 at 0.95 m/s (offline)
     assert error < (0.06 if speed < 0.55 else 0.85), error
+
+
+def test_a_killed_sim_run_leaves_no_node_behind(ros_env, tmp_path):
+    """Each node gets SIGTERM when the process that launched it dies (PR_SET_PDEATHSIG), even by SIGKILL."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run_dir = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', '--mass', '0.5', '--speed', '0.3',
+                             '--clock', 'realtime', '--no-record', '--run-dir', str(run_dir)], env=ros_env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def nodes() -> list[str]:
+        res = subprocess.run(['pgrep', '-f', '--', f'--params-file {run_dir}/'], capture_output=True, text=True,
+                             check=False)
+        return res.stdout.split()
+
+    deadline = time.monotonic() + 120
+    while len(nodes()) < 5 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)          # polling the process table: nothing to wait on
+    assert len(nodes()) == 5, 'the five nodes did not start'
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    deadline = time.monotonic() + 30
+    while nodes() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert nodes() == []
