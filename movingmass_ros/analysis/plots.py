@@ -145,7 +145,8 @@ def plot_sampled_rho(t: Array, rho: Array, path: str | Path, title: str = '') ->
 
 def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel: str, title: str = '',
               scale: float = 1e3, vlines: Sequence[float] = (), xlabel: str = 'time (s)',
-              hlines: Sequence[float] = (), hline_label: str = '') -> Path:
+              hlines: Sequence[float] = (), hline_label: str = '',
+              spans: Sequence[tuple[float, float, str]] = ()) -> Path:
     """Several runs' sampled signals over time on one axis, each held over its sample period (steps;
     paper Fig. 12 style).
 
@@ -154,8 +155,11 @@ def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel:
         scale: factor applied to the values (1e3: m -> mm).
         vlines: times to mark (load entry and exit).
         hlines: levels to mark (e.g. the saturation limits), in the values' unit before ``scale``.
+        spans: (start, end, label) intervals to shade, in s (e.g. a fault, the load on the beam).
     """
     fig, ax = plt.subplots(figsize=(8, 4))
+    for (start, end, label), color in zip(spans, ('tab:red', '0.6', 'tab:blue'), strict=False):
+        ax.axvspan(start, end, color=color, alpha=0.15, lw=0, label=label)
     for label, (t, y) in runs.items():
         name, color, ls = _STYLE.get(label, (label, None, '-'))
         ax.step(t, np.asarray(y) * scale, ls, where='post', color=color, label=name, lw=1.2)

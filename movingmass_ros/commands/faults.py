@@ -10,7 +10,7 @@ from pathlib import Path
 
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.progress import Progress
-from movingmass_ros.run.campaign import CASES, markdown, run_campaign
+from movingmass_ros.run.campaign import CASES, figures, markdown, run_campaign
 from movingmass_ros.run.launcher import pick_domain
 
 
@@ -23,6 +23,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    'and is measured from its bag. Cases: ' + ', '.join(c.name for c in CASES))
     p.add_argument('--only', nargs='+', metavar='CASE', help='run only these cases')
     p.add_argument('--out', metavar='FILE', help='write the Markdown table here (e.g. docs/reliability.md)')
+    p.add_argument('--figures', metavar='DIR', help='a PNG per case with a trace (default: img/faults beside '
+                                                    '--out, when --out is given)')
     p.add_argument('--work', metavar='DIR', help='keep the runs and bags here (default: a temporary directory)')
     p.add_argument('--json', action='store_true', help='print the outcomes as JSON')
     p.set_defaults(run=run)
@@ -35,7 +37,12 @@ def run(args: argparse.Namespace) -> int:
     outcomes = run_campaign(work, lambda: next(domains) % 232 + 1, args.only,
                             progress=None if args.json else Progress('faults'))
     if args.out:
-        Path(args.out).write_text(markdown(outcomes, 'movingmass faults --out ' + args.out))
+        out = Path(args.out)
+        figure_dir = Path(args.figures) if args.figures else out.parent / 'img' / 'faults'
+        images = {name: os.path.relpath(path, out.parent) for name, path in figures(outcomes, figure_dir).items()}
+        out.write_text(markdown(outcomes, 'movingmass faults --out ' + args.out, images))
+    elif args.figures:
+        figures(outcomes, Path(args.figures))
     if args.json:
         print(to_json({name: {'ok': o.ok, 'measured': o.measured, 'values': o.values} for name, o in outcomes.items()}))
     else:

@@ -147,6 +147,23 @@ def _load(mass: float = MASS, speed: float = SPEED, entry: float = ENTRY, after:
 _FIVE_SECONDS = _load(speed=0.3, after=2.4)
 
 
+def _trace(rec: Recorded, realtime: bool, fault: tuple[float, float] | None, entry: float = ENTRY,
+           speed: float = SPEED) -> dict[str, Any]:
+    """The applied voltage over time (s from tick 0) for a figure: every shaker status, in real time
+    placed by its receive time, in lockstep by its tick."""
+    if realtime and rec.deflection_log:
+        k0 = min(rec.deflection_log)
+        origin = rec.deflection_log[k0] - k0 * T * 1e9
+        points = [((ns - origin) * 1e-9, st.voltage) for ns, st in rec.status if ns >= origin]  # from tick 0
+    else:
+        points = [(st.tick * T, st.voltage) for _ns, st in rec.status]
+    end = max((p[0] for p in points), default=0.0)
+    spans = [(entry, entry + 0.6 / speed, 'load on the beam')]
+    if fault is not None:
+        spans.insert(0, (fault[0], min(fault[1], end), 'fault'))
+    return {'t': [p[0] for p in points], 'u': [p[1] for p in points], 'spans': spans}
+
+
 # ---- sensors ---------------------------------------------------------------------------------
 
 def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool) -> Callable[[Context], Outcome]:
@@ -170,7 +187,8 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
                         if ok and back is not None else
                         f'valid {valid}, 0 V ticks {len(zero)}, modes {sorted({rec.mode(k) for k in during})}')
             return Outcome(measured, ok and back is not None,
-                           {'zero_ticks': len(zero), 'back_after_ticks': None if back is None else back - k1})
+                           {'zero_ticks': len(zero), 'back_after_ticks': None if back is None else back - k1,
+                            'trace': _trace(rec, False, (k0 * T, k1 * T))})
         first_zero = next((k for k in during if rec.command[k].voltage == 0.0 and rec.mode(k) == 'off'), None)
         to_zero = None if first_zero is None else first_zero - k0
         all_zero = len(zero) == len(during)
@@ -185,7 +203,8 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
         else:
             text += ' until the end of the run'
         return Outcome(text, ok, {'ticks_to_zero': to_zero, 'resumed_after_ticks':
-                                  None if resumed is None else resumed - k1})
+                                  None if resumed is None else resumed - k1,
+                                  'trace': _trace(rec, False, (k0 * T, k1 * T))})
 
     return run
 
@@ -210,7 +229,8 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
                 and rec.state[nxt].valid
             text = (f'{len(missing)} sample lost; {"0 V commanded once, " if stale else ""}the next state is valid '
                     f'(gap bridged) and tv goes on' if ok else f'missing {missing}, stale {len(stale)}')
-            return Outcome(text, ok, {'missing': len(missing), 'stale_commands': len(stale)})
+            return Outcome(text, ok, {'missing': len(missing), 'stale_commands': len(stale),
+                                      'trace': _trace(rec, True, (FAULT_AT, FAULT_AT + ticks * T))})
         ok = zero_after is not None and zero_after <= 2 * T
         resumed = None
         if math.isfinite(ticks):
@@ -221,7 +241,8 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
                 f'{len(stale)} commands of 0 V' if zero_after is not None else 'no 0 V command')
         if resumed is not None:
             text += f'; control again {resumed - k0 - int(ticks)} ticks after the samples return'
-        return Outcome(text, ok, {'zero_after_s': zero_after, 'stale_commands': len(stale)})
+        return Outcome(text, ok, {'zero_after_s': zero_after, 'stale_commands': len(stale),
+                                  'trace': _trace(rec, True, (FAULT_AT, FAULT_AT + ticks * T))})
 
     return run
 
@@ -314,7 +335,15 @@ def _controller_killed(ctx: Context) -> Outcome:
             f'to_zero {to_zero}, back {back} ({rec.command[back].reason if back in rec.command else "-"}, '
             f'{rec.mode(back) if back is not None else "-"}), steps {max(steps, default=0.0):.3f}, '
             f'commands {len(rec.command_log)}, statuses {len(rec.status)}')
-    return Outcome(text, ok, {'to_zero_s': to_zero, 'back_tick': back, 'max_step_v': max(steps, default=0.0)})
+    killed_s = None
+    if rec.deflection_log and killed_ns:
+        k0 = min(rec.deflection_log)
+        killed_s = (killed_ns - rec.deflection_log[k0]) * 1e-9 + k0 * T
+    trace = _trace(rec, True, (killed_s, (back or 0) * T) if killed_s is not None else None, entry, speed)
+    if trace['spans'][0][2] == 'fault':
+        trace['spans'][0] = (*trace['spans'][0][:2], 'controller down')
+    return Outcome(text, ok, {'to_zero_s': to_zero, 'back_tick': back, 'max_step_v': max(steps, default=0.0),
+                              'trace': trace})
 
 
 # ---- configuration ---------------------------------------------------------------------------
@@ -514,8 +543,23 @@ def run_campaign(work: Path, domains: Callable[[], int], names: Sequence[str] | 
     return out
 
 
-def markdown(outcomes: Mapping[str, Outcome], command: str) -> str:
-    """docs/reliability.md: the table of the campaign."""
+def figures(outcomes: Mapping[str, Outcome], directory: Path) -> dict[str, Path]:
+    """A PNG per case with a trace: the applied voltage, the fault and the load on the beam shaded."""
+    from movingmass_ros.analysis.plots import plot_runs  # matplotlib only when figures are asked for
+
+    directory.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for case in CASES:
+        trace = outcomes[case.name].values.get('trace') if case.name in outcomes else None
+        if trace and trace['t']:
+            out[case.name] = plot_runs({'applied voltage': (trace['t'], trace['u'])}, directory / f'{case.name}.png',
+                                       'applied voltage (mV)', title=f'{case.name}: {case.fault}',
+                                       xlabel='time since the start of the run (s)', spans=trace['spans'])
+    return out
+
+
+def markdown(outcomes: Mapping[str, Outcome], command: str, images: Mapping[str, str] | None = None) -> str:
+    """docs/reliability.md: the table of the campaign (and its figures, paths relative to the file)."""
     lines = ['# Reliability: the fault campaign', '',
              f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}: every row is a run of '
              'the real nodes (DDS on loopback, a bag recorded), the fault injected as the second column says, the '
@@ -527,4 +571,9 @@ def markdown(outcomes: Mapping[str, Outcome], command: str) -> str:
             o = outcomes[case.name]
             lines.append(f'| {case.fault} | {case.injected} | {case.expected} | {o.measured} | '
                          f'{"yes" if o.ok else "**no**"} |')
+    if images:
+        lines += ['', '## What the shaker got', '',
+                  'The voltage applied to the shaker (its driver\'s status) in the runs above; red: the fault, '
+                  'grey: the load on the beam.', '']
+        lines += [f'![{name}]({path})' for name, path in images.items()]
     return '\n'.join(lines) + '\n'
