@@ -178,11 +178,12 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
         during = [k for k in range(k0, min(k1, max(rec.command) + 1)) if k in rec.command]
         zero = [k for k in during if rec.command[k].voltage == 0.0]
         if degrade:
+            n_s = len(ctx.cfg.sensors.positions_m)
             valid = all(rec.state[k].valid for k in during)
-            fewer = max((3 - len(rec.state[k].sensor_index) for k in during), default=0)
-            back = next((k for k in sorted(rec.state) if k >= k1 and len(rec.state[k].sensor_index) == 3), None)
+            used = min((len(rec.state[k].sensor_index) for k in during), default=n_s)
+            back = next((k for k in sorted(rec.state) if k >= k1 and len(rec.state[k].sensor_index) == n_s), None)
             ok = valid and not zero and all(rec.mode(k) == 'tv' for k in during)
-            measured = (f'state valid on {len(during)}/{len(during)} fault ticks with {3 - fewer} sensors, 0 V on '
+            measured = (f'state valid on all {len(during)} fault ticks with {used} sensors, 0 V on '
                         f'{len(zero)} ticks, law tv throughout; sensor back in use {back - k1} ticks after the fault'
                         if ok and back is not None else
                         f'valid {valid}, 0 V ticks {len(zero)}, modes {sorted({rec.mode(k) for k in during})}')
