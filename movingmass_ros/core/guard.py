@@ -54,7 +54,7 @@ class StabilityGuard:
         E = np.zeros((A.shape[0], N + 1, N + 1))
         E[:, :N, :N] = A * self.period
         E[:, :N, N] = self.model.B * self.period
-        F = np.stack([expm(e) for e in E])
+        F = expm(E)                                # scipy exponentiates the stack at once
         return F[:, :N, :N], F[:, :N, N]
 
     def passage_rho(self, mass_kg: float, speed_m_s: float) -> float:
