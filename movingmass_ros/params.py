@@ -221,8 +221,9 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
     'shaker_driver': (
         ParamSpec('backend', str, '', 'output device: sim (publish the voltage for sim_plant) or nidaqmx (analog out)',
                   default='sim', choices=('sim', 'nidaqmx')),
-        _f('watchdog_timeout_s', 's', 'no fresh command for this long: ramp to 0 V', 0.0, open_lower=True,
-           default=0.05),
+        _f('watchdog_timeout_s', 's',
+           'no fresh command for this long: ramp to 0 V (an older command on arrival is not applied)', 0.0,
+           open_lower=True, default=0.05),
         _f('ramp_time_s', 's', 'time of the ramp from the last voltage to 0 V', 0.0, default=0.03),
         ParamSpec('nidaqmx_channel', str, '', 'analog output channel (nidaqmx backend)', default='cDAQ1Mod2/ao0'),
     ),

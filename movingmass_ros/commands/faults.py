@@ -16,11 +16,12 @@ from movingmass_ros.run.launcher import pick_domain
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('faults', help='inject every fault into the real graph and measure what the loop did',
-                       description='Run the fault campaign (about 1.5 min): sensors that read NaN, inf, out of range '
+                       description='Run the fault campaign (about 2 min): sensors that read NaN, inf, out of range '
                                    'or stop, light-gate faults, loads outside the schedule or predicted unstable, a '
-                                   'killed controller, bad parameter files, a killed recorder, a full disk, busy '
-                                   'CPUs. Each case starts the simulated rig (real nodes, DDS on loopback, a bag) '
-                                   'and is measured from its bag. Cases: ' + ', '.join(c.name for c in CASES))
+                                   'killed controller, a restarted shaker driver, bad parameter files, a killed '
+                                   'recorder, a full disk, busy CPUs. Each case starts the simulated rig (real '
+                                   'nodes, DDS on loopback, a bag) and is measured from its bag. Cases: '
+                                   + ', '.join(c.name for c in CASES))
     p.add_argument('--only', nargs='+', metavar='CASE', help='run only these cases')
     p.add_argument('--out', metavar='FILE', help='write the Markdown table here (e.g. docs/reliability.md)')
     p.add_argument('--figures', metavar='DIR', help='a PNG per case with a trace (default: img/faults beside '

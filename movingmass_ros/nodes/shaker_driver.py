@@ -2,7 +2,10 @@
 
 Every command is applied at once and answered with a /shaker/status; a timer at the control period
 (node clock: sim time in lockstep) checks the command's age and, once it is older than
-``watchdog_timeout_s``, ramps the output to 0 V over ``ramp_time_s`` and reports it. Backends:
+``watchdog_timeout_s``, ramps the output to 0 V over ``ramp_time_s`` and reports it. A command that is
+already older than the watchdog timeout when it arrives (its stamp, the sample it was computed from,
+against the node clock: the rig's nodes share one machine's clock, or /clock) is history, e.g. the
+controller's latched backlog that a restarted driver receives, and is not applied. Backends:
 ``sim`` (the published status voltage is what sim_plant integrates) and ``nidaqmx`` (analog output).
 A device error drives the output to 0 V and sets FAULT_BACKEND.
 """
@@ -18,7 +21,16 @@ from rclpy.node import Node
 from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
-from movingmass_ros.nodes.common import COMMAND, STATUS, STREAM_QOS, declare_rig, declare_settings, now_s, run
+from movingmass_ros.nodes.common import (
+    COMMAND,
+    STATUS,
+    STREAM_QOS,
+    declare_rig,
+    declare_settings,
+    now_s,
+    run,
+    seconds,
+)
 from movingmass_ros.nodes.readiness import InputWatch
 
 
@@ -34,6 +46,7 @@ class ShakerDriverNode(Node):
         self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
         self.backend = settings['backend']
         self.tick = 0
+        self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
         self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
         self.inputs = InputWatch(self, {COMMAND: self.create_subscription(ShakerCommand, COMMAND, self.on_command,
                                                                           STREAM_QOS)})
@@ -44,8 +57,15 @@ class ShakerDriverNode(Node):
     def on_command(self, msg: ShakerCommand) -> None:
         if msg.tick < self.tick:
             return
+        now = now_s(self)
+        if now - seconds(msg.header.stamp) > self.output.timeout:
+            self.ignored += 1
+            self.get_logger().warning(f'command of tick {msg.tick} is {now - seconds(msg.header.stamp):.3f} s old '
+                                      f'(watchdog {self.output.timeout:g} s): not applied ({self.ignored} so far)',
+                                      throttle_duration_sec=1.0)
+            return
         self.tick = msg.tick
-        self.apply(self.output.command(msg.voltage, now_s(self)), msg)
+        self.apply(self.output.command(msg.voltage, now), msg)
 
     def on_timer(self) -> None:
         out = self.output.tick(now_s(self))

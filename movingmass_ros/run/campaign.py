@@ -347,6 +347,44 @@ def _controller_killed(ctx: Context) -> Outcome:
                               'trace': trace})
 
 
+def _shaker_restarted(ctx: Context) -> Outcome:
+    """Real time, a process per node: SIGKILL the shaker driver mid-passage, start it again at once.
+
+    The new driver matches the controller's latched command history (up to 200 commands, seconds
+    old); it must apply none of them, only commands younger than its watchdog timeout."""
+    events: dict[str, float] = {}
+    timeout = 0.05                                          # shaker_driver watchdog_timeout_s
+
+    def hook(observer: Any, processes: Any) -> None:
+        if 'killed' not in events and observer.plant_tick * T >= 1.0:
+            processes.kill('shaker_driver')
+            events['killed'] = time.time_ns()
+            processes.restart('shaker_driver')
+
+    speed, entry = 0.2, 0.8
+    rec = ctx.run('shaker_restarted', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
+                  single_process=False, hook=hook)
+    killed_ns = events.get('killed', 0)
+    after = [(ns, st) for ns, st in rec.status if ns > killed_ns]
+    ages = [(ns - (st.header.stamp.sec * 10**9 + st.header.stamp.nanosec)) * 1e-9 for ns, st in after]
+    applied = [(ns, st) for ns, st in after if st.watchdog == 0]
+    back = min((st.tick for _ns, st in applied), default=None)
+    latched = sum(1 for ns, c in rec.command_log if ns <= killed_ns)
+    steps = [abs(b.voltage - a.voltage) for (_n1, a), (_n2, b) in itertools.pairwise(rec.status)]
+    limit = ctx.cfg.shaker.voltage_limit_v
+    exit_tick = (entry + 0.6 / speed) / T
+    oldest = max(ages, default=math.inf)
+    ok = bool(after) and oldest <= timeout and back is not None and back < exit_tick and max(steps) <= limit
+    text = (f'the new driver applied no latched command ({latched} were published before the kill): the oldest '
+            f'command it applied was {oldest * 1e3:.1f} ms old (timeout {timeout * 1e3:.0f} ms); it applies '
+            f'commands again from tick {back} (load on the beam until tick {exit_tick:.0f}); largest step of the '
+            f'applied voltage {max(steps, default=0.0):.3f} V (limit {limit:g} V)' if ok else
+            f'statuses after the restart {len(after)}, oldest {oldest:.3f} s, back {back}, '
+            f'steps {max(steps, default=0.0):.3f}')
+    return Outcome(text, ok, {'oldest_applied_s': oldest, 'back_tick': back, 'latched': latched,
+                              'max_step_v': max(steps, default=0.0)})
+
+
 # ---- configuration ---------------------------------------------------------------------------
 
 def _config_case(mutate: Callable[[dict[str, Any]], None], key: str, node: str = 'estimator'
@@ -501,6 +539,9 @@ CASES: tuple[Case, ...] = (
          'process (schedule from the cache)', 'watchdog 0 V within timeout + ramp; the new controller commands '
          'again while the load is on the beam, without a jump (tv once the latched passage arrives)',
          _controller_killed),
+    Case('shaker-restarted', 'the shaker driver is killed mid-passage, restarted', 'SIGKILL, real time, then a '
+         'new process', 'the new driver applies none of the latched (old) commands, only fresh ones; no jump',
+         _shaker_restarted),
     Case('config-missing', 'a key missing', '`beam.length_m` deleted from the parameter file',
          'the node refuses to start, one line naming the key', _config_case(
              lambda p: p['beam'].pop('length_m'), 'beam.length_m')),
