@@ -29,7 +29,6 @@ from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.p
 
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run
-from movingmass_ros.commands.sim_run import run_graph
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import ControlLaw
 from movingmass_ros.core.design import Design
@@ -40,6 +39,7 @@ from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import simulate
 from movingmass_ros.core.stability import stability_map
 from movingmass_ros.io.bag import read_bag
+from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import pick_domain
 
 HERE = Path(__file__).resolve().parent
@@ -58,13 +58,13 @@ def _talker(domain: int, count: int, period_s: float) -> None:
     import rclpy
     from movingmass_interfaces.msg import BeamDeflection
 
-    from movingmass_ros.nodes.common import STREAM_QOS
+    from movingmass_ros.nodes.common import STREAM_QOS, make_executor
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('floor_talker', context=context)
     pub = node.create_publisher(BeamDeflection, '/bench/floor', STREAM_QOS)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(node)
     while pub.get_subscription_count() < 1:            # matched, not slept for
         executor.spin_once(timeout_sec=0.01)
@@ -83,12 +83,13 @@ def _talker(domain: int, count: int, period_s: float) -> None:
     rclpy.try_shutdown(context=context)
 
 
-def middleware_floor(domain: int, period_s: float) -> np.ndarray:
-    """One hop between two processes: receive time - publish stamp, s."""
+def middleware_floor(domain: int, period_s: float) -> tuple[np.ndarray, float]:
+    """One hop between two processes, with the nodes' executor and QoS: receive time - publish stamp (s),
+    and the listener process's CPU time per message received (s: all its threads, DDS's included)."""
     import rclpy
     from movingmass_interfaces.msg import BeamDeflection
 
-    from movingmass_ros.nodes.common import STREAM_QOS
+    from movingmass_ros.nodes.common import STREAM_QOS, make_executor
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
@@ -100,16 +101,30 @@ def middleware_floor(domain: int, period_s: float) -> np.ndarray:
                              STREAM_QOS)
     talker = multiprocessing.get_context('spawn').Process(target=_talker, args=(domain, FLOOR_MESSAGES, period_s))
     talker.start()
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor = make_executor(context)
     executor.add_node(node)
     deadline = time.monotonic() + 120
-    while len(delays) < FLOOR_MESSAGES and time.monotonic() < deadline:
+    while not delays and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
+    cpu0, first = time.process_time(), len(delays)
+    while len(delays) < FLOOR_MESSAGES and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    cpu_per_message = (time.process_time() - cpu0) / max(1, len(delays) - first)
     talker.join(timeout=30)
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=context)
-    return np.array(delays[20:])          # the first ones meet a fresh connection
+    return np.array(delays[20:]), cpu_per_message          # the first ones meet a fresh connection
+
+
+def wake_cpu(period_s: float, seconds_: float = 2.0) -> float:
+    """CPU time a plain Python loop spends per wake-up when it sleeps a control period each turn (s): the
+    machine's cost of waking a thread, which every middleware hop pays at least once."""
+    cpu0, t0, n = time.process_time(), time.monotonic(), 0
+    while time.monotonic() < t0 + seconds_:
+        time.sleep(period_s)
+        n += 1
+    return (time.process_time() - cpu0) / n
 
 
 def pipeline_latency(cfg: params.RigConfig, work: Path, domain: int) -> tuple[np.ndarray, Path, float]:
@@ -194,16 +209,37 @@ def offline_rtf(cfg: params.RigConfig) -> float:
     c = cfg.updated({'controller.mode': 'tv'})
     scenario = Scenario.single(c, 0.509, 0.55)
     schedule = GainSchedule.build(c)
-    t0 = time.perf_counter()
-    simulate(c, scenario, 'tv', schedule=schedule)
-    return scenario.duration_s / (time.perf_counter() - t0)
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        simulate(c, scenario, 'tv', schedule=schedule)
+        times.append(time.perf_counter() - t0)
+    return scenario.duration_s / float(np.median(times))
 
 
-def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process: bool = False) -> float:
+def _cpu_s(pid: int) -> float:
+    """User + system CPU time of a process, all its threads, s."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process: bool = False) -> tuple[float, float]:
+    """Multiples of real time of a recorded lockstep passage, and the CPU time all the graph's processes
+    (this one included: it runs the observer) spend per tick, s, over the ticks from 60 on."""
     scenario = Scenario.single(cfg, 0.509, 0.3)
+    marks: dict[str, tuple[int, float]] = {}
+
+    def hook(observer: Any, processes: Any) -> None:
+        pids = [os.getpid()] + ([c.pid for c in processes.children.values()] if processes is not None else [])
+        mark = 'first' if 'first' not in marks else 'last'
+        if observer.plant_tick >= 60 and (mark == 'last' or observer.plant_tick < 90):
+            marks[mark] = (observer.plant_tick, sum(_cpu_s(pid) for pid in pids))
+
     result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=True, single_process=single_process,
-                       run_dir=work / f'lockstep_{single_process}', domain=domain, record_root=work / 'runs')
-    return float(result['realtime_factor'])
+                       run_dir=work / f'lockstep_{single_process}', domain=domain, record_root=work / 'runs',
+                       hook=hook)
+    (k0, c0), (k1, c1) = marks['first'], marks['last']
+    return float(result['realtime_factor']), (c1 - c0) / max(1, k1 - k0)
 
 
 def offline_breakdown(cfg: params.RigConfig) -> dict[str, float]:
@@ -224,6 +260,7 @@ def offline_breakdown(cfg: params.RigConfig) -> dict[str, float]:
 def performance_md(r: dict[str, Any]) -> str:
     """docs/performance.md: the results against their targets."""
     t, f, c, s = r['tick_latency_ms'], r['floor_latency_ms'], r['compute_per_tick_ms'], r['synthesis']
+    cpu, machine = r['lockstep_cpu_ms_per_tick'], r['platform']
 
     def met(ok: bool) -> str:
         return 'yes' if ok else '**no**'
@@ -248,11 +285,13 @@ def performance_md(r: dict[str, Any]) -> str:
          '-', '-', '-'),
         ('stability map (continuous poles + sampled loop per point)',
          f"{r['stability_map']['points']} points in {r['stability_map']['s']:.1f} s", '-', '-', '-'),
-        ('full node graph in lockstep (a process per node, recorded)', f"{r['lockstep_rtf']:.1f}x real time",
-         f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x; each tick is 4 hops in series "
-         f"(plant, estimator, controller, shaker), at the floor's p50 {4 * f['p50']:.1f} ms of 15",
-         '>= 10x', met(r['lockstep_rtf'] >= 10)),
-        ('offline simulator (one passage, 8-mode truth, estimator, control)', f"{r['offline_rtf']:.0f}x real time",
+        ('full node graph in lockstep (a process per node, recorded)',
+         f"{r['lockstep_rtf']:.1f}x real time; the graph's processes spend {cpu['processes']:.1f} ms of CPU per tick",
+         f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x, {cpu['single_process']:.1f} ms of CPU "
+         f"per tick; each tick is 4 hops in series (plant, estimator, controller, shaker), at the floor's p50 "
+         f"{4 * f['p50']:.1f} ms of 15", '>= 10x', met(r['lockstep_rtf'] >= 10)),
+        ('offline simulator (one passage, 8-mode truth, estimator, control; median of 3)',
+         f"{r['offline_rtf']:.0f}x real time",
          f"truth-plant maps {r['offline_breakdown']['plant_maps_s_per_s']:.3f} s and the per-tick loop "
          f"{r['offline_breakdown']['loop_s_per_s']:.3f} s per simulated second (loop alone "
          f"{r['offline_breakdown']['loop_only_rtf']:.0f}x)", '>= 500x', met(r['offline_rtf'] >= 500)),
@@ -263,6 +302,22 @@ def performance_md(r: dict[str, Any]) -> str:
              f"the same run. The real-time run kept a mean period of {r['realtime_period_ms']:.3f} ms.", '',
              '| what | measured | baseline (same run) | target | met |', '|---|---|---|---|---|']
     lines += [f'| {a} | {b} | {c_} | {d} | {e} |' for a, b, c_, d, e in rows]
+    lines += ['', '## What bounds the three targets not met', '',
+              f"- **This machine wakes threads slowly.** A plain Python loop that sleeps one control period per "
+              f"turn spends {machine['wake_cpu_ms']:.3f} ms of CPU per wake-up; the floor's listener process "
+              f"spends {machine['delivery_cpu_ms']:.2f} ms of CPU per message it receives (its DDS threads "
+              f"included), where the same publish from a busy loop takes microseconds. Every hop pays this.",
+              f"- **Tick latency** is {r['hops']} such hops; at the floor's p99 of {f['p99']:.2f} ms per hop the "
+              f"path cannot reach p99 < 2 ms, and the pipeline adds only {r['overhead_over_floor_ms']['p99']:.2f} ms "
+              f"(p99) over {r['hops']} floors.",
+              f"- **Lockstep** is CPU-bound: {cpu['processes']:.1f} ms of CPU per tick over 2 cores is at best "
+              f"{2 * 15 / cpu['processes']:.1f}x real time; 10x needs under 3 ms of CPU per tick, in which /clock "
+              f"reaches every sim-time node and each per-tick topic its consumer, the recorder and the observer.",
+              f"- **Offline**: the exact truth maps (two 19 x 19 matrix exponentials per 1 ms piece of every "
+              f"loaded tick) cost {r['offline_breakdown']['plant_maps_s_per_s'] * 1e3:.0f} ms per simulated second; "
+              f"500x allows 2 ms for everything. With the plant shared between controllers (simulate(plant=...)) "
+              f"the loop alone runs at {r['offline_breakdown']['loop_only_rtf']:.0f}x. Reaching 500x needs a "
+              f"compiled plant and loop or a cheaper truth model, a decision beyond this benchmark."]
     return '\n'.join(lines) + '\n'
 
 
@@ -281,7 +336,8 @@ def main() -> None:
     def say(what: str) -> None:
         print(f'bench: {what} ({time.monotonic() - started:.0f} s)', flush=True)
 
-    floor = middleware_floor(domain, cfg.controller.period_s)
+    floor, delivery_cpu = middleware_floor(domain, cfg.controller.period_s)
+    wake = wake_cpu(cfg.controller.period_s)
     say('middleware floor')
     latency, bag, period = pipeline_latency(cfg, work, domain + 1)
     say('tick latency')
@@ -293,17 +349,19 @@ def main() -> None:
     say('stability map')
     off = offline_rtf(cfg)
     breakdown = offline_breakdown(cfg)
-    lock = lockstep_rtf(cfg, work, domain + 2)
-    lock_single = lockstep_rtf(cfg, work, domain + 3, single_process=True)
+    lock, lock_cpu = lockstep_rtf(cfg, work, domain + 2)
+    lock_single, lock_single_cpu = lockstep_rtf(cfg, work, domain + 3, single_process=True)
     say('simulation speed')
     results = {
         'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform()},
         'tick_latency_ms': _stats_ms(latency), 'floor_latency_ms': _stats_ms(floor), 'hops': HOPS,
+        'platform': {'wake_cpu_ms': wake * 1e3, 'delivery_cpu_ms': delivery_cpu * 1e3},
         'overhead_over_floor_ms': {k: _stats_ms(latency)[k] - HOPS * _stats_ms(floor)[k] for k in ('p50', 'p99')},
         'realtime_period_ms': period * 1e3,
         'compute_per_tick_ms': {k: v for k, v in _stats_ms(compute).items() if k != 'max'},
         'synthesis': synth, 'stability_map': stab, 'lockstep_rtf': lock, 'offline_rtf': off,
         'lockstep_rtf_single_process': lock_single, 'offline_breakdown': breakdown,
+        'lockstep_cpu_ms_per_tick': {'processes': lock_cpu * 1e3, 'single_process': lock_single_cpu * 1e3},
     }
     Path(args.out).write_text(json.dumps(results, indent=2) + '\n')
     Path(args.doc).write_text(performance_md(results))

@@ -15,9 +15,9 @@ import numpy as np
 
 from movingmass_ros import params
 from movingmass_ros.analysis.plots import plot_stretch
-from movingmass_ros.commands.sim_run import run_graph
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.plant import Scenario
+from movingmass_ros.run.graph import run_graph
 
 SPEEDS = (0.22, 0.3, 0.4, 0.55, 0.7, 0.8, 0.95)
 IMG = Path(__file__).resolve().parents[1] / 'docs' / 'img'

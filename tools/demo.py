@@ -17,9 +17,9 @@ from pathlib import Path
 from movingmass_ros import params
 from movingmass_ros.analysis.report import build_report
 from movingmass_ros.analysis.tables import format_table
-from movingmass_ros.commands.sim_run import run_graph
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.progress import Progress
+from movingmass_ros.run.graph import run_graph
 
 CONTROLS = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
 

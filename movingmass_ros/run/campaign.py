@@ -27,11 +27,11 @@ from typing import Any
 import yaml
 
 from movingmass_ros import params
-from movingmass_ros.commands.sim_run import run_graph
 from movingmass_ros.core.control import STALE_REASON
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
 from movingmass_ros.params import RigConfig
+from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import ros_environment
 from movingmass_ros.scenario import scenario_from_dict
 

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from movingmass_ros import params
-from movingmass_ros.commands.sim_run import run_graph
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import gains_for, simulate
+from movingmass_ros.run.graph import run_graph
 
 pytestmark = pytest.mark.integration
 
