@@ -28,12 +28,9 @@ import numpy as np
 from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.py`
 
 from movingmass_ros import params
-from movingmass_ros.analysis.replay import load_run
+from movingmass_ros.analysis.replay import load_run, replay
 from movingmass_ros.core.beam import Load
-from movingmass_ros.core.control import ControlLaw
 from movingmass_ros.core.design import Design
-from movingmass_ros.core.estimator import ModalEstimator
-from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import simulate
@@ -139,22 +136,9 @@ def pipeline_latency(cfg: params.RigConfig, work: Path, domain: int) -> tuple[np
 
 
 def compute_per_tick(bag: Path) -> np.ndarray:
-    """Estimator + control law per recorded sample, s (the controller node's work without rclpy)."""
-    run = load_run(bag)
-    cfg = run.cfg
-    schedule = GainSchedule.build(cfg)
-    est, law = ModalEstimator.from_config(cfg), ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
-    law.set_mode(run.requested_mode)
-    out = []
-    for i in range(run.ticks.size):
-        known = [p for announced, p in run.passages if announced <= run.t[i] + 1e-9]
-        for p in known:
-            law.refusal(p)   # as the node: decided when the gates announce the load, not in a tick
-        t0 = time.perf_counter()
-        e = est.step(run.w[i], run.valid[i])
-        law.step(float(run.t[i]), e, known)
-        out.append(time.perf_counter() - t0)
-    return np.array(out[5:])
+    """Estimator + control law per recorded sample, s (the controller node's work without rclpy), as
+    ``movingmass replay`` re-runs them on the bag."""
+    return replay(load_run(bag)).compute_s[5:]
 
 
 def synthesis(cfg: params.RigConfig) -> dict[str, Any]:
@@ -225,14 +209,16 @@ def _cpu_s(pid: int) -> float:
 
 def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process: bool = False) -> tuple[float, float]:
     """Multiples of real time of a recorded lockstep passage, and the CPU time all the graph's processes
-    (this one included: it runs the observer) spend per tick, s, over the ticks from 60 on."""
+    (this one included: it runs the observer) spend per tick, s, between tick 60 and 20 ticks before the
+    end (read twice, so the reading does not slow the run)."""
     scenario = Scenario.single(cfg, 0.509, 0.3)
+    at = {'first': 60, 'last': SampledPlant.tick_count(cfg, scenario) - 20}
     marks: dict[str, tuple[int, float]] = {}
 
     def hook(observer: Any, processes: Any) -> None:
-        pids = [os.getpid()] + ([c.pid for c in processes.children.values()] if processes is not None else [])
-        mark = 'first' if 'first' not in marks else 'last'
-        if observer.plant_tick >= 60 and (mark == 'last' or observer.plant_tick < 90):
+        mark = 'first' if 'first' not in marks else 'last' if 'last' not in marks else None
+        if mark is not None and observer.plant_tick >= at[mark]:
+            pids = [os.getpid()] + ([c.pid for c in processes.children.values()] if processes is not None else [])
             marks[mark] = (observer.plant_tick, sum(_cpu_s(pid) for pid in pids))
 
     result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=True, single_process=single_process,

@@ -11,6 +11,7 @@ tolerance; a changed gain, filter or law shows up as a difference.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,6 +171,7 @@ class ReplayResult:
     max_state_difference: float
     max_command_difference: float
     metrics: dict[str, Any]
+    compute_s: Array          # (K,) wall time of estimator + control law per tick, s (docs/performance.md)
 
     def reproduces(self, tolerance_v: float) -> bool:
         return self.max_command_difference <= tolerance_v
@@ -188,11 +190,18 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
     law.set_mode(run.requested_mode)
     n = cfg.controller.n_modes
     K = run.ticks.size
-    q, qdot, u = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K)
+    q, qdot, u, compute = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K), np.zeros(K)
+    decided: set[int] = set()
     for i in range(K):
-        est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         known = [p for announced, p in run.passages if announced <= run.t[i] + 1e-9]
+        for p in known:
+            if p.passage_id not in decided:   # as the node: decided when the gates announce the load
+                law.refusal(p)
+                decided.add(p.passage_id)
+        started = time.perf_counter()
+        est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         cmd = law.step(float(run.t[i]), est, known)
+        compute[i] = time.perf_counter() - started
         q[i], qdot[i], u[i] = est.q, est.qdot, cmd.voltage
         if int(run.ticks[i]) in run.stale_after:
             law.stale(0.0)
@@ -206,7 +215,7 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
 
     state_diff = max(diff(q, run.q), diff(qdot, run.qdot))
     command_diff = diff(u, run.u_command)
-    return ReplayResult(run, cfg, q, qdot, u, state_diff, command_diff, run_metrics(run, baseline))
+    return ReplayResult(run, cfg, q, qdot, u, state_diff, command_diff, run_metrics(run, baseline), compute)
 
 
 def run_metrics(run: RecordedRun, baseline: RecordedRun | None = None) -> dict[str, Any]:
