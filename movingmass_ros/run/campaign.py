@@ -387,8 +387,10 @@ def _shaker_restarted(ctx: Context) -> Outcome:
 
 # ---- configuration ---------------------------------------------------------------------------
 
-def _config_case(mutate: Callable[[dict[str, Any]], None], key: str, node: str = 'estimator'
+def _config_case(mutate: Callable[[dict[str, Any]], None], key: str, node: str = 'estimator', says: str = ''
                  ) -> Callable[[Context], Outcome]:
+    """The node started with a parameter file changed by ``mutate`` must exit 2 with one line naming
+    ``key`` (and saying ``says``)."""
 
     def run(ctx: Context) -> Outcome:
         doc = params.parameter_file(ctx.cfg)
@@ -399,7 +401,8 @@ def _config_case(mutate: Callable[[dict[str, Any]], None], key: str, node: str =
         res = subprocess.run([sys.executable, '-m', f'movingmass_ros.nodes.{node}', '--ros-args', '--params-file',
                               str(path)], env=env, capture_output=True, text=True, timeout=120, check=False)
         lines = [line for line in (res.stdout + res.stderr).splitlines() if line.strip()]
-        ok = res.returncode == 2 and len(lines) == 1 and key in lines[0] and 'refusing to start' in lines[0]
+        ok = (res.returncode == 2 and len(lines) == 1 and key in lines[0] and 'refusing to start' in lines[0]
+              and says in lines[0])
         text = f'exit {res.returncode}, one line: `{lines[0] if lines else ""}`'
         return Outcome(text.replace('|', '\\|'), ok, {'exit_code': res.returncode, 'lines': lines})
 
@@ -547,6 +550,13 @@ CASES: tuple[Case, ...] = (
              lambda p: p['beam'].pop('length_m'), 'beam.length_m')),
     Case('config-type', 'a wrong type', '`controller.r_weight: "small"`', 'refuses, one line',
          _config_case(lambda p: p['controller'].update(r_weight='small'), 'controller.r_weight', 'controller')),
+    Case('config-integers', 'integers where floats are expected', '`controller.q_weights: [1000, 100, 10]`',
+         'refuses, one line saying to write a decimal point', _config_case(
+             lambda p: p['controller'].update(q_weights=[1000, 100, 10]), 'controller.q_weights',
+             says='decimal point')),
+    Case('config-length', 'a weight vector of the wrong length', '`controller.q_weights: [1000.0, 100.0]` (3 '
+         'modes)', 'refuses, one line', _config_case(
+             lambda p: p['controller'].update(q_weights=[1000.0, 100.0]), 'controller.q_weights')),
     Case('config-negative', 'a negative length', '`beam.length_m: -0.6`', 'refuses, one line',
          _config_case(lambda p: p['beam'].update(length_m=-0.6), 'beam.length_m')),
     Case('config-singular', 'sensors that make Psi singular', 'two sensors at 0.15 m',

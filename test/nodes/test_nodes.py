@@ -1,14 +1,11 @@
 """Node logic: real nodes from the real parameter file, callbacks called directly (no spinning)."""
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rclpy
-import yaml
 from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, LoadPassage, ModalState, ShakerCommand
 from rclpy.parameter import Parameter
 
@@ -118,20 +115,3 @@ def test_light_gate_publishes_passages_with_the_announced_mass(context):
     assert len(out) == 2 and not out[-1].valid and 'gate 2 without gate 1' in out[-1].reason
     assert math.isnan(out[-1].mass)
     node.destroy_node()
-
-
-@pytest.mark.parametrize(('mutate', 'message'), [
-    (lambda p: p['beam'].pop('length_m'), 'beam.length_m: missing'),
-    (lambda p: p['controller'].update(q_weights=[1000, 100, 10]), 'controller.q_weights'),
-    (lambda p: p['sensors'].update(positions_m=[0.15, 0.15, 0.35]), 'sensors.positions_m'),
-])
-def test_node_refuses_a_bad_configuration_with_one_line(ros_env, tmp_path, mutate, message):
-    doc = yaml.safe_load(RIG.read_text())
-    mutate(doc['/**']['ros__parameters'])
-    path = tmp_path / 'bad.yaml'
-    path.write_text(yaml.safe_dump(doc))
-    res = subprocess.run([sys.executable, '-m', 'movingmass_ros.nodes.estimator', '--ros-args', '--params-file',
-                          str(path)], env=ros_env, capture_output=True, text=True, timeout=60, check=False)
-    lines = [line for line in (res.stdout + res.stderr).splitlines() if line.strip()]
-    assert res.returncode == 2 and len(lines) == 1, lines
-    assert 'refusing to start' in lines[0] and message in lines[0]
