@@ -14,7 +14,9 @@ from rclpy.node import Node
 
 @dataclass(frozen=True)
 class GraphNode:
-    """A node of the graph; ``sim_time``: it follows /clock when the plant runs in lockstep."""
+    """A node of the graph; ``sim_time``: it follows /clock when the plant runs in lockstep (the nodes
+    that read their clock: timers, watchdogs, log times; the estimator reads none, its states carry
+    their samples' stamps, so it does not take the /clock message every tick)."""
 
     name: str
     sim_time: bool
@@ -29,7 +31,7 @@ class GraphNode:
                     if isinstance(v, type) and issubclass(v, Node) and getattr(v, 'NODE_NAME', None) == self.name)
 
 
-SIM = (GraphNode('sim_plant', False), GraphNode('estimator', True), GraphNode('light_gate', True),
+SIM = (GraphNode('sim_plant', False), GraphNode('estimator', False), GraphNode('light_gate', True),
        GraphNode('controller', True), GraphNode('shaker_driver', True), GraphNode('recorder', True))
 """The simulated rig: sim_plant stands in for the lasers, the light gates and the shaker."""
 
