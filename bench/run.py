@@ -2,9 +2,9 @@
 
 Each number is measured against a baseline in the same run, on this machine:
 
-- tick latency: sample stamp -> shaker command received, through the real nodes in real time (a process
-  per node; the recorder's receive times), against a bare rclpy publisher -> subscriber hop of the same
-  message between two processes (the middleware's floor);
+- tick latency: sample stamp -> command applied by the shaker driver, through the real nodes in real time
+  (a process per node; ShakerStatus.command_age), against a bare rclpy publisher -> subscriber hop of
+  the same message between two processes (the middleware's floor);
 - compute per tick of estimator + control law, no middleware, on the samples of that run;
 - gain synthesis: the continuous Riccati sweep against scipy's default solver (RK45, the MATLAB ode45
   way) at a tolerance that reaches the same accuracy, both against LSODA at rtol 1e-12;
@@ -41,7 +41,7 @@ from movingmass_ros.run.launcher import pick_domain
 
 HERE = Path(__file__).resolve().parent
 FLOOR_MESSAGES = 600       # 9 s at 66.7 Hz
-HOPS = 3                   # sim_plant -> estimator -> controller -> recorder
+HOPS = 3                   # sim_plant -> estimator -> controller -> shaker_driver
 
 
 def _stats_ms(values_s: np.ndarray) -> dict[str, float]:
@@ -125,13 +125,13 @@ def wake_cpu(period_s: float, seconds_: float = 2.0) -> float:
 
 
 def pipeline_latency(cfg: params.RigConfig, work: Path, domain: int) -> tuple[np.ndarray, Path, float]:
-    """A 10 s real-time run, a process per node: command receive time (recorder) - sample stamp, s."""
+    """A 10 s real-time run, a process per node: how old each command was when the shaker driver applied
+    it (its sample's stamp to the driver's clock, ShakerStatus.command_age), s."""
     scenario = Scenario((Load(0.509, 0.3, 1.0),), 10.0)
     result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=False, run_dir=work / 'latency',
                        domain=domain, record_root=work / 'runs')
     bag = Path(result['bag'])
-    delays = [(m.log_ns - (m.msg.header.stamp.sec * 10**9 + m.msg.header.stamp.nanosec)) * 1e-9
-              for m in read_bag(bag, ['/shaker/command'])]
+    delays = [m.msg.command_age for m in read_bag(bag, ['/shaker/status']) if m.msg.watchdog == 0]
     return np.array(delays[20:]), bag, result['rates']['/beam/deflection']['mean_period_wall_s']
 
 
@@ -252,7 +252,8 @@ def performance_md(r: dict[str, Any]) -> str:
         return 'yes' if ok else '**no**'
 
     rows = [
-        ('tick latency: sample stamp -> command received, through the real nodes (p50 / p99 / max)',
+        ('tick latency: sample stamp -> command applied by the shaker driver, through the real nodes (p50 / p99 / '
+         'max)',
          f"{t['p50']:.2f} / {t['p99']:.2f} / {t['max']:.2f} ms over {r['hops']} hops",
          f"floor: one bare rclpy hop {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} ms; pipeline minus "
          f"{r['hops']} floors: {r['overhead_over_floor_ms']['p50']:.2f} / {r['overhead_over_floor_ms']['p99']:.2f} ms",

@@ -1,11 +1,11 @@
 # What the shaker driver applied. Published by shaker_driver every period; in simulation sim_plant
 # integrates "voltage" as the actuator input.
 
-std_msgs/Header header        # stamp: time the voltage was applied (the tick's sample time in lockstep)
+std_msgs/Header header        # stamp: the applied command's stamp (its sample time); when stale, this output's time
 uint64 tick                   # tick of the command applied (or of the last one, when stale)
 float64 voltage               # V, output voltage applied to the amplifier input
 float64 commanded_voltage     # V, voltage of the last command received
-float64 command_age           # s, age of the last command when this output was computed
+float64 command_age           # s, a command applied: its age (its stamp to now); stale: time since it arrived
 uint8 WATCHDOG_OK = 0         # fresh commands
 uint8 WATCHDOG_RAMPING = 1    # command stale: ramping the output to 0 V
 uint8 WATCHDOG_TRIPPED = 2    # command stale: output held at 0 V until fresh commands return

@@ -37,8 +37,9 @@ class ShakerOutput:
         self.voltage = 0.0
         self._ramp_from = 0.0
 
-    def command(self, voltage_v: float, t_s: float) -> Output:
-        """A fresh command at t_s: saturated (or 0 V if not finite) and applied."""
+    def command(self, voltage_v: float, t_s: float, age_s: float = 0.0) -> Output:
+        """A fresh command arriving at t_s: saturated (or 0 V if not finite) and applied; ``age_s``
+        (how old the command is, from its sample's stamp to t_s) is reported as the output's age."""
         faults = 0
         if not math.isfinite(voltage_v):
             voltage_v, faults = 0.0, FAULT_NONFINITE
@@ -46,7 +47,7 @@ class ShakerOutput:
             voltage_v, faults = math.copysign(self.limit, voltage_v), FAULT_SATURATED
         self.command_v, self.command_t = voltage_v, t_s
         self.voltage = voltage_v
-        return Output(self.voltage, OK, faults, 0.0)
+        return Output(self.voltage, OK, faults, age_s)
 
     def tick(self, t_s: float) -> Output:
         """The output at t_s without a new command: held while fresh, ramped to 0 V once stale."""

@@ -58,14 +58,15 @@ class ShakerDriverNode(Node):
         if msg.tick < self.tick:
             return
         now = now_s(self)
-        if now - seconds(msg.header.stamp) > self.output.timeout:
+        age = now - seconds(msg.header.stamp)
+        if age > self.output.timeout:
             self.ignored += 1
-            self.get_logger().warning(f'command of tick {msg.tick} is {now - seconds(msg.header.stamp):.3f} s old '
-                                      f'(watchdog {self.output.timeout:g} s): not applied ({self.ignored} so far)',
+            self.get_logger().warning(f'command of tick {msg.tick} is {age:.3f} s old (watchdog '
+                                      f'{self.output.timeout:g} s): not applied ({self.ignored} so far)',
                                       throttle_duration_sec=1.0)
             return
         self.tick = msg.tick
-        self.apply(self.output.command(msg.voltage, now), msg)
+        self.apply(self.output.command(msg.voltage, now, age), msg)
 
     def on_timer(self) -> None:
         out = self.output.tick(now_s(self))

@@ -366,17 +366,19 @@ def _shaker_restarted(ctx: Context) -> Outcome:
                   single_process=False, hook=hook)
     killed_ns = events.get('killed', 0)
     after = [(ns, st) for ns, st in rec.status if ns > killed_ns]
-    ages = [(ns - (st.header.stamp.sec * 10**9 + st.header.stamp.nanosec)) * 1e-9 for ns, st in after]
     applied = [(ns, st) for ns, st in after if st.watchdog == 0]
+    ages = [st.command_age for _ns, st in applied]            # the command's age when the driver applied it
     back = min((st.tick for _ns, st in applied), default=None)
-    latched = sum(1 for ns, c in rec.command_log if ns <= killed_ns)
+    started_ns = min((ns for ns, _st in after), default=killed_ns)       # the new driver's first status
+    latched = min(200, sum(1 for ns, _c in rec.command_log if ns < started_ns))   # STREAM_QOS keeps 200
     steps = [abs(b.voltage - a.voltage) for (_n1, a), (_n2, b) in itertools.pairwise(rec.status)]
     limit = ctx.cfg.shaker.voltage_limit_v
     exit_tick = (entry + 0.6 / speed) / T
     oldest = max(ages, default=math.inf)
-    ok = bool(after) and oldest <= timeout and back is not None and back < exit_tick and max(steps) <= limit
-    text = (f'the new driver applied no latched command ({latched} were published before the kill): the oldest '
-            f'command it applied was {oldest * 1e3:.1f} ms old (timeout {timeout * 1e3:.0f} ms); it applies '
+    ok = bool(applied) and oldest <= timeout and back is not None and back < exit_tick and max(steps) <= limit
+    text = (f'{latched} commands were latched when the new driver started; it applied none older than the '
+            f'timeout (the oldest it applied was {oldest * 1e3:.1f} ms old, timeout {timeout * 1e3:.0f} ms); it '
+            f'applies '
             f'commands again from tick {back} (load on the beam until tick {exit_tick:.0f}); largest step of the '
             f'applied voltage {max(steps, default=0.0):.3f} V (limit {limit:g} V)' if ok else
             f'statuses after the restart {len(after)}, oldest {oldest:.3f} s, back {back}, '

@@ -14,6 +14,7 @@ def test_saturation_and_nonfinite_commands():
     assert sat.voltage == -4.0 and sat.faults == FAULT_SATURATED
     bad = out.command(math.nan, 0.03)
     assert bad.voltage == 0.0 and bad.faults == FAULT_NONFINITE
+    assert out.command(1.0, 0.045, age_s=0.004).command_age_s == 0.004   # the command's age when applied
 
 
 def test_watchdog_ramps_to_zero_and_recovers():
