@@ -5,7 +5,7 @@ std_msgs/Header header        # stamp: the applied command's stamp (its sample t
 uint64 tick                   # tick of the command applied (or of the last one, when stale)
 float64 voltage               # V, output voltage applied to the amplifier input
 float64 commanded_voltage     # V, voltage of the last command received
-float64 command_age           # s, a command applied: its age (its stamp to now); stale: time since it arrived
+float64 command_age           # s, a command applied: its age (its stamp to now; NaN if unstamped); stale: time since it arrived
 uint8 WATCHDOG_OK = 0         # fresh commands
 uint8 WATCHDOG_RAMPING = 1    # command stale: ramping the output to 0 V
 uint8 WATCHDOG_TRIPPED = 2    # command stale: output held at 0 V until fresh commands return

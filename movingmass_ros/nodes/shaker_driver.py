@@ -5,7 +5,9 @@ Every command is applied at once and answered with a /shaker/status; a timer at 
 ``watchdog_timeout_s``, ramps the output to 0 V over ``ramp_time_s`` and reports it. A command that is
 already older than the watchdog timeout when it arrives (its stamp, the sample it was computed from,
 against the node clock: the rig's nodes share one machine's clock, or /clock) is history, e.g. the
-controller's latched backlog that a restarted driver receives, and is not applied. Backends:
+controller's latched backlog that a restarted driver receives, and is not applied. An unstamped
+command (stamp 0, e.g. from ``ros2 topic pub``) has no known age: it is applied, and its status
+reports the age as NaN. Backends:
 ``sim`` (the published status voltage is what sim_plant integrates) and ``nidaqmx`` (analog output).
 A device error drives the output to 0 V and sets FAULT_BACKEND.
 """
@@ -13,6 +15,7 @@ A device error drives the output to 0 V and sets FAULT_BACKEND.
 from __future__ import annotations
 
 import contextlib
+import math
 from typing import Any
 
 from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
@@ -58,7 +61,8 @@ class ShakerDriverNode(Node):
         if msg.tick < self.tick:
             return
         now = now_s(self)
-        age = now - seconds(msg.header.stamp)
+        stamped = msg.header.stamp.sec != 0 or msg.header.stamp.nanosec != 0
+        age = now - seconds(msg.header.stamp) if stamped else math.nan
         if age > self.output.timeout:
             self.ignored += 1
             self.get_logger().warning(f'command of tick {msg.tick} is {age:.3f} s old (watchdog '
