@@ -10,8 +10,9 @@ close leaves nothing readable. :class:`BagWriter` finishes the chunk and flushes
 ``flush_period_s`` (0.5 s), so a SIGKILL loses at most that much; the summary and metadata.yaml of
 such a bag are rebuilt by :func:`recover` from every record still readable.
 
-Types come from this package's msg/ files registered in a rosbags typestore, so reading needs no
-ROS build.
+Writing takes the types from this package's msg/ files registered in a rosbags typestore (no ROS
+build needed). Reading decodes every topic with the definition the bag itself carries (the MCAP
+schema), so a bag recorded with an older version of a message still reads, with the fields it had.
 """
 
 from __future__ import annotations
@@ -332,27 +333,45 @@ def read_raw(directory: Path, topics: Sequence[str] | None = None) -> Iterator[R
     Raises:
         BagError: not a readable rosbag2 bag.
     """
-    from rosbags.rosbag2 import Reader
-    from rosbags.rosbag2.errors import ReaderError
-
-    try:
-        with Reader(Path(directory)) as reader:
-            conns = [c for c in reader.connections if topics is None or c.topic in topics]
-            for conn, log_ns, raw in reader.messages(connections=conns):
-                yield RawMessage(conn.topic, conn.msgtype, log_ns, bytes(raw))
-    except ReaderError as err:
-        raise BagError(f'{directory}: {err}') from None
+    for _store, m in _read(directory, topics):
+        yield m
 
 
 def read_bag(directory: Path, topics: Sequence[str] | None = None) -> Iterator[BagMessage]:
-    """The messages of a bag in log-time order, decoded with rosbags and this package's types.
+    """The messages of a bag in log-time order, each decoded with the definition the bag carries for
+    its type (this package's types for a topic that carries none).
 
     Raises:
         BagError: not a readable rosbag2 bag.
     """
-    store = typestore()
-    for m in read_raw(directory, topics):
+    for store, m in _read(directory, topics):
         yield BagMessage(m.topic, m.msgtype, m.log_ns, store.deserialize_cdr(m.data, m.msgtype))
+
+
+def _read(directory: Path, topics: Sequence[str] | None) -> Iterator[tuple[Typestore, RawMessage]]:
+    """(the typestore that decodes it, serialized message), in log-time order: the bag's own definitions
+    where its connection carries them (every bag the recorder writes), this package's types otherwise."""
+    from rosbags.interfaces import MessageDefinitionFormat
+    from rosbags.rosbag2 import Reader
+    from rosbags.rosbag2.errors import ReaderError
+    from rosbags.typesys.base import TypesysError
+
+    try:
+        with Reader(Path(directory)) as reader:
+            own, ours = get_typestore(Stores.ROS2_JAZZY), typestore()
+            store_of = {}
+            for c in reader.connections:
+                carried = c.msgdef.format == MessageDefinitionFormat.MSG and bool(c.msgdef.data)
+                if carried:
+                    own.register(get_types_from_msg(c.msgdef.data, c.msgtype))
+                store_of[c.id] = own if carried else ours
+            conns = [c for c in reader.connections if topics is None or c.topic in topics]
+            for conn, log_ns, raw in reader.messages(connections=conns):
+                yield store_of[conn.id], RawMessage(conn.topic, conn.msgtype, log_ns, bytes(raw))
+    except ReaderError as err:
+        raise BagError(f'{directory}: {err}') from None
+    except TypesysError as err:
+        raise BagError(f'{directory}: its message definitions do not parse: {err}') from None
 
 
 def bag_topics(directory: Path) -> dict[str, tuple[str, list[dict[str, Any]], int]]:
