@@ -15,3 +15,5 @@ float64 schedule_mass         # kg, mass at which the schedule was interpolated 
 float64 schedule_speed        # m/s, measured speed the schedule was time-stretched to (NaN unless mode is TV)
 float64 load_position         # m, position of the load on the beam used to index the gain (NaN when no load)
 float64[] gain                # feedback gain k of u = -k x over the state [q_1..q_n, q_dot_1..q_dot_n, z]; V/m, V s/m, V/1
+bool stale                    # true: 0 V because no modal state came for stale_after_s; tick repeats the last state's
+                              # tick, which this command does not answer (the stamp is the time it was sent)

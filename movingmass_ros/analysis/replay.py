@@ -22,7 +22,7 @@ import yaml
 from numpy.typing import NDArray
 
 from movingmass_ros import params
-from movingmass_ros.core.control import STALE_REASON, ControlLaw, Passage
+from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.schedule import GainSchedule
@@ -121,7 +121,7 @@ def load_run(path: Path | str) -> RecordedRun:
         elif m.topic == '/beam/modal_state':
             state[msg.tick] = msg
         elif m.topic == '/shaker/command':
-            if msg.reason.startswith(STALE_REASON):
+            if getattr(msg, 'stale', False):     # (bags recorded before the field have none)
                 stale.add(msg.tick)          # 0 V while no state came, after this tick
             else:
                 command.setdefault(msg.tick, msg)

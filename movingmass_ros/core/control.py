@@ -37,7 +37,6 @@ from movingmass_ros.params import RigConfig
 Array = NDArray[np.float64]
 
 MODES = ('off', 'ti', 'tv')
-STALE_REASON = 'no modal state for'  # how a command without a fresh state begins its reason
 
 
 class Guard(Protocol):
@@ -84,7 +83,8 @@ class Passage:
 class Command:
     """The output of one tick. ``mode`` is the law applied; ``reason`` says why it differs from
     ``requested_mode`` (empty otherwise). NaN marks schedule fields that do not apply. ``state_ok``
-    is False when the tick commanded 0 V because the state was missing, invalid or not finite."""
+    is False when the tick commanded 0 V because the state was missing, invalid or not finite;
+    ``stale`` marks the 0 V sent because no state came at all (:meth:`ControlLaw.stale`)."""
 
     voltage: float
     voltage_unsaturated: float
@@ -97,6 +97,7 @@ class Command:
     load_position_m: float
     gain: Array
     state_ok: bool = True
+    stale: bool = False
 
 
 class ControlLaw:
@@ -192,8 +193,9 @@ class ControlLaw:
         restarted (the shaker is taken back to rest)."""
         self.reset()
         return Command(voltage=0.0, voltage_unsaturated=0.0, requested_mode=self.mode, mode='off',
-                       reason=f'{STALE_REASON} {age_s * 1e3:.0f} ms', passage_id=0, schedule_mass_kg=np.nan,
-                       schedule_speed_m_s=np.nan, load_position_m=np.nan, gain=self._zero.copy(), state_ok=False)
+                       reason=f'no modal state for {age_s * 1e3:.0f} ms', passage_id=0, schedule_mass_kg=np.nan,
+                       schedule_speed_m_s=np.nan, load_position_m=np.nan, gain=self._zero.copy(), state_ok=False,
+                       stale=True)
 
     def step(self, t_s: float, estimate: ModalEstimate | None, passages: Sequence[Passage] = ()) -> Command:
         """The command for the tick at time t_s (the sample time of ``estimate``)."""

@@ -21,7 +21,7 @@ from movingmass_interfaces.msg import ControllerDiagnostics, LoadPassage, ModalS
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from movingmass_ros.core.control import STALE_REASON, Command, ControlLaw, Passage
+from movingmass_ros.core.control import Command, ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
@@ -136,6 +136,7 @@ class ControllerNode(Node):
         out.schedule_mass, out.schedule_speed = cmd.schedule_mass_kg, cmd.schedule_speed_m_s
         out.load_position = cmd.load_position_m
         out.gain = cmd.gain.tolist()
+        out.stale = cmd.stale
         self.pub.publish(out)
         self.last = out
 
@@ -145,7 +146,7 @@ class ControllerNode(Node):
             return
         now = now_s(self)
         age = now - self.last_state_s
-        first = not self.last.reason.startswith(STALE_REASON)
+        first = not self.last.stale
         if age < self.stale_after or (not first and now - self.stale_sent_s < self.period - 1e-3):
             return
         self.stale_sent_s = now

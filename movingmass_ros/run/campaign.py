@@ -27,7 +27,6 @@ from typing import Any
 import yaml
 
 from movingmass_ros import params
-from movingmass_ros.core.control import STALE_REASON
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
 from movingmass_ros.params import RigConfig
@@ -124,7 +123,7 @@ def _read(result: dict[str, Any]) -> Recorded:
             rec.state.setdefault(msg.tick, msg)
         elif m.topic == '/shaker/command':
             rec.command_log.append((m.log_ns, msg))
-            if msg.reason.startswith(STALE_REASON):
+            if msg.stale:
                 rec.stale.append((m.log_ns, msg))
             else:
                 rec.command.setdefault(msg.tick, msg)
