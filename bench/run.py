@@ -35,6 +35,7 @@ from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import simulate
 from movingmass_ros.core.stability import stability_map
+from movingmass_ros.dds import use_profile
 from movingmass_ros.io.bag import read_bag
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import pick_domain
@@ -315,6 +316,7 @@ def main() -> None:
                         help='Markdown table (default docs/performance.md)')
     args = parser.parse_args()
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    use_profile(os.environ)             # as every process of the package (the floor's two included)
     cfg = params.load()
     work = Path(tempfile.mkdtemp(prefix='movingmass-bench-'))
     domain = pick_domain() % 200 + 1

@@ -8,10 +8,13 @@ from pathlib import Path
 
 import pytest
 
+from movingmass_ros.dds import use_profile
+
 # Before anything imports rclpy: no DDS traffic may leave loopback on these machines.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 200 + 1))
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='movingmass-roslog-'))
+use_profile(os.environ)      # as every process of the package: config/fastdds.xml
 
 # Shared helpers of the tests (sample messages, the talker process).
 sys.path.insert(0, str(Path(__file__).parent / 'support'))

@@ -7,6 +7,7 @@ validates), convert messages to the core's arrays and back, and call the core ob
 from __future__ import annotations
 
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -26,6 +27,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from movingmass_ros import params
+from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
 from movingmass_ros.params import RigConfig
 
@@ -160,6 +162,7 @@ def spin(executor: rclpy.executors.Executor, context: rclpy.Context | None = Non
 
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """main() of a node: init, build (a bad configuration is one line and exit 2), spin, clean shutdown."""
+    use_profile(os.environ)
     rclpy.init(args=args if args is not None else sys.argv)
     node = None
     try:

@@ -17,6 +17,7 @@ from typing import Any
 import rclpy
 
 from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.dds import use_profile
 from movingmass_ros.graph import SIM
 from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, make_executor
 from movingmass_ros.progress import Progress
@@ -62,6 +63,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     before = _bags_in(record_root)
     env = ros_environment(domain)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # this process joins the graph too
+    use_profile(os.environ)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
     observer = Observer(context)

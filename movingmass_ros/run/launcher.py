@@ -25,6 +25,7 @@ import yaml
 
 from movingmass_ros import params
 from movingmass_ros.core.plant import Scenario
+from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
 from movingmass_ros.graph import GraphNode
 from movingmass_ros.params import RigConfig
@@ -41,6 +42,7 @@ def ros_environment(domain_id: int) -> dict[str, str]:
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env['PYTHONUNBUFFERED'] = '1'
+    use_profile(env)
     # The matrices are small: BLAS threads only cost time here, and OpenBLAS's idle threads spin,
     # so five node processes on two cores would starve each other.
     env['OPENBLAS_NUM_THREADS'] = env['OMP_NUM_THREADS'] = '1'

@@ -10,6 +10,7 @@ the first message the player waits (on matched counts, never a sleep) for the su
 from __future__ import annotations
 
 import importlib
+import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import bag_topics, read_raw
 from movingmass_ros.nodes.common import make_executor
@@ -100,6 +102,7 @@ def play(bag: Path, topics: Sequence[str] | None = None, rate: float = 1.0, cloc
         chosen = [t for t in chosen if t != CLOCK]       # /clock comes from the log times instead
     played = {t: available[t] for t in chosen}
     total = sum(n for _type, _qos, n in played.values())
+    use_profile(os.environ)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = BagPlayer(played, clock, context=context)
