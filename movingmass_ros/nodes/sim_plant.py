@@ -12,7 +12,10 @@ Clock modes (``clock_mode``):
   (wall time; /clock is best effort, the first messages may meet unmatched subscribers), and after
   ``tick_timeout_s`` advances anyway with the last voltage received: a missed tick. Deterministic,
   and as fast as the graph answers.
-- ``realtime``: a wall-clock timer at the control period, the last applied voltage held.
+- ``realtime``: a wall-clock timer at the control period, the last applied voltage held. The beam does
+  not wait for a late timer (a busy machine): the ticks that have come due are integrated with the
+  held voltage and published at once, in order, so no sample is lost and the stamps stay on the wall
+  clock; such ticks are counted and logged as late.
 
 The scenario's ``faults`` (core/faults.py) corrupt or withhold the published deflections and change
 the light-gate pulses, as a misbehaving rig would.
@@ -114,7 +117,8 @@ class SimPlantNode(Node):
         self.outbox: list[tuple[object, object]] = []
         self.sent_at = 0.0
         self.last_sent = 0.0
-        self.missed = 0
+        self.missed = 0                  # lockstep: ticks advanced without a shaker status
+        self.late = 0                    # realtime: ticks published a period or more after their time
         self.t0 = 0.0                    # ROS time of t = 0 (0 in lockstep, the start's wall time in real time)
         self.state = 'waiting'
         self.watch = self.create_timer(_WATCH_S, self.on_watch)
@@ -186,8 +190,20 @@ class SimPlantNode(Node):
             self.advance()
 
     def on_realtime_tick(self) -> None:
-        if self.state == 'running':
-            self.advance()
+        """Integrate and publish, in order, every tick that has come due by the wall clock (one, unless
+        the timer came late)."""
+        if self.state != 'running':
+            return
+        due = round((self.get_clock().now().nanoseconds * 1e-9 - self.t0) / self.period)
+        behind = due - (self.k + 1)
+        if behind > 0:
+            self.late += behind
+            self.get_logger().warning(f'timer {behind * self.period * 1e3:.0f} ms late: ticks {self.k + 1}-'
+                                      f'{self.k + behind} published late ({self.late} so far)',
+                                      throttle_duration_sec=1.0)
+        for _ in range(max(0, behind) + 1):
+            if self.state == 'running':
+                self.advance()
 
     def advance(self) -> None:
         """Integrate tick k with the voltage received, then publish tick k + 1 (or finish)."""
@@ -195,7 +211,8 @@ class SimPlantNode(Node):
         self.k += 1
         if self.k >= self.plant.n_ticks:
             self.state = 'done'
-            self.get_logger().info(f'scenario done: {self.plant.n_ticks} ticks, {self.missed} missed')
+            self.get_logger().info(f'scenario done: {self.plant.n_ticks} ticks, {self.missed} missed, '
+                                   f'{self.late} late')
             return
         self.publish_tick()
 

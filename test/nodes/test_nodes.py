@@ -14,6 +14,7 @@ from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, to_time
 from movingmass_ros.nodes.controller import ControllerNode
 from movingmass_ros.nodes.estimator import EstimatorNode
 from movingmass_ros.nodes.light_gate import LightGateNode
+from movingmass_ros.nodes.sim_plant import SimPlantNode
 
 RIG = Path(__file__).resolve().parents[2] / 'config' / 'rig.yaml'
 
@@ -115,3 +116,19 @@ def test_light_gate_publishes_passages_with_the_announced_mass(context):
     assert len(out) == 2 and not out[-1].valid and 'gate 2 without gate 1' in out[-1].reason
     assert math.isnan(out[-1].mass)
     node.destroy_node()
+
+
+def test_realtime_plant_publishes_the_ticks_a_late_timer_skipped_in_order(context):
+    node = SimPlantNode(context=context, parameter_overrides=[Parameter('clock_mode', value='realtime')])
+    sent: list[int] = []
+    node.pub_w.publish = lambda msg: sent.append(msg.tick)
+    node.state, node.k = 'running', 0
+    period = node.period
+    node.t0 = node.get_clock().now().nanoseconds * 1e-9 - 1.1 * period     # on time: tick 1 is due
+    node.on_realtime_tick()
+    assert sent == [1] and node.late == 0
+    node.t0 -= 3.0 * period                  # 4.1 periods since t = 0: tick 2 is 2 periods late, ticks 2-4 due
+    node.on_realtime_tick()
+    assert sent == [1, 2, 3, 4] and node.k == 4 and node.late == 2
+    node.destroy_node()
+
