@@ -140,7 +140,8 @@ class SimPlantNode(Node):
 
     def _missing(self) -> list[str]:
         """What the start still waits for: 'topic have/want' of the expected subscribers."""
-        pubs = {DEFLECTION: self.pub_w, TRUTH: self.pub_truth, GATE_PULSE: self.pub_gate, MASS: self.pub_mass}
+        pubs = {DEFLECTION: self.pub_w, TRUTH: self.pub_truth, GATE_PULSE: self.pub_gate, MASS: self.pub_mass,
+                '/clock': self.pub_clock}
         missing = []
         for topic, count in self.expected.items():
             pub = pubs.get(topic)

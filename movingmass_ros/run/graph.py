@@ -47,11 +47,14 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     recording = record_root is not None
     graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
     extra = 1 if recording else 0
+    # In lockstep every sim-time node's clock and the recorder (which records /clock) must have tick 0.
+    clock_readers = sum(node.sim_time for node in graph) + extra
     node_settings: dict[str, Any] = {
         'sim_plant': {'clock_mode': 'lockstep' if lockstep else 'realtime',
                       # estimator + observer (+ recorder); light_gate (+ recorder)
                       'expected_subscribers': [f'{DEFLECTION}={2 + extra}', f'{GATE_PULSE}={1 + extra}',
-                                               f'{MASS}={1 + extra}'] + ([f'{TRUTH}=1'] if recording else []),
+                                               f'{MASS}={1 + extra}'] + ([f'{TRUTH}=1'] if recording else [])
+                                              + ([f'/clock={clock_readers}'] if lockstep else []),
                       'wait_for_start': True},
         'recorder': {'root': str(record_root), 'split': split, 'scenario_file': str(files.scenario_file)},
     }
