@@ -291,23 +291,35 @@ def _schedule_case(mass: float, overrides: Mapping[str, Any], reason: str) -> Ca
     return run
 
 
-# ---- the controller killed -------------------------------------------------------------------
+# ---- a node killed and restarted ------------------------------------------------------------
+
+_SLOW_SPEED, _SLOW_ENTRY = 0.2, 0.8    # a slow load (t_f 3 s): a restarted process is up while it is on the beam
+
+
+def _kill_and_restart(name: str, events: dict[str, float], at_s: float = 1.0) -> Callable[[Any, Any], None]:
+    """A run hook: SIGKILL node ``name`` once the plant is at ``at_s`` and start it again at once;
+    ``events['killed']`` is then the kill's time.time_ns() (the recorder's log times are on this clock)."""
+    def hook(observer: Any, processes: Any) -> None:
+        if 'killed' not in events and observer.plant_tick * T >= at_s:
+            processes.kill(name)
+            events['killed'] = time.time_ns()
+            processes.restart(name)
+    return hook
+
+
+def _largest_applied_step(rec: Recorded) -> float:
+    """The largest change of the applied voltage between two consecutive shaker statuses, V."""
+    return max((abs(b.voltage - a.voltage) for (_n1, a), (_n2, b) in itertools.pairwise(rec.status)), default=0.0)
+
 
 def _controller_killed(ctx: Context) -> Outcome:
     """Real time, a process per node: SIGKILL the controller mid-passage, start it again at once."""
     events: dict[str, float] = {}
     cache = ctx.work / 'schedule_cache'
-
-    def hook(observer: Any, processes: Any) -> None:
-        k = observer.plant_tick
-        if 'killed' not in events and k * T >= 1.0:
-            processes.kill('controller')
-            events['killed'] = time.time_ns()       # the recorder's log times are on this clock
-            processes.restart('controller')
-
-    speed, entry = 0.2, 0.8        # a slow load (t_f 3 s): the new process is up while it is on the beam
+    speed, entry = _SLOW_SPEED, _SLOW_ENTRY
     rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
-                  single_process=False, settings={'controller': {'schedule_cache': str(cache)}}, hook=hook)
+                  single_process=False, settings={'controller': {'schedule_cache': str(cache)}},
+                  hook=_kill_and_restart('controller', events))
     killed_ns = events.get('killed', 0)
     timeout = 0.05 + 0.03                                  # watchdog_timeout_s + ramp_time_s
     last_ok = max((ns for ns, st in rec.status if st.watchdog == 0 and ns < killed_ns), default=None)
@@ -317,12 +329,11 @@ def _controller_killed(ctx: Context) -> Outcome:
     # The new process first answers the estimator's latched history (older ticks: the shaker ignores them).
     back = min((c.tick for ns, c in rec.command_log if ns > killed_ns and c.tick > before), default=None)
     exit_tick = (entry + 0.6 / speed) / T
-    applied = [c.voltage for _ns, c in rec.status]
-    steps = [abs(b - a) for a, b in itertools.pairwise(applied)]
+    step = _largest_applied_step(rec)
     limit = ctx.cfg.shaker.voltage_limit_v
     after = [rec.command[k] for k in sorted(rec.command) if back is not None and k >= back]
     ok = (to_zero is not None and to_zero <= timeout + 2 * T and back is not None and back < exit_tick
-          and max(steps, default=0.0) <= limit and all(abs(c.voltage_unsaturated) <= limit for c in after))
+          and step <= limit and all(abs(c.voltage_unsaturated) <= limit for c in after))
     # tv again needs the latched passage, i.e. the new process's discovery of light_gate: reported, not required.
     tv_again = next((k for k in sorted(rec.command) if back is not None and back <= k < exit_tick
                      and rec.mode(k) == 'tv'), None)
@@ -330,10 +341,10 @@ def _controller_killed(ctx: Context) -> Outcome:
             f'restarted controller commands again from tick {back} (law {rec.mode(back)}), '
             + (f'tv from tick {tv_again}' if tv_again is not None else 'the latched passage came too late for tv')
             + f' (load on the beam until tick {exit_tick:.0f}); largest step of '
-            f'the applied voltage {max(steps, default=0.0):.3f} V '
+            f'the applied voltage {step:.3f} V '
             f'(limit {limit:g} V), no saturation' if ok else
             f'to_zero {to_zero}, back {back} ({rec.command[back].reason if back in rec.command else "-"}, '
-            f'{rec.mode(back) if back is not None else "-"}), steps {max(steps, default=0.0):.3f}, '
+            f'{rec.mode(back) if back is not None else "-"}), steps {step:.3f}, '
             f'commands {len(rec.command_log)}, statuses {len(rec.status)}')
     killed_s = None
     if rec.deflection_log and killed_ns:
@@ -342,7 +353,7 @@ def _controller_killed(ctx: Context) -> Outcome:
     trace = _trace(rec, True, (killed_s, (back or 0) * T) if killed_s is not None else None, entry, speed)
     if trace['spans'][0][2] == 'fault':
         trace['spans'][0] = (*trace['spans'][0][:2], 'controller down')
-    return Outcome(text, ok, {'to_zero_s': to_zero, 'back_tick': back, 'max_step_v': max(steps, default=0.0),
+    return Outcome(text, ok, {'to_zero_s': to_zero, 'back_tick': back, 'max_step_v': step,
                               'trace': trace})
 
 
@@ -353,16 +364,9 @@ def _shaker_restarted(ctx: Context) -> Outcome:
     old); it must apply none of them, only commands younger than its watchdog timeout."""
     events: dict[str, float] = {}
     timeout = 0.05                                          # shaker_driver watchdog_timeout_s
-
-    def hook(observer: Any, processes: Any) -> None:
-        if 'killed' not in events and observer.plant_tick * T >= 1.0:
-            processes.kill('shaker_driver')
-            events['killed'] = time.time_ns()
-            processes.restart('shaker_driver')
-
-    speed, entry = 0.2, 0.8
+    speed, entry = _SLOW_SPEED, _SLOW_ENTRY
     rec = ctx.run('shaker_restarted', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
-                  single_process=False, hook=hook)
+                  single_process=False, hook=_kill_and_restart('shaker_driver', events))
     killed_ns = events.get('killed', 0)
     after = [(ns, st) for ns, st in rec.status if ns > killed_ns]
     applied = [(ns, st) for ns, st in after if st.watchdog == 0]
@@ -370,20 +374,20 @@ def _shaker_restarted(ctx: Context) -> Outcome:
     back = min((st.tick for _ns, st in applied), default=None)
     started_ns = min((ns for ns, _st in after), default=killed_ns)       # the new driver's first status
     latched = min(200, sum(1 for ns, _c in rec.command_log if ns < started_ns))   # STREAM_QOS keeps 200
-    steps = [abs(b.voltage - a.voltage) for (_n1, a), (_n2, b) in itertools.pairwise(rec.status)]
+    step = _largest_applied_step(rec)
     limit = ctx.cfg.shaker.voltage_limit_v
     exit_tick = (entry + 0.6 / speed) / T
     oldest = max(ages, default=math.inf)
-    ok = bool(applied) and oldest <= timeout and back is not None and back < exit_tick and max(steps) <= limit
+    ok = bool(applied) and oldest <= timeout and back is not None and back < exit_tick and step <= limit
     text = (f'{latched} commands were latched when the new driver started; it applied none older than the '
             f'timeout (the oldest it applied was {oldest * 1e3:.1f} ms old, timeout {timeout * 1e3:.0f} ms); it '
             f'applies '
             f'commands again from tick {back} (load on the beam until tick {exit_tick:.0f}); largest step of the '
-            f'applied voltage {max(steps, default=0.0):.3f} V (limit {limit:g} V)' if ok else
+            f'applied voltage {step:.3f} V (limit {limit:g} V)' if ok else
             f'statuses after the restart {len(after)}, oldest {oldest:.3f} s, back {back}, '
-            f'steps {max(steps, default=0.0):.3f}')
+            f'steps {step:.3f}')
     return Outcome(text, ok, {'oldest_applied_s': oldest, 'back_tick': back, 'latched': latched,
-                              'max_step_v': max(steps, default=0.0)})
+                              'max_step_v': step})
 
 
 # ---- configuration ---------------------------------------------------------------------------
