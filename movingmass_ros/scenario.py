@@ -84,31 +84,35 @@ def _entries(doc: Any, key: str, source: str) -> list[Mapping[str, Any]]:
     return entries
 
 
+def _kind(where: str, entry: Mapping[str, Any], kinds: tuple[str, ...]) -> str:
+    if entry.get('kind') not in kinds:
+        raise ConfigError(f'{where}.kind = {entry.get("kind")!r}: expected one of {", ".join(kinds)}')
+    return entry['kind']
+
+
 def _faults(doc: Any, n_loads: int, n_sensors: int, source: str) -> Faults:
     if not isinstance(doc, Mapping) or set(doc) - {'sensors', 'gates'}:
         raise ConfigError(f'{source}: faults: expected a mapping with "sensors" and/or "gates"')
     sensors = []
     for i, e in enumerate(_entries(doc, 'sensors', source)):
         where = f'{source}: faults.sensors[{i}]'
-        if e.get('kind') not in SENSOR_KINDS:
-            raise ConfigError(f'{where}.kind = {e.get("kind")!r}: expected one of {", ".join(SENSOR_KINDS)}')
+        kind = _kind(where, e, SENSOR_KINDS)
         duration = e.get('duration_s')
         if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not duration > 0:
             raise ConfigError(f'{where}.duration_s = {duration!r}: expected > 0 (.inf: for ever)')
         idx = e.get('sensors', [])
         if not isinstance(idx, list) or any(not isinstance(j, int) or not 0 <= j < n_sensors for j in idx):
             raise ConfigError(f'{where}.sensors = {idx!r}: expected indices 0..{n_sensors - 1}')
-        sensors.append(SensorFault(e['kind'], _number(f'{where}.start_s', e.get('start_s'), False), float(duration),
+        sensors.append(SensorFault(kind, _number(f'{where}.start_s', e.get('start_s'), False), float(duration),
                                    tuple(idx)))
     gates = []
     for i, e in enumerate(_entries(doc, 'gates', source)):
         where = f'{source}: faults.gates[{i}]'
-        if e.get('kind') not in GATE_KINDS:
-            raise ConfigError(f'{where}.kind = {e.get("kind")!r}: expected one of {", ".join(GATE_KINDS)}')
+        kind = _kind(where, e, GATE_KINDS)
         load = e.get('load')
         if not isinstance(load, int) or not 0 <= load < n_loads:
             raise ConfigError(f'{where}.load = {load!r}: expected a load index 0..{n_loads - 1}')
-        gates.append(GateFault(e['kind'], load, _number(f'{where}.factor', e.get('factor', 1.0), True)))
+        gates.append(GateFault(kind, load, _number(f'{where}.factor', e.get('factor', 1.0), True)))
     return Faults(tuple(sensors), tuple(gates))
 
 
