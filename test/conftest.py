@@ -29,11 +29,10 @@ def _next_domain() -> int:
 
 
 def _child_env(domain: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['ROS_DOMAIN_ID'] = str(domain)
-    env['PYTHONUNBUFFERED'] = '1'
-    return env
+    """What sim-run gives its node processes (loopback discovery, this domain, the DDS profile)."""
+    from movingmass_ros.run.launcher import ros_environment
+
+    return ros_environment(domain)
 
 
 @pytest.fixture(scope='session')
