@@ -1,11 +1,11 @@
-# What the shaker driver applied. Published by shaker_driver every period; in simulation sim_plant
-# integrates "voltage" as the actuator input.
+# What the shaker driver applied. Published by shaker_driver for every command it receives and every
+# period the watchdog acts; in simulation sim_plant integrates "voltage" as the actuator input.
 
-std_msgs/Header header        # stamp: the applied command's stamp (its sample time); when stale, this output's time
-uint64 tick                   # tick of the command applied (or of the last one, when stale)
+std_msgs/Header header        # stamp: the answered command's stamp (its sample time); when stale, this output's time
+uint64 tick                   # tick of the command answered (or of the last one, when stale)
 float64 voltage               # V, output voltage applied to the amplifier input
-float64 commanded_voltage     # V, voltage of the last command received
-float64 command_age           # s, a command applied: its age (its stamp to now; NaN if unstamped); stale: time since it arrived
+float64 commanded_voltage     # V, voltage of the last command applied
+float64 command_age           # s, the answered command's age (its stamp to now; NaN if unstamped); stale: time since the last applied one arrived
 uint8 WATCHDOG_OK = 0         # fresh commands
 uint8 WATCHDOG_RAMPING = 1    # command stale: ramping the output to 0 V
 uint8 WATCHDOG_TRIPPED = 2    # command stale: output held at 0 V until fresh commands return
@@ -14,5 +14,6 @@ uint32 FAULT_STALE_COMMAND = 1     # no fresh command within the watchdog timeou
 uint32 FAULT_SATURATED = 2         # command outside +-u_max, clipped
 uint32 FAULT_NONFINITE_COMMAND = 4 # NaN or inf command, replaced by 0 V
 uint32 FAULT_BACKEND = 8           # the output device reported an error
+uint32 FAULT_LATE_COMMAND = 16     # the answered command was older than the watchdog timeout: not applied, output held
 uint32 faults                 # bit set of FAULT_* active in this period
 string backend                # "sim" or "nidaqmx"

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 OK, RAMPING, TRIPPED = 0, 1, 2
 
-FAULT_STALE, FAULT_SATURATED, FAULT_NONFINITE, FAULT_BACKEND = 1, 2, 4, 8
+FAULT_STALE, FAULT_SATURATED, FAULT_NONFINITE, FAULT_BACKEND, FAULT_LATE = 1, 2, 4, 8, 16
 
 
 @dataclass(frozen=True)
@@ -38,8 +38,14 @@ class ShakerOutput:
         self._ramp_from = 0.0
 
     def command(self, voltage_v: float, t_s: float, age_s: float = 0.0) -> Output:
-        """A fresh command arriving at t_s: saturated (or 0 V if not finite) and applied; ``age_s``
-        (how old the command is, from its sample's stamp to t_s) is reported as the output's age."""
+        """A command arriving at t_s, ``age_s`` old (from its sample's stamp to t_s; NaN: unknown).
+
+        Younger than the timeout (or of unknown age): saturated (or 0 V if not finite), applied, and
+        its age reported as the output's. Older: history (a backlog, or a loop running late), not
+        applied: the output stays what `tick` gives, with FAULT_LATE and the refused command's age."""
+        if age_s > self.timeout:
+            held = self.tick(t_s)
+            return Output(held.voltage, held.watchdog, held.faults | FAULT_LATE, age_s)
         faults = 0
         if not math.isfinite(voltage_v):
             voltage_v, faults = 0.0, FAULT_NONFINITE

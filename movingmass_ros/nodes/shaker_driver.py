@@ -1,13 +1,13 @@
 """shaker_driver: shaker command -> output voltage, saturated at +-u_0, with a command watchdog.
 
-Every command is applied at once and answered with a /shaker/status; a timer at the control period
-(node clock: sim time in lockstep) checks the command's age and, once it is older than
-``watchdog_timeout_s``, ramps the output to 0 V over ``ramp_time_s`` and reports it. A command that is
-already older than the watchdog timeout when it arrives (its stamp, the sample it was computed from,
-against the node clock: the rig's nodes share one machine's clock, or /clock) is history, e.g. the
-controller's latched backlog that a restarted driver receives, and is not applied. An unstamped
-command (stamp 0, e.g. from ``ros2 topic pub``) has no known age: it is applied, and its status
-reports the age as NaN. Backends:
+Every command is answered at once with a /shaker/status; a timer at the control period (node clock:
+sim time in lockstep) checks the command's age and, once it is older than ``watchdog_timeout_s``,
+ramps the output to 0 V over ``ramp_time_s`` and reports it. A command that is already older than the
+watchdog timeout when it arrives (its stamp, the sample it was computed from, against the node clock:
+the rig's nodes share one machine's clock, or /clock) is history, e.g. the controller's latched
+backlog that a restarted driver receives, or a loop running late: it is not applied, and its status
+carries FAULT_LATE_COMMAND with the output left as it was. An unstamped command (stamp 0, e.g. from
+``ros2 topic pub``) has no known age: it is applied, and its status reports the age as NaN. Backends:
 ``sim`` (the published status voltage is what sim_plant integrates) and ``nidaqmx`` (analog output).
 A device error drives the output to 0 V and sets FAULT_BACKEND.
 """
@@ -21,7 +21,7 @@ from typing import Any
 from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
 from rclpy.node import Node
 
-from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
+from movingmass_ros.core.shaker import FAULT_BACKEND, FAULT_LATE, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
 from movingmass_ros.nodes.common import (
@@ -63,14 +63,14 @@ class ShakerDriverNode(Node):
         now = now_s(self)
         stamped = msg.header.stamp.sec != 0 or msg.header.stamp.nanosec != 0
         age = now - seconds(msg.header.stamp) if stamped else math.nan
-        if age > self.output.timeout:
+        out = self.output.command(msg.voltage, now, age)
+        if out.faults & FAULT_LATE:
             self.ignored += 1
             self.get_logger().warning(f'command of tick {msg.tick} is {age:.3f} s old (watchdog '
                                       f'{self.output.timeout:g} s): not applied ({self.ignored} so far)',
                                       throttle_duration_sec=1.0)
-            return
         self.tick = msg.tick
-        self.apply(self.output.command(msg.voltage, now, age), msg)
+        self.apply(out, msg)
 
     def on_timer(self) -> None:
         out = self.output.tick(now_s(self))

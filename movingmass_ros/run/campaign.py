@@ -27,6 +27,7 @@ from typing import Any
 import yaml
 
 from movingmass_ros import params
+from movingmass_ros.core.shaker import FAULT_LATE
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
 from movingmass_ros.params import RigConfig
@@ -369,8 +370,9 @@ def _shaker_restarted(ctx: Context) -> Outcome:
                   single_process=False, hook=_kill_and_restart('shaker_driver', events))
     killed_ns = events.get('killed', 0)
     after = [(ns, st) for ns, st in rec.status if ns > killed_ns]
-    applied = [(ns, st) for ns, st in after if st.watchdog == 0]
+    applied = [(ns, st) for ns, st in after if st.watchdog == 0 and not st.faults & FAULT_LATE]
     ages = [st.command_age for _ns, st in applied]            # the command's age when the driver applied it
+    refused = sum(1 for _ns, st in after if st.faults & FAULT_LATE)    # answered as late, not applied
     back = min((st.tick for _ns, st in applied), default=None)
     started_ns = min((ns for ns, _st in after), default=killed_ns)       # the new driver's first status
     latched = min(200, sum(1 for ns, _c in rec.command_log if ns < started_ns))   # STREAM_QOS keeps 200
@@ -380,13 +382,13 @@ def _shaker_restarted(ctx: Context) -> Outcome:
     oldest = max(ages, default=math.inf)
     ok = bool(applied) and oldest <= timeout and back is not None and back < exit_tick and step <= limit
     text = (f'{latched} commands were latched when the new driver started; it applied none older than the '
-            f'timeout (the oldest it applied was {oldest * 1e3:.1f} ms old, timeout {timeout * 1e3:.0f} ms); it '
-            f'applies '
+            f'timeout (the oldest it applied was {oldest * 1e3:.1f} ms old, timeout {timeout * 1e3:.0f} ms; '
+            f'{refused} answered as late, not applied); it applies '
             f'commands again from tick {back} (load on the beam until tick {exit_tick:.0f}); largest step of the '
             f'applied voltage {step:.3f} V (limit {limit:g} V)' if ok else
             f'statuses after the restart {len(after)}, oldest {oldest:.3f} s, back {back}, '
             f'steps {step:.3f}')
-    return Outcome(text, ok, {'oldest_applied_s': oldest, 'back_tick': back, 'latched': latched,
+    return Outcome(text, ok, {'oldest_applied_s': oldest, 'back_tick': back, 'latched': latched, 'refused': refused,
                               'max_step_v': step})
 
 

@@ -47,6 +47,8 @@ class Observer(Node):
         self.deflection: dict[int, BeamDeflection] = {}
         self.command: dict[int, ShakerCommand] = {}
         self.applied: dict[int, float] = {}
+        self.answered: set[int] = set()     # ticks whose command the shaker driver answered (applied or not)
+        self.late_commands = 0              # of those, refused as older than the watchdog timeout
         self.passages: list[LoadPassage] = []
         self.diagnostics: list[ControllerDiagnostics] = []
         self.arrivals: dict[str, list[float]] = defaultdict(list)
@@ -111,8 +113,11 @@ class Observer(Node):
             self.command[msg.tick] = msg
 
     def on_status(self, msg: ShakerStatus) -> None:
-        if msg.tick not in self.applied and msg.watchdog == ShakerStatus.WATCHDOG_OK:
+        if msg.tick not in self.answered:
+            self.answered.add(msg.tick)
             self._arrived(STATUS, msg.header.stamp)
+            self.late_commands += bool(msg.faults & ShakerStatus.FAULT_LATE_COMMAND)
+        if msg.tick not in self.applied and msg.watchdog == ShakerStatus.WATCHDOG_OK:
             self.applied[msg.tick] = msg.voltage  # the answer to the tick's command: what the plant integrates
 
     def on_truth(self, msg: BeamDeflection) -> None:
@@ -149,6 +154,7 @@ class Observer(Node):
             'saturation_time': float(np.sum(np.abs(u_raw) > cfg.shaker.voltage_limit_v) * T),
             'ticks': len(ticks),
             'missed_ticks': n_ticks - len(self.command),
+            'late_commands': self.late_commands,
             'faults': sorted({f for d in self.diagnostics for f in d.faults}),
             'missed_deadlines': max((d.missed_deadlines for d in self.diagnostics), default=0),
             'invalid_state_ticks': max((d.invalid_state_ticks for d in self.diagnostics), default=0),

@@ -6,14 +6,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, LoadPassage, ModalState, ShakerCommand
+from movingmass_interfaces.msg import (
+    BeamDeflection,
+    GatePulse,
+    LoadMass,
+    LoadPassage,
+    ModalState,
+    ShakerCommand,
+    ShakerStatus,
+)
 from rclpy.parameter import Parameter
 
+from movingmass_ros.core import shaker
 from movingmass_ros.core.estimator import mode_shape_matrix
 from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, to_time
 from movingmass_ros.nodes.controller import ControllerNode
 from movingmass_ros.nodes.estimator import EstimatorNode
 from movingmass_ros.nodes.light_gate import LightGateNode
+from movingmass_ros.nodes.shaker_driver import ShakerDriverNode
 from movingmass_ros.nodes.sim_plant import SimPlantNode
 
 RIG = Path(__file__).resolve().parents[2] / 'config' / 'rig.yaml'
@@ -132,3 +142,26 @@ def test_realtime_plant_publishes_the_ticks_a_late_timer_skipped_in_order(contex
     assert sent == [1, 2, 3, 4] and node.k == 4 and node.late == 2
     node.destroy_node()
 
+
+
+def test_shaker_driver_answers_a_late_command_without_applying_it(context):
+    """A command older than the watchdog timeout (a loop running late, a latched backlog) gets a status
+    that says so, with the output held; the core's fault bits are the message's."""
+    assert (shaker.FAULT_STALE, shaker.FAULT_SATURATED, shaker.FAULT_NONFINITE, shaker.FAULT_BACKEND,
+            shaker.FAULT_LATE) == (ShakerStatus.FAULT_STALE_COMMAND, ShakerStatus.FAULT_SATURATED,
+                                   ShakerStatus.FAULT_NONFINITE_COMMAND, ShakerStatus.FAULT_BACKEND,
+                                   ShakerStatus.FAULT_LATE_COMMAND)
+    node = ShakerDriverNode(context=context)
+    sent: list[ShakerStatus] = []
+    node.pub.publish = sent.append
+    now = node.get_clock().now().nanoseconds * 1e-9
+    fresh = ShakerCommand(tick=5, voltage=1.5)
+    fresh.header.stamp = to_time(now - 0.004)
+    late = ShakerCommand(tick=6, voltage=-3.0)
+    late.header.stamp = to_time(now - 0.5)
+    node.on_command(fresh)
+    node.on_command(late)
+    assert [(s.tick, s.voltage, s.watchdog) for s in sent] == [(5, 1.5, 0), (6, 1.5, 0)]
+    assert not sent[0].faults and sent[1].faults == ShakerStatus.FAULT_LATE_COMMAND
+    assert sent[1].command_age >= 0.5 and sent[1].commanded_voltage == 1.5 and node.ignored == 1
+    node.destroy_node()
