@@ -1,9 +1,14 @@
-"""The Fast DDS profile (config/fastdds.xml): every process of the package names it, and Fast DDS parses it."""
+"""The Fast DDS profile (config/fastdds.xml): every process of the package names it, Fast DDS parses it, and
+messages between processes go over UDP loopback, not shared memory."""
 
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+import rclpy
+from std_msgs.msg import String
 
 from movingmass_ros.dds import PROFILE_VARIABLES, profile_path, use_profile
 from movingmass_ros.run.launcher import ros_environment
@@ -25,3 +30,40 @@ def test_fast_dds_parses_the_profile_without_an_error(ros_env):
                           'rclpy.shutdown()'], env={**ros_env, 'FASTRTPS_DEFAULT_PROFILES_FILE': profile_path()},
                          capture_output=True, text=True, timeout=60, check=True)
     assert 'XMLPARSER' not in res.stdout + res.stderr and 'Error' not in res.stderr, res.stderr
+
+
+_LISTENER = """
+import rclpy, sys, time
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node('shm_check')
+got = []
+node.create_subscription(String, 'shm_check', got.append, 10)
+deadline = time.monotonic() + 60
+while len(got) < 3 and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+ports = sorted({line.split('/')[-1] for line in open('/proc/self/maps') if 'fastrtps_port' in line})
+print(len(got), ports)
+"""
+
+
+def test_messages_between_processes_use_no_shared_memory_port(ros_env, ros_domain):
+    """A SIGKILLed reader can leave its shared-memory port locked and its writers blocked for good;
+    with the profile, a reader process maps no Fast DDS port segment and still receives."""
+    child = subprocess.Popen([sys.executable, '-c', _LISTENER], env=ros_env, stdout=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = rclpy.create_node('shm_check_talker', context=context)
+    pub = node.create_publisher(String, 'shm_check', 10)
+    try:
+        deadline = time.monotonic() + 60
+        while child.poll() is None and time.monotonic() < deadline:
+            if pub.get_subscription_count() >= 1:
+                pub.publish(String(data='x'))
+            time.sleep(0.05)
+        out, _ = child.communicate(timeout=30)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    count, ports = out.split(' ', 1)
+    assert int(count) >= 3 and ports.strip() == '[]', out
