@@ -154,30 +154,70 @@ def make_executor(context: rclpy.Context | None = None) -> rclpy.executors.Execu
 
 
 def spin(executor: rclpy.executors.Executor, context: rclpy.Context | None = None) -> None:
-    """Run callbacks until the context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown)."""
+    """Run callbacks until the context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown).
+
+    The EventsExecutor (rclpy 7.1.x) can raise a pybind11 RuntimeError ("Unable to convert call
+    argument") from the turn that a SIGINT's shutdown of the context interrupts (found in 3 node logs
+    of about 650 runs here; the one examined came at the stop of a completed run): once the context
+    is down that is the end of spinning, not a failure; while it is up, the error is raised.
+    """
     context = context if context is not None else rclpy.get_default_context()
     while context.ok():
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError:
+            if context.ok():
+                raise
+
+
+def usage(program: str, names: Sequence[str], doc: str) -> str:
+    """--help of a node process: what it does (``doc``), how to start it, the settings of its nodes."""
+    lines = [doc.strip(), '', f'usage: ros2 run movingmass_ros {program} --ros-args --params-file config/rig.yaml '
+             '[-p NAME:=VALUE ...]', '',
+             'The rig parameters (beam, sensors, shaker, controller, ...) come from the parameter file:',
+             '`movingmass params` prints them, README "Parameters" has the tables.']
+    for name in names:
+        specs = params.NODE_SPECS.get(name, ())
+        if specs:
+            lines += ['', f'settings of {name} (section {name}.ros__parameters):']
+            lines += [f'  {spec.name} ({spec.unit or getattr(spec.type, "__name__", spec.type)}, default '
+                      f'{spec.default!r}): {spec.description}' for spec in specs]
+    return '\n'.join(lines)
 
 
 def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """main() of a node: init, build (a bad configuration is one line and exit 2), spin, clean shutdown."""
+    """main() of a node: see :func:`run_nodes`."""
+    name = getattr(factory, 'NODE_NAME', 'node')
+    return run_nodes([factory], args, sys.modules[factory.__module__].__doc__ or '', name)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None, doc: str = '',
+              program: str = '') -> int:
+    """main() of a node process (one node, or several on one executor): init, build (a bad
+    configuration is one line and exit 2), spin, clean shutdown; ``-h``/``--help`` prints ``doc``,
+    the usage of ``program`` and the nodes' settings."""
+    argv = list(args if args is not None else sys.argv)
+    if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)):
+        print(usage(program, [getattr(f, 'NODE_NAME', 'node') for f in factories], doc))  # noqa: T201 (--help)
+        return 0
     use_profile(os.environ)
-    rclpy.init(args=args if args is not None else sys.argv)
-    node = None
+    rclpy.init(args=argv)
+    nodes: list[Node] = []
+    building: Callable[[], Node] | None = None
     try:
-        node = factory()
         executor = make_executor()
-        executor.add_node(node)
+        for building in factories:
+            nodes.append(building())
+            executor.add_node(nodes[-1])
         spin(executor)
     except MovingMassError as err:
-        name = node.get_name() if node is not None else getattr(factory, 'NODE_NAME', 'node')
+        name = getattr(building, 'NODE_NAME', 'node')
         rclpy.logging.get_logger(name).fatal(f'refusing to start: {err}')
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
                 close()
