@@ -10,9 +10,10 @@ PACKAGE = 'movingmass_ros'
 HERE = Path(__file__).resolve().parent
 VERSION = re.search(r'<version>([^<]+)</version>', (HERE / 'package.xml').read_text()).group(1)
 
-# One console script per node (ros2 run movingmass_ros <node>) plus the `movingmass` CLI.
+# One console script per node (ros2 run movingmass_ros <node>), the container that runs several of
+# them in one process, and the `movingmass` CLI.
 NODES = ['controller', 'estimator', 'light_gate', 'recorder', 'sensor_driver', 'shaker_driver', 'sim_plant']
-CONSOLE_SCRIPTS = ['movingmass = movingmass_ros.cli:main'] + [
+CONSOLE_SCRIPTS = ['movingmass = movingmass_ros.cli:main', 'container = movingmass_ros.nodes.container:main'] + [
     f'{node} = movingmass_ros.nodes.{node}:main' for node in NODES]
 
 setup(

@@ -26,9 +26,14 @@ class GraphNode:
         return f'movingmass_ros.nodes.{self.name}'
 
     def node_class(self) -> type[Node]:
-        module = importlib.import_module(self.module)
-        return next(v for v in vars(module).values()
-                    if isinstance(v, type) and issubclass(v, Node) and getattr(v, 'NODE_NAME', None) == self.name)
+        return node_class(self.name)
+
+
+def node_class(name: str) -> type[Node]:
+    """The Node subclass of movingmass_ros.nodes.<name> (its NODE_NAME is ``name``)."""
+    module = importlib.import_module(f'movingmass_ros.nodes.{name}')
+    return next(v for v in vars(module).values()
+                if isinstance(v, type) and issubclass(v, Node) and getattr(v, 'NODE_NAME', None) == name)
 
 
 SIM = (GraphNode('sim_plant', False), GraphNode('estimator', False), GraphNode('light_gate', True),
@@ -40,3 +45,7 @@ RIG = (GraphNode('sensor_driver', False), GraphNode('estimator', False), GraphNo
 """The rig: lasers on RS422, gates and amplifier on NI-DAQmx (set the nidaqmx backends in the params)."""
 
 NODES = sorted({n.name for n in SIM + RIG})
+
+CONTROL_PATH = ('estimator', 'controller', 'shaker_driver')
+"""The nodes between a sample and the shaker voltage: what a container runs by default (one thread
+wake-up per tick instead of three, movingmass_ros.nodes.container)."""

@@ -17,6 +17,7 @@ from movingmass_ros.commands.common import (
     to_json,
 )
 from movingmass_ros.errors import ConfigError
+from movingmass_ros.graph import CONTROL_PATH, SIM
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.scenario import scenario_to_dict
@@ -34,8 +35,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--control', choices=tuple(_MODE), default='tv', help='controller mode (default: tv)')
     p.add_argument('--clock', choices=('lockstep', 'realtime'), default='lockstep',
                    help='lockstep: deterministic, as fast as the graph answers (default); realtime: 66.7 Hz wall clock')
-    p.add_argument('--single-process', action='store_true',
-                   help='run every node in this process on one executor (faster; default: a process per node)')
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument('--single-process', action='store_true',
+                      help='run every node in this process on one executor (faster; default: a process per node)')
+    mode.add_argument('--compose', nargs='+', metavar='NODE', choices=[n.name for n in SIM],
+                      help='run these nodes in one process (a container), the others a process each, e.g. '
+                           '--compose ' + ' '.join(CONTROL_PATH) + ' (the control path as on the rig)')
     p.add_argument('--run-dir', metavar='DIR', help='where the run\'s parameters, scenario and logs go '
                                                      '(default: a new temporary directory)')
     p.add_argument('--domain', type=int, metavar='ID', help='DDS domain (default: a random one for this run)')
@@ -63,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
                        run_dir=Path(args.run_dir) if args.run_dir else None, domain=args.domain,
                        timeout_s=args.timeout, progress=None if args.json else Progress('sim-run'),
                        trace=args.trace, record_root=None if args.no_record else Path(args.runs_root),
-                       split=args.split)
+                       split=args.split, compose=args.compose or ())
     result.update(control=args.control, params=effective_params(cfg), controller=controller_info(cfg, 'schedule'),
                   scenario=scenario_to_dict(scenario, cfg))
     if args.json:

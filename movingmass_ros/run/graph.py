@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -30,13 +30,15 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               progress: Progress | None = None, trace: bool = False,
               record_root: Path | None = None, split: str = 'session',
               hook: Callable[[Observer, Processes | None], None] | None = None,
-              settings: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
+              settings: Mapping[str, Mapping[str, Any]] | None = None,
+              compose: Sequence[str] = ()) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
     'passage' one bag per passage ('bags' lists them all). ``hook(observer, processes)`` is called
     between executor turns while the scenario runs (to inject faults); ``settings`` adds node settings
-    (``{'controller': {'stale_after_s': 0.05}}``).
+    (``{'controller': {'stale_after_s': 0.05}}``). The nodes named in ``compose`` run in one process
+    (movingmass_ros.nodes.container; the others a process each, unless ``single_process``).
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -81,7 +83,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                 in_process.append(node.node_class()(context=context))
                 executor.add_node(in_process[-1])
         else:
-            processes = Processes(graph, files, env)
+            processes = Processes(graph, files, env, compose)
         _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
                         recording=recording, bag_at_start=split == 'session')
         observer.start()
@@ -130,7 +132,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
             'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': bag,
             'bags': sorted(str(d) for d in _bags_in(record_root) - before),
             'recorder_error': recorder_error,
-            'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process}
+            'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process,
+            'compose': [] if single_process else [n.name for n in graph if n.name in compose]}
 
 
 def _bags_in(root: Path | None) -> set[Path]:

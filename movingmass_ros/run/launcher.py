@@ -93,23 +93,34 @@ def _die_with_parent() -> None:
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-class Processes:
-    """The graph as child processes: started, watched, stopped (SIGINT, then SIGTERM, then SIGKILL)."""
+CONTAINER = 'container'
+"""The name of the process that runs the composed nodes (its log is container.log)."""
 
-    def __init__(self, graph: Sequence[GraphNode], files: RunFiles, env: Mapping[str, str]) -> None:
+
+class Processes:
+    """The graph as child processes: started, watched, stopped (SIGINT, then SIGTERM, then SIGKILL).
+
+    A process per node, except the nodes named in ``compose``: one process (movingmass_ros.nodes.container)
+    runs them all, and is named ``CONTAINER`` here (kill, restart, logs)."""
+
+    def __init__(self, graph: Sequence[GraphNode], files: RunFiles, env: Mapping[str, str],
+                 compose: Sequence[str] = ()) -> None:
         self.children: dict[str, subprocess.Popen[bytes]] = {}
-        self.nodes = {node.name: node for node in graph}
+        self.groups = {node.name: [node.module] for node in graph if node.name not in compose}
+        composed = [node.name for node in graph if node.name in compose]
+        if composed:
+            self.groups[CONTAINER] = ['movingmass_ros.nodes.container', *composed]
         self.files = files
         self.env = dict(env)
         self.killed: set[str] = set()       # stopped on purpose (a fault injected): not an error
-        for node in graph:
-            self._spawn(node, 'wb')
+        for name in self.groups:
+            self._spawn(name, 'wb')
 
-    def _spawn(self, node: GraphNode, mode: str) -> None:
-        log = self.files.log(node.name).open(mode)
-        cmd = [sys.executable, '-m', node.module, '--ros-args', '--params-file', str(self.files.params_file)]
-        self.children[node.name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                                    preexec_fn=_die_with_parent)
+    def _spawn(self, name: str, mode: str) -> None:
+        log = self.files.log(name).open(mode)
+        cmd = [sys.executable, '-m', *self.groups[name], '--ros-args', '--params-file', str(self.files.params_file)]
+        self.children[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                               preexec_fn=_die_with_parent)
         log.close()
 
     def pid(self, name: str) -> int:
@@ -124,7 +135,7 @@ class Processes:
     def restart(self, name: str) -> None:
         """Start a killed node again (its log is continued)."""
         self.killed.discard(name)
-        self._spawn(self.nodes[name], 'ab')
+        self._spawn(name, 'ab')
 
     def check(self, optional: Sequence[str] = ()) -> list[str]:
         """The ``optional`` nodes that exited (the loop runs on without them).

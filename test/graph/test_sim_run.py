@@ -44,12 +44,16 @@ def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(sim_run, tmp_path):
         assert rate['mean_period_stamp_s'] == pytest.approx(0.015, rel=0.01), (topic, rate)
 
 
-def test_single_process_graph_gives_the_same_run(sim_run):
+def test_single_process_and_composed_graphs_give_the_same_run(sim_run):
     multi = sim_run('--mass', '0.371', '--speed', '0.55', '--control', 'tv')
     single = sim_run('--mass', '0.371', '--speed', '0.55', '--control', 'tv', '--single-process')
-    for key in ('0.15', '0.25', '0.35'):
-        assert single['peak_deflection'][key] == pytest.approx(multi['peak_deflection'][key], rel=1e-9)
-    assert single['ticks'] == multi['ticks'] and single['missed_ticks'] == 0
+    composed = sim_run('--mass', '0.371', '--speed', '0.55', '--control', 'tv', '--compose', 'estimator',
+                       'controller', 'shaker_driver')
+    assert set(composed['exit_codes']) == {'sim_plant', 'light_gate', 'recorder', 'container'}
+    for run in (single, composed):
+        for key in ('0.15', '0.25', '0.35'):
+            assert run['peak_deflection'][key] == pytest.approx(multi['peak_deflection'][key], rel=1e-9)
+        assert run['ticks'] == multi['ticks'] and run['missed_ticks'] == 0
 
 
 @pytest.mark.parametrize('speed', [0.22, 0.95])
