@@ -3,8 +3,9 @@
 Each number is measured against a baseline in the same run, on this machine:
 
 - tick latency: sample stamp -> command applied by the shaker driver, through the real nodes in real time
-  (a process per node; ShakerStatus.command_age), against a bare rclpy publisher -> subscriber hop of
-  the same message between two processes (the middleware's floor);
+  (a process per node, and the control path composed in one container; ShakerStatus.command_age),
+  against a bare rclpy publisher -> subscriber hop of the same message between two processes (the
+  middleware's floor), and within one process on one executor (the composed floor);
 - compute per tick of estimator + control law, no middleware, on the samples of that run;
 - gain synthesis: the continuous Riccati sweep against scipy's default solver (RK45, the MATLAB ode45
   way) at a tolerance that reaches the same accuracy, both against LSODA at rtol 1e-12;
@@ -36,6 +37,7 @@ from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import simulate
 from movingmass_ros.core.stability import stability_map
 from movingmass_ros.dds import use_profile
+from movingmass_ros.graph import CONTROL_PATH
 from movingmass_ros.io.bag import read_bag
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import pick_domain
@@ -43,6 +45,7 @@ from movingmass_ros.run.launcher import pick_domain
 HERE = Path(__file__).resolve().parent
 FLOOR_MESSAGES = 600       # 9 s at 66.7 Hz
 HOPS = 3                   # sim_plant -> estimator -> controller -> shaker_driver
+HOPS_COMPOSED = 1          # sim_plant -> the container (estimator, controller, shaker_driver)
 
 
 def _stats_ms(values_s: np.ndarray) -> dict[str, float]:
@@ -115,6 +118,45 @@ def middleware_floor(domain: int, period_s: float) -> tuple[np.ndarray, float]:
     return np.array(delays[20:]), cpu_per_message          # the first ones meet a fresh connection
 
 
+def inprocess_floor(domain: int, period_s: float) -> np.ndarray:
+    """One hop within a process: a timer publishes, a subscription of another node on the same executor
+    receives (the nodes' executor and QoS): receive - publish time, s."""
+    import rclpy
+    from movingmass_interfaces.msg import BeamDeflection
+
+    from movingmass_ros.nodes.common import STREAM_QOS, make_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    talker = rclpy.create_node('inprocess_talker', context=context)
+    listener = rclpy.create_node('inprocess_listener', context=context)
+    pub = talker.create_publisher(BeamDeflection, '/bench/inprocess', STREAM_QOS)
+    sent: list[float] = []
+    delays: list[float] = []
+    listener.create_subscription(BeamDeflection, '/bench/inprocess',
+                                 lambda m: delays.append(time.perf_counter() - sent[m.tick]), STREAM_QOS)
+    msg = BeamDeflection(sensor_position=[0.15, 0.25, 0.35], deflection=[1e-3, 1e-3, 1e-3], valid=[True] * 3,
+                         sample_count=[1] * 3)
+
+    def publish() -> None:
+        msg.tick = len(sent)
+        sent.append(time.perf_counter())
+        pub.publish(msg)
+
+    talker.create_timer(period_s, publish)
+    executor = make_executor(context)
+    executor.add_node(talker)
+    executor.add_node(listener)
+    deadline = time.monotonic() + 60
+    while len(delays) < FLOOR_MESSAGES // 2 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.1)
+    executor.shutdown()
+    talker.destroy_node()
+    listener.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return np.array(delays[20:])
+
+
 def wake_cpu(period_s: float, seconds_: float = 2.0) -> float:
     """CPU time a plain Python loop spends per wake-up when it sleeps a control period each turn (s): the
     machine's cost of waking a thread, which every middleware hop pays at least once."""
@@ -125,12 +167,15 @@ def wake_cpu(period_s: float, seconds_: float = 2.0) -> float:
     return (time.process_time() - cpu0) / n
 
 
-def pipeline_latency(cfg: params.RigConfig, work: Path, domain: int) -> tuple[np.ndarray, Path, float]:
-    """A 10 s real-time run, a process per node: how old each command was when the shaker driver applied
-    it (its sample's stamp to the driver's clock, ShakerStatus.command_age), s."""
+def pipeline_latency(cfg: params.RigConfig, work: Path, domain: int,
+                     compose: tuple[str, ...] = ()) -> tuple[np.ndarray, Path, float]:
+    """A 10 s real-time run, a process per node (but the ``compose`` nodes in one): how old each command
+    was when the shaker driver applied it (its sample's stamp to the driver's clock,
+    ShakerStatus.command_age), s."""
     scenario = Scenario((Load(0.509, 0.3, 1.0),), 10.0)
-    result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=False, run_dir=work / 'latency',
-                       domain=domain, record_root=work / 'runs')
+    result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=False,
+                       run_dir=work / f'latency{"_composed" if compose else ""}', domain=domain,
+                       record_root=work / 'runs', compose=compose)
     bag = Path(result['bag'])
     delays = [m.msg.command_age for m in read_bag(bag, ['/shaker/status']) if m.msg.watchdog == 0]
     return np.array(delays[20:]), bag, result['rates']['/beam/deflection']['mean_period_wall_s']
@@ -208,7 +253,8 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process: bool = False) -> tuple[float, float]:
+def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process: bool = False,
+                 compose: tuple[str, ...] = ()) -> tuple[float, float]:
     """Multiples of real time of a recorded lockstep passage, and the CPU time all the graph's processes
     (this one included: it runs the observer) spend per tick, s, between tick 60 and 20 ticks before the
     end (read twice, so the reading does not slow the run)."""
@@ -223,8 +269,8 @@ def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process:
             marks[mark] = (observer.plant_tick, sum(_cpu_s(pid) for pid in pids))
 
     result = run_graph(cfg.updated({'controller.mode': 'tv'}), scenario, lockstep=True, single_process=single_process,
-                       run_dir=work / f'lockstep_{single_process}', domain=domain, record_root=work / 'runs',
-                       hook=hook)
+                       run_dir=work / f'lockstep_{single_process}_{len(compose)}', domain=domain,
+                       record_root=work / 'runs', hook=hook, compose=compose)
     (k0, c0), (k1, c1) = marks['first'], marks['last']
     return float(result['realtime_factor']), (c1 - c0) / max(1, k1 - k0)
 
@@ -245,20 +291,28 @@ def offline_breakdown(cfg: params.RigConfig) -> dict[str, float]:
 
 
 def performance_md(r: dict[str, Any]) -> str:
-    """docs/performance.md: the results against their targets."""
+    """docs/performance.md: the results against their targets, and what bounds those not met."""
     t, f, c, s = r['tick_latency_ms'], r['floor_latency_ms'], r['compute_per_tick_ms'], r['synthesis']
+    tc, fi = r['tick_latency_composed_ms'], r['inprocess_floor_ms']
     cpu, machine = r['lockstep_cpu_ms_per_tick'], r['platform']
+    period_ms = r['period_ms']
+    ticks_per_s = 1e3 / period_ms
 
     def met(ok: bool) -> str:
         return 'yes' if ok else '**no**'
 
     rows = [
-        ('tick latency: sample stamp -> command applied by the shaker driver, through the real nodes (p50 / p99 / '
+        ('tick latency: sample stamp -> command applied by the shaker driver, a process per node (p50 / p99 / '
          'max)',
          f"{t['p50']:.2f} / {t['p99']:.2f} / {t['max']:.2f} ms over {r['hops']} hops",
-         f"floor: one bare rclpy hop {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} ms; pipeline minus "
-         f"{r['hops']} floors: {r['overhead_over_floor_ms']['p50']:.2f} / {r['overhead_over_floor_ms']['p99']:.2f} ms",
-         'p99 < 2 ms', met(t['p99'] < 2.0)),
+         f"floor: one bare rclpy hop between processes {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} ms; "
+         f"pipeline minus {r['hops']} floors: {r['overhead_over_floor_ms']['p50']:.2f} / "
+         f"{r['overhead_over_floor_ms']['p99']:.2f} ms", 'p99 < 2 ms', met(t['p99'] < 2.0)),
+        ('the same, control path composed in one container (estimator, controller, shaker_driver)',
+         f"{tc['p50']:.2f} / {tc['p99']:.2f} / {tc['max']:.2f} ms over {r['hops_composed']} hop between "
+         f"processes and 2 within one",
+         f"floor within one process: {fi['p50']:.2f} / {fi['p99']:.2f} / {fi['max']:.2f} ms per hop",
+         'p99 < 2 ms', met(tc['p99'] < 2.0)),
         ('estimator + control law compute per tick, no middleware (p50 / p99)',
          f"{c['p50'] * 1e3:.0f} / {c['p99'] * 1e3:.0f} us", '-', 'p99 < 0.2 ms', met(c['p99'] < 0.2)),
         ('time-varying gains for one (mass, speed), continuous Riccati sweep',
@@ -275,9 +329,9 @@ def performance_md(r: dict[str, Any]) -> str:
          f"{r['stability_map']['points']} points in {r['stability_map']['s']:.1f} s", '-', '-', '-'),
         ('full node graph in lockstep (a process per node, recorded)',
          f"{r['lockstep_rtf']:.1f}x real time; the graph's processes spend {cpu['processes']:.1f} ms of CPU per tick",
-         f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x, {cpu['single_process']:.1f} ms of CPU "
-         f"per tick; each tick is 4 hops in series (plant, estimator, controller, shaker), at the floor's p50 "
-         f"{4 * f['p50']:.1f} ms of 15", '>= 10x', met(r['lockstep_rtf'] >= 10)),
+         f"control path composed: {r['lockstep_rtf_composed']:.1f}x, {cpu['composed']:.1f} ms of CPU per tick; "
+         f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x, {cpu['single_process']:.1f} ms",
+         '>= 10x', met(r['lockstep_rtf'] >= 10)),
         ('offline simulator (one passage, 8-mode truth, estimator, control; median of 3)',
          f"{r['offline_rtf']:.0f}x real time",
          f"truth-plant maps {r['offline_breakdown']['plant_maps_s_per_s']:.3f} s and the per-tick loop "
@@ -291,21 +345,34 @@ def performance_md(r: dict[str, Any]) -> str:
              '| what | measured | baseline (same run) | target | met |', '|---|---|---|---|---|']
     lines += [f'| {a} | {b} | {c_} | {d} | {e} |' for a, b, c_, d, e in rows]
     lines += ['', '## What bounds the three targets not met', '',
-              f"- **This machine wakes threads slowly.** A plain Python loop that sleeps one control period per "
-              f"turn spends {machine['wake_cpu_ms']:.3f} ms of CPU per wake-up; the floor's listener process "
-              f"spends {machine['delivery_cpu_ms']:.2f} ms of CPU per message it receives (its DDS threads "
-              f"included), where the same publish from a busy loop takes microseconds. Every hop pays this.",
-              f"- **Tick latency** is {r['hops']} such hops; at the floor's p99 of {f['p99']:.2f} ms per hop the "
-              f"path cannot reach p99 < 2 ms, and the pipeline adds only {r['overhead_over_floor_ms']['p99']:.2f} ms "
-              f"(p99) over {r['hops']} floors.",
-              f"- **Lockstep** is CPU-bound: {cpu['processes']:.1f} ms of CPU per tick over 2 cores is at best "
-              f"{2 * 15 / cpu['processes']:.1f}x real time; 10x needs under 3 ms of CPU per tick, in which /clock "
-              f"reaches every sim-time node and each per-tick topic its consumer, the recorder and the observer.",
-              f"- **Offline**: the exact truth maps (two 19 x 19 matrix exponentials per 1 ms piece of every "
-              f"loaded tick) cost {r['offline_breakdown']['plant_maps_s_per_s'] * 1e3:.0f} ms per simulated second; "
-              f"500x allows 2 ms for everything. With the plant shared between controllers (simulate(plant=...)) "
-              f"the loop alone runs at {r['offline_breakdown']['loop_only_rtf']:.0f}x. Reaching 500x needs a "
-              f"compiled plant and loop or a cheaper truth model, a decision beyond this benchmark."]
+              'Each bound below is a floor measured in the same run, before any of our code runs:', '',
+              f"- **One rclpy hop costs about half a millisecond even inside a process.** A message from a timer "
+              f"to a subscription of another node on the same executor takes {fi['p50']:.2f} ms (p50), "
+              f"{fi['p99']:.2f} ms (p99); between two processes {f['p50']:.2f} / {f['p99']:.2f} ms. A plain "
+              f"Python loop that sleeps one control period spends {machine['wake_cpu_ms']:.3f} ms of CPU per "
+              f"wake-up; the floor's listener process {machine['delivery_cpu_ms']:.2f} ms per message received "
+              f"(its DDS threads included).",
+              f"- **Tick latency p99 < 2 ms** needs the three hops sample -> estimator -> controller -> shaker "
+              f"driver. A process each: {r['hops']} x {f['p99']:.2f} ms at p99 already exceeds 2 ms. Composed, "
+              f"the path still has one hop between processes and two within one, "
+              f"{f['p99']:.2f} + 2 x {fi['p99']:.2f} = {f['p99'] + 2 * fi['p99']:.2f} ms at p99 before any "
+              f"computation (measured {tc['p99']:.2f} ms). Composing the shaker driver also takes its watchdog "
+              f"down with a crashed controller, so the rig runs a process per node.",
+              f"- **Lockstep >= 10x** allows {period_ms / 10:.1f} ms of wall time per tick, and a lockstep tick "
+              f"is four hops in series (plant -> estimator -> controller -> shaker driver -> plant): at the "
+              f"in-process floor that is {4 * fi['p50']:.2f} ms (p50) of the {period_ms / 10:.1f} ms before any "
+              f"node computes anything (all nodes in one process reached {r['lockstep_rtf_single_process']:.1f}x). "
+              f"A process per node spends {cpu['processes']:.1f} ms of CPU per tick; on {r['machine']['cpus']} "
+              f"cores that is at best {r['machine']['cpus'] * period_ms / cpu['processes']:.1f}x.",
+              f"- **Offline >= 500x** allows {period_ms / 500 * ticks_per_s:.1f} ms per simulated second, "
+              f"{period_ms / 500 * 1e3:.0f} us per tick. The estimator and the control law alone take "
+              f"{c['p50'] * 1e3:.0f} us per tick (p50, well inside their own 0.2 ms target), "
+              f"{c['p50'] * ticks_per_s:.1f} ms per simulated second; the exact truth maps (two 19 x 19 "
+              f"matrix exponentials per 1 ms piece of a loaded tick) another "
+              f"{r['offline_breakdown']['plant_maps_s_per_s'] * 1e3:.0f} ms.",
+              '',
+              "All three need the per-tick work out of the Python interpreter (rclcpp nodes, or a compiled "
+              "estimator, law and plant), a decision beyond this package's Python design."]
     return '\n'.join(lines) + '\n'
 
 
@@ -327,8 +394,10 @@ def main() -> None:
 
     floor, delivery_cpu = middleware_floor(domain, cfg.controller.period_s)
     wake = wake_cpu(cfg.controller.period_s)
+    floor_in = inprocess_floor(domain + 6, cfg.controller.period_s)
     say('middleware floor')
     latency, bag, period = pipeline_latency(cfg, work, domain + 1)
+    latency_composed, _bag, _period = pipeline_latency(cfg, work, domain + 4, CONTROL_PATH)
     say('tick latency')
     compute = compute_per_tick(bag)
     say('compute per tick')
@@ -340,17 +409,22 @@ def main() -> None:
     breakdown = offline_breakdown(cfg)
     lock, lock_cpu = lockstep_rtf(cfg, work, domain + 2)
     lock_single, lock_single_cpu = lockstep_rtf(cfg, work, domain + 3, single_process=True)
+    lock_composed, lock_composed_cpu = lockstep_rtf(cfg, work, domain + 5, compose=CONTROL_PATH)
     say('simulation speed')
     results = {
         'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform()},
         'tick_latency_ms': _stats_ms(latency), 'floor_latency_ms': _stats_ms(floor), 'hops': HOPS,
+        'tick_latency_composed_ms': _stats_ms(latency_composed), 'hops_composed': HOPS_COMPOSED,
+        'inprocess_floor_ms': _stats_ms(floor_in),
         'platform': {'wake_cpu_ms': wake * 1e3, 'delivery_cpu_ms': delivery_cpu * 1e3},
         'overhead_over_floor_ms': {k: _stats_ms(latency)[k] - HOPS * _stats_ms(floor)[k] for k in ('p50', 'p99')},
-        'realtime_period_ms': period * 1e3,
+        'realtime_period_ms': period * 1e3, 'period_ms': cfg.controller.period_s * 1e3,
         'compute_per_tick_ms': {k: v for k, v in _stats_ms(compute).items() if k != 'max'},
         'synthesis': synth, 'stability_map': stab, 'lockstep_rtf': lock, 'offline_rtf': off,
-        'lockstep_rtf_single_process': lock_single, 'offline_breakdown': breakdown,
-        'lockstep_cpu_ms_per_tick': {'processes': lock_cpu * 1e3, 'single_process': lock_single_cpu * 1e3},
+        'lockstep_rtf_single_process': lock_single, 'lockstep_rtf_composed': lock_composed,
+        'offline_breakdown': breakdown,
+        'lockstep_cpu_ms_per_tick': {'processes': lock_cpu * 1e3, 'single_process': lock_single_cpu * 1e3,
+                                     'composed': lock_composed_cpu * 1e3},
     }
     Path(args.out).write_text(json.dumps(results, indent=2) + '\n')
     Path(args.doc).write_text(performance_md(results))
