@@ -57,11 +57,12 @@ def test_single_process_and_composed_graphs_give_the_same_run(sim_run):
 
 
 @pytest.mark.parametrize('speed', [0.22, 0.95])
-def test_time_stretched_gain_tracks_the_gain_for_the_exact_speed(speed, ros_domain):
+def test_time_stretched_gain_tracks_the_gain_for_the_exact_speed(speed, ros_domain, tmp_path):
     """Paper Fig. 16, through the graph: the gain the controller node applied (schedule at 0.55 m/s,
     stretched to the speed the light gates measured) against the gain designed for that speed."""
     cfg = params.load().updated({'controller.mode': 'tv', 'controller.design': 'continuous'})
-    run = run_graph(cfg, Scenario.single(cfg, 0.509, speed), single_process=True, domain=ros_domain, trace=True)
+    run = run_graph(cfg, Scenario.single(cfg, 0.509, speed), single_process=True, domain=ros_domain, trace=True,
+                    run_dir=tmp_path / 'run')
     trace = run['trace']
     tv = [i for i, m in enumerate(trace['mode']) if m == 'tv']
     position = np.array([trace['load_position'][i] for i in tv])

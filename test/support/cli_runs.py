@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 
@@ -16,5 +17,9 @@ def movingmass(env, *args, timeout=600, check=True):
 
 
 def sim_run(env, runs_root: Path, *args):
-    """``movingmass sim-run ARGS --json`` with bags under ``runs_root``; its JSON result."""
-    return json.loads(movingmass(env, 'sim-run', '--runs-root', runs_root, *args, '--json').stdout)
+    """``movingmass sim-run ARGS --json`` with bags under ``runs_root`` and the run directory (parameters,
+    node logs) beside it, where pytest cleans up; its JSON result."""
+    runs_root.parent.mkdir(parents=True, exist_ok=True)
+    run_dir = tempfile.mkdtemp(prefix='run-', dir=runs_root.parent)
+    return json.loads(movingmass(env, 'sim-run', '--runs-root', runs_root, '--run-dir', run_dir, *args,
+                                 '--json').stdout)
