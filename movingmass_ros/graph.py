@@ -47,5 +47,5 @@ RIG = (GraphNode('sensor_driver', False), GraphNode('estimator', False), GraphNo
 NODES = sorted({n.name for n in SIM + RIG})
 
 CONTROL_PATH = ('estimator', 'controller', 'shaker_driver')
-"""The nodes between a sample and the shaker voltage: what a container runs by default (one thread
-wake-up per tick instead of three, movingmass_ros.nodes.container)."""
+"""The nodes between a sample and the shaker voltage: what a container runs by default (in
+simulation and the benchmarks; movingmass_ros.nodes.container says why not on the rig)."""

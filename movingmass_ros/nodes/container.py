@@ -3,11 +3,11 @@
 The nodes stay what they are as processes of their own: separate nodes with their own names,
 parameters, typed topics and logs, and a bag records the same messages. What changes is delivery:
 Fast DDS hands a message to a reader in the same process directly, and the one executor runs the
-callbacks it triggers in the same turn. The control path ``estimator controller shaker_driver``
-composed takes one thread wake-up per tick where three processes take three (docs/performance.md
-measures both). A container that dies takes all its nodes with it: compose only nodes that fail
-together anyway (the control path: without any one of them there is no output).
-"""
+callbacks it triggers, without a thread wake-up per hop. Measured (docs/performance.md): the control
+path ``estimator controller shaker_driver`` composed saves about 0.5 ms of the tick latency.
+A container that dies takes all its nodes with it: with the controller composed, the shaker driver's
+watchdog no longer guards against a crashed controller (an analog output keeps its last voltage when
+its process dies), so on the rig the shaker driver runs in a process of its own."""
 
 from __future__ import annotations
 
