@@ -346,8 +346,8 @@ def performance_md(r: dict[str, Any]) -> str:
     lines += [f'| {a} | {b} | {c_} | {d} | {e} |' for a, b, c_, d, e in rows]
     lines += ['', '## What bounds the three targets not met', '',
               'Each bound below is a floor measured in the same run, before any of our code runs:', '',
-              f"- **One rclpy hop costs about half a millisecond even inside a process.** A message from a timer "
-              f"to a subscription of another node on the same executor takes {fi['p50']:.2f} ms (p50), "
+              f"- **One rclpy hop costs {fi['p50']:.2f}-{fi['p99']:.2f} ms even inside a process.** A message from "
+              f"a timer to a subscription of another node on the same executor takes {fi['p50']:.2f} ms (p50), "
               f"{fi['p99']:.2f} ms (p99); between two processes {f['p50']:.2f} / {f['p99']:.2f} ms. A plain "
               f"Python loop that sleeps one control period spends {machine['wake_cpu_ms']:.3f} ms of CPU per "
               f"wake-up; the floor's listener process {machine['delivery_cpu_ms']:.2f} ms per message received "
