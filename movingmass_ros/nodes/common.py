@@ -170,6 +170,14 @@ def spin(executor: rclpy.executors.Executor, context: rclpy.Context | None = Non
                 raise
 
 
+def stop_node(node: Node) -> None:
+    """Release what the node holds (its ``close()``: a device's output to 0 V, a bag), then destroy it."""
+    close = getattr(node, 'close', None)
+    if close is not None:
+        close()
+    node.destroy_node()
+
+
 def usage(program: str, names: Sequence[str], doc: str) -> str:
     """--help of a node process: what it does (``doc``), how to start it, the settings of its nodes."""
     lines = [doc.strip(), '', f'usage: ros2 run movingmass_ros {program} --ros-args --params-file config/rig.yaml '
@@ -218,9 +226,6 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         pass
     finally:
         for node in nodes:
-            close = getattr(node, 'close', None)
-            if close is not None:
-                close()
-            node.destroy_node()
+            stop_node(node)
         rclpy.try_shutdown()
     return 0

@@ -19,7 +19,7 @@ import rclpy
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.dds import use_profile
 from movingmass_ros.graph import SIM
-from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, make_executor
+from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, make_executor, stop_node
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.launcher import Processes, RunError, RunFiles, pick_domain, ros_environment, write_run_files
 from movingmass_ros.run.observer import Observer
@@ -119,9 +119,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     finally:
         codes = processes.stop() if processes is not None else {}
         for node in in_process:
-            if hasattr(node, 'close'):
-                node.close()
-            node.destroy_node()
+            stop_node(node)
         observer.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
