@@ -53,6 +53,14 @@ def _stats_ms(values_s: np.ndarray) -> dict[str, float]:
             'max': float(np.max(values_s) * 1e3)}
 
 
+def _floor_message() -> Any:
+    """The floors' message: a BeamDeflection of three sensors, as the plant publishes."""
+    from movingmass_interfaces.msg import BeamDeflection
+
+    return BeamDeflection(sensor_position=[0.15, 0.25, 0.35], deflection=[1e-3, 1e-3, 1e-3], valid=[True] * 3,
+                          sample_count=[1] * 3)
+
+
 def _talker(domain: int, count: int, period_s: float) -> None:
     """The floor's publisher: BeamDeflection stamped at publish time, at the control period."""
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -69,8 +77,7 @@ def _talker(domain: int, count: int, period_s: float) -> None:
     executor.add_node(node)
     while pub.get_subscription_count() < 1:            # matched, not slept for
         executor.spin_once(timeout_sec=0.01)
-    msg = BeamDeflection(sensor_position=[0.15, 0.25, 0.35], deflection=[1e-3, 1e-3, 1e-3], valid=[True] * 3,
-                         sample_count=[1] * 3)
+    msg = _floor_message()
     start = time.monotonic()
     for k in range(count):
         while time.monotonic() < start + k * period_s:
@@ -135,8 +142,7 @@ def inprocess_floor(domain: int, period_s: float) -> np.ndarray:
     delays: list[float] = []
     listener.create_subscription(BeamDeflection, '/bench/inprocess',
                                  lambda m: delays.append(time.perf_counter() - sent[m.tick]), STREAM_QOS)
-    msg = BeamDeflection(sensor_position=[0.15, 0.25, 0.35], deflection=[1e-3, 1e-3, 1e-3], valid=[True] * 3,
-                         sample_count=[1] * 3)
+    msg = _floor_message()
 
     def publish() -> None:
         msg.tick = len(sent)
