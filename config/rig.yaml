@@ -90,3 +90,11 @@
       sensor_offset_m: [0.0, 0.0, 0.0]  # constant error per sensor (a tare error); 0 = ideal
       sensor_quantum_m: 0.0             # resolution; 0 = ideal. The lasers' 14 bits over 20 mm: 1.2e-6 m
       seed: 1                           # seed of the noise generator: runs are deterministic
+
+    security:
+      key_file: ~/.ros/movingmass_ros/control.key  # key that authenticates the control path (movingmass_ros/auth.py).
+                                        # Not in the paper: rclpy gives no publisher identity and the wheels' Fast DDS
+                                        # has no security plugins, so without it any process on the lab network could
+                                        # command the shaker. Created (mode 0600) by the first node that starts; every
+                                        # node of the rig reads the same file. sim-run writes a fresh key per run.
+                                        # '' turns authentication off.

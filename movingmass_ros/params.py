@@ -148,6 +148,10 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('simulation.sensor_offset_m', 'float[]', 'm', 'constant error of each simulated sensor (tare error)'),
     _f('simulation.sensor_quantum_m', 'm', 'resolution of the simulated sensors (0: ideal)', 0.0),
     ParamSpec('simulation.seed', int, '', 'seed of the noise generator', bounds=(0, 2**31 - 1)),
+    # security (movingmass_ros/auth.py)
+    ParamSpec('security.key_file', str, '', 'key of the control path: every sample, modal state, passage, gate '
+              'pulse and shaker command is authenticated with it (created with mode 0600 if missing; empty: no '
+              'authentication)', default=''),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
@@ -318,6 +322,11 @@ class SimulationParams:
 
 
 @dataclass(frozen=True)
+class SecurityParams:
+    key_file: str
+
+
+@dataclass(frozen=True)
 class RigConfig:
     """Every parameter of the rig, validated. Build it with :func:`validate` or :func:`load`."""
 
@@ -329,6 +338,7 @@ class RigConfig:
     loads: LoadParams
     light_gates: LightGateParams
     simulation: SimulationParams
+    security: SecurityParams
     source: str = field(default='', compare=False)
 
     def flat(self) -> dict[str, Any]:
@@ -373,7 +383,7 @@ _RUNTIME_KEYS = ('controller.mode', 'controller.post_passage')
 _GROUPS: dict[str, type] = {
     'beam': BeamParams, 'sensors': SensorParams, 'shaker': ShakerParams, 'controller': ControllerParams,
     'estimator': EstimatorParams, 'loads': LoadParams, 'light_gates': LightGateParams,
-    'simulation': SimulationParams,
+    'simulation': SimulationParams, 'security': SecurityParams,
 }
 
 

@@ -7,3 +7,5 @@ float64[] sensor_position     # m, sensor position along the beam, measured from
 float64[] deflection          # m, transverse deflection at each sensor, positive up (a load pushes it negative); NaN when invalid
 bool[] valid                  # per sensor: false on an error code, a non-finite value, an out-of-range value or no fresh sample
 uint16[] sample_count         # per sensor: raw samples averaged into this tick (0 = stale; always 1 in simulation)
+uint8[] auth                  # HMAC-SHA256 (16 bytes) of the topic and every other field, by the publishing node of the
+                              # graph (movingmass_ros/auth.py); empty when security.key_file is empty

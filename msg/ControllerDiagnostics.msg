@@ -13,3 +13,4 @@ float64 compute_time_mean     # s, time from state arrival to command publish (e
 float64 compute_time_p99      # s
 float64 compute_time_max      # s
 string[] faults               # active faults of the loop and its recorder (e.g. "recorder: disk full"); empty when healthy
+uint64 refused_messages       # modal states and passages refused since start: not authenticated, implausible or malformed

@@ -12,3 +12,5 @@ builtin_interfaces/Time entry_stamp   # predicted time the load reaches x = 0 (l
 builtin_interfaces/Time exit_stamp    # predicted time the load leaves at x = L: entry + t_f
 float64 traverse_time                 # s, t_f = L / v
 float64 mass                          # kg, load mass when known (NaN when unknown)
+uint8[] auth                  # HMAC-SHA256 (16 bytes) of the topic and every other field, by the publishing node of the
+                              # graph (movingmass_ros/auth.py); empty when security.key_file is empty

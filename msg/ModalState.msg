@@ -9,3 +9,6 @@ bool valid                    # false: no usable estimate this tick (the control
 uint8[] sensor_index          # indices into BeamDeflection.sensor_position of the sensors used
 float64[] sensor_position     # m, positions of the sensors used
 string status                 # empty when valid and complete; otherwise why modes were dropped or the state is invalid
+uint8[] auth                  # HMAC-SHA256 (16 bytes) of the topic and every other field, by the publishing node of the
+                              # graph (movingmass_ros/auth.py); empty when security.key_file is empty
+uint64 refused_samples        # deflection samples refused since start: not authenticated, tick or stamp implausible, malformed

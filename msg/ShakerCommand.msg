@@ -17,3 +17,5 @@ float64 load_position         # m, position of the load on the beam used to inde
 float64[] gain                # feedback gain k of u = -k x over the state [q_1..q_n, q_dot_1..q_dot_n, z]; V/m, V s/m, V/1
 bool stale                    # true: 0 V because no modal state came for stale_after_s; tick repeats the last state's
                               # tick, which this command does not answer (the stamp is the time it was sent)
+uint8[] auth                  # HMAC-SHA256 (16 bytes) of the topic and every other field, by the publishing node of the
+                              # graph (movingmass_ros/auth.py); empty when security.key_file is empty

@@ -17,3 +17,4 @@ uint32 FAULT_BACKEND = 8           # the output device reported an error
 uint32 FAULT_LATE_COMMAND = 16     # the answered command was older than the watchdog timeout: not applied, output held
 uint32 faults                 # bit set of FAULT_* active in this period
 string backend                # "sim" or "nidaqmx"
+uint64 refused_commands       # commands refused since start: not authenticated, tick or stamp implausible, or malformed

@@ -23,8 +23,9 @@ discrete design needs no such rule: its gain for that tick is the exact one for 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
@@ -32,7 +33,7 @@ from numpy.typing import NDArray
 
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.schedule import GainSchedule
-from movingmass_ros.params import RigConfig
+from movingmass_ros.params import LightGateParams, RigConfig
 
 Array = NDArray[np.float64]
 
@@ -67,6 +68,14 @@ class Passage:
     mass_kg: float
     length_m: float
 
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speed_m_s) and self.speed_m_s > 0.0):
+            raise ValueError(f'passage {self.passage_id}: speed {self.speed_m_s!r} m/s: expected a finite speed > 0')
+        if not math.isfinite(self.entry_s):
+            raise ValueError(f'passage {self.passage_id}: entry time {self.entry_s!r} s: expected a finite time')
+        if not (math.isnan(self.mass_kg) or (math.isfinite(self.mass_kg) and self.mass_kg > 0.0)):
+            raise ValueError(f'passage {self.passage_id}: mass {self.mass_kg!r} kg: expected > 0 (NaN: unknown)')
+
     @property
     def traverse_s(self) -> float:
         return self.length_m / self.speed_m_s
@@ -77,6 +86,38 @@ class Passage:
 
     def on_beam(self, t_s: float) -> bool:
         return self.entry_s <= t_s < self.exit_s
+
+
+def passage_problem(passage: Passage, t_first_s: float, t_second_s: float, traverse_s: float, decided_s: float,
+                    now_s: float, started_s: float, gates: LightGateParams, max_delay_s: float = 0.1) -> str:
+    """Why an announced passage must not be used ('' if it may): what the light gates would never say.
+
+    The speed must be one the gates accept and agree with the two pulse times, the entry time with the
+    second pulse and the distance to the beam, t_f with L / v. Against the node's clock (``now_s``):
+    the announcement may not come from the future, nor arrive more than ``max_delay_s`` after it was
+    decided (unless it was decided before the node started at ``started_s``: latched history after a
+    restart), nor announce an entry further ahead than the gates can see (distance / slowest speed).
+    """
+    v, pid = passage.speed_m_s, passage.passage_id
+    if pid < 1:
+        return f'passage id {pid}: expected >= 1'
+    if not gates.min_speed_m_s <= v <= gates.max_speed_m_s:
+        return f'passage {pid}: speed {v:g} m/s outside {gates.min_speed_m_s:g}-{gates.max_speed_m_s:g} m/s'
+    dt = t_second_s - t_first_s
+    if not (dt > 0.0 and abs(gates.spacing_m / dt - v) <= 1e-6 * v):
+        return f'passage {pid}: speed {v:g} m/s disagrees with its gate pulses ({dt:.6g} s apart)'
+    if abs(t_second_s + gates.distance_to_beam_m / v - passage.entry_s) > 1e-6:
+        return f'passage {pid}: entry {passage.entry_s:.6f} s disagrees with its second gate pulse'
+    if not abs(traverse_s - passage.traverse_s) <= 1e-6 * passage.traverse_s:
+        return f'passage {pid}: t_f {traverse_s!r} s disagrees with L / v = {passage.traverse_s:.6g} s'
+    if decided_s - now_s > max_delay_s:
+        return f'passage {pid}: decided {decided_s - now_s:.3g} s in the future'
+    if now_s - decided_s > max_delay_s and decided_s >= started_s:
+        return f'passage {pid}: arrived {now_s - decided_s:.3g} s after it was decided (at most {max_delay_s:g} s)'
+    lead = gates.distance_to_beam_m / gates.min_speed_m_s + max_delay_s
+    if passage.entry_s - now_s > lead:
+        return f'passage {pid}: entry {passage.entry_s - now_s:.3g} s ahead (the gates see at most {lead:.3g} s)'
+    return ''
 
 
 @dataclass(frozen=True)
@@ -191,11 +232,14 @@ class ControlLaw:
     def stale(self, age_s: float) -> Command:
         """The command while no state comes (the last one is ``age_s`` old): 0 V, the actuator model
         restarted (the shaker is taken back to rest)."""
+        return replace(self.fail(f'no modal state for {age_s * 1e3:.0f} ms'), stale=True)
+
+    def fail(self, reason: str) -> Command:
+        """The command of a tick that could not be computed (``reason``): 0 V, the actuator model restarted."""
         self.reset()
-        return Command(voltage=0.0, voltage_unsaturated=0.0, requested_mode=self.mode, mode='off',
-                       reason=f'no modal state for {age_s * 1e3:.0f} ms', passage_id=0, schedule_mass_kg=np.nan,
-                       schedule_speed_m_s=np.nan, load_position_m=np.nan, gain=self._zero.copy(), state_ok=False,
-                       stale=True)
+        return Command(voltage=0.0, voltage_unsaturated=0.0, requested_mode=self.mode, mode='off', reason=reason,
+                       passage_id=0, schedule_mass_kg=np.nan, schedule_speed_m_s=np.nan, load_position_m=np.nan,
+                       gain=self._zero.copy(), state_ok=False)
 
     def step(self, t_s: float, estimate: ModalEstimate | None, passages: Sequence[Passage] = ()) -> Command:
         """The command for the tick at time t_s (the sample time of ``estimate``)."""

@@ -122,10 +122,11 @@ class ModalEstimator:
             ok = np.asarray(valid, dtype=bool) & np.isfinite(w) & (np.abs(w) <= self.max_deflection)
         if self._started and elapsed_ticks > self.max_bridged + 1:
             self.restart()
-        if not self._started:  # the first sample: the beam is taken to be at rest
+        fresh = not self._started
+        if fresh:  # the first sample (or the first after a gap too long to bridge): the beam is taken to be at rest
             self._w_prev = np.where(ok, w, np.nan)
             self._started = True
-        steps = max(1, int(elapsed_ticks)) if np.isfinite(self._w_prev).any() else 1
+        steps = 1 if fresh or not np.isfinite(self._w_prev).any() else max(1, int(elapsed_ticks))
         have_prev = ok & np.isfinite(self._w_prev)
         dw = np.where(have_prev, (w - self._w_prev) / (self.period * steps), 0.0)
         for _ in range(steps - 1):  # the missing samples, on the line between the two received

@@ -72,6 +72,7 @@ class PassageDetector:
         return self.spacing / self.v_min
 
     def _reject(self, reason: str, now: float, t1: float = float('nan'), t2: float = float('nan')) -> GateEvent:
+        assert reason, 'a rejection says why'
         nan = float('nan')
         return GateEvent(False, reason, 0, t1, t2, nan, nan, nan, now)
 

@@ -69,7 +69,10 @@ class StabilityGuard:
         return self._cache[key]
 
     def check(self, mass_kg: float, speed_m_s: float) -> str:
-        """Why a passage of this load must not be controlled time-varying ('' when predicted stable)."""
+        """Why a passage of this load must not be controlled time-varying ('' when predicted stable). A
+        mass or speed that is not finite and positive has no loop to predict: refused."""
+        if not (np.isfinite(mass_kg) and mass_kg > 0.0 and np.isfinite(speed_m_s) and speed_m_s > 0.0):
+            return f'no prediction for {mass_kg!r} kg at {speed_m_s!r} m/s (expected finite values > 0)'
         rho = self.passage_rho(mass_kg, speed_m_s)
         if rho < 1.0:
             return ''

@@ -27,6 +27,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from movingmass_ros import params
+from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
 from movingmass_ros.params import RigConfig
@@ -83,8 +84,22 @@ def _declare(node: Node, name: str, spec: params.ParamSpec, default: Any) -> Any
         raise params.ConfigError(f'{name}: {err}{hint}') from None
 
 
+# Parameters rclpy declares on every node that must not change while it runs: use_sim_time switches the
+# node's clock, and with it the shaker watchdog, the late-command check and every stamp comparison.
+FROZEN = ('use_sim_time',)
+
+
+def _refuse_frozen(changed: list[Parameter]) -> SetParametersResult:
+    for p in changed:
+        if p.name in FROZEN:
+            return SetParametersResult(successful=False, reason=f'{p.name} cannot change while the node runs (it '
+                                       'switches the clock the watchdog and the stamp checks use): restart the node')
+    return SetParametersResult(successful=True)
+
+
 def declare_rig(node: Node) -> RigConfig:
-    """Declare every shared parameter and return the validated configuration.
+    """Declare every shared parameter and return the validated configuration; from now on the
+    parameters of ``FROZEN`` refuse run-time changes.
 
     Raises:
         ConfigError: a missing, mistyped or out-of-range value (named).
@@ -94,7 +109,17 @@ def declare_rig(node: Node) -> RigConfig:
         value = _declare(node, spec.name, spec, spec.default)
         if value is not None:
             values[spec.name] = value
+    node.add_on_set_parameters_callback(_refuse_frozen)
     return params.validate(values, source=f'parameters of node {node.get_name()}')
+
+
+def authenticator(cfg: RigConfig) -> Authenticator:
+    """The control path's authenticator of this configuration (``security.key_file``).
+
+    Raises:
+        ConfigError: the key file cannot be read or created.
+    """
+    return Authenticator(load_key(cfg.security.key_file))
 
 
 def declare_settings(node: Node, table: str | None = None) -> dict[str, Any]:

@@ -6,7 +6,14 @@ A state repeated with the same tick is answered with the same command again; one
 ``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
 ``stale_after_s`` (the sensors or the estimator stopped): 0 V is commanded every period until one
 comes, so the shaker does not wait for its watchdog. Diagnostics every ``diagnostics_period_s``:
-periods on the node's clock, compute time, missed deadlines, faults.
+periods on the node's clock, compute time, missed deadlines, refused messages, faults.
+
+What it takes: modal states only from the estimator and passages only from the light gate
+(authenticated, ``movingmass_ros.auth``); a state whose arrays do not fit the model, or whose tick
+runs ahead of its stamp or whose stamp is ahead of the clock (``core.admission``); a passage the
+gates would never announce (``core.control.passage_problem``: speed, entry and t_f against the pulse
+times and the clock), or a passage id announced before with other values. Refused messages are not
+used, counted and logged; a callback that fails commands 0 V for its tick.
 """
 
 from __future__ import annotations
@@ -21,7 +28,8 @@ from movingmass_interfaces.msg import ControllerDiagnostics, LoadPassage, ModalS
 from rclpy.node import Node
 from std_msgs.msg import Header
 
-from movingmass_ros.core.control import Command, ControlLaw, Passage
+from movingmass_ros.core.admission import TickSequence, Verdict
+from movingmass_ros.core.control import Command, ControlLaw, Passage, passage_problem
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
@@ -34,6 +42,7 @@ from movingmass_ros.nodes.common import (
     PASSAGE,
     RECORDER_STATUS,
     STREAM_QOS,
+    authenticator,
     declare_rig,
     declare_settings,
     now_s,
@@ -41,10 +50,12 @@ from movingmass_ros.nodes.common import (
     run,
     seconds,
 )
+from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
 
 MODE_CODES = {'off': ShakerCommand.MODE_OFF, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV}
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
+_MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
 
 
 class ControllerNode(Node):
@@ -65,6 +76,13 @@ class ControllerNode(Node):
         if self.law.ti_refused:
             self.get_logger().error(f'{self.law.ti_refused}: 0 V instead of the time-invariant law')
         self.length = cfg.beam.length_m
+        self.gates = cfg.light_gates
+        self.n_modes, self.n_sensors = cfg.controller.n_modes, len(cfg.sensors.positions_m)
+        self.auth = authenticator(cfg)
+        self.state_intake = Intake(self, MODAL_STATE, self.auth, ('estimator',), TickSequence(cfg.controller.period_s))
+        self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
+        self.failures = Failures(self)
+        self.started_s = now_s(self)
         self.default_mass = settings['default_mass_kg']
         self.stats = LoopStats(settings['deadline_s'])
         self.passages: dict[int, Passage] = {}
@@ -78,9 +96,10 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(ShakerCommand, COMMAND, STREAM_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, DIAGNOSTICS, STREAM_QOS)
         self.inputs = InputWatch(self, {
-            MODAL_STATE: self.create_subscription(ModalState, MODAL_STATE, self.on_state, STREAM_QOS),
-            PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)})
-        self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
+            MODAL_STATE: self.create_subscription(ModalState, MODAL_STATE,
+                                                  self.failures.wrap(self.on_state, self.on_state_failed), STREAM_QOS),
+            PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS)})
+        self.create_subscription(RecorderStatus, RECORDER_STATUS, self.failures.wrap(self.on_recorder), STREAM_QOS)
         self.create_timer(settings['diagnostics_period_s'], self.publish_diagnostics)
         self.create_timer(cfg.controller.period_s / 3, self.on_watch)  # a stop is seen within a third of a tick
         on_parameter_change(self, self.on_parameter)
@@ -93,11 +112,29 @@ class ControllerNode(Node):
             self.law.post_passage = value
 
     def on_passage(self, msg: LoadPassage) -> None:
-        if not msg.valid:
-            self.get_logger().warning(f'light gates: passage rejected: {msg.reason}; the time base is not used')
+        if not self.passage_intake.authentic(msg):
             return
-        mass = msg.mass if math.isfinite(msg.mass) else self.default_mass
-        passage = Passage(msg.passage_id, seconds(msg.entry_stamp), msg.speed, mass, self.length)
+        if not msg.valid:
+            self.get_logger().warning(f'light gates: passage rejected: {msg.reason or "(no reason given)"}; the '
+                                      'time base is not used')
+            return
+        mass = self.default_mass if math.isnan(msg.mass) else msg.mass   # NaN: unknown; inf is refused
+        try:
+            passage = Passage(msg.passage_id, seconds(msg.entry_stamp), msg.speed, mass, self.length)
+        except ValueError as err:
+            self.passage_intake.refuse(str(err))
+            return
+        known = self.passages.get(msg.passage_id)
+        if known is not None:
+            if known != passage:
+                self.passage_intake.refuse(f'passage id {msg.passage_id} was announced before with other values')
+            return                                 # the same announcement again (latched): nothing new
+        problem = passage_problem(passage, seconds(msg.gate_first_stamp), seconds(msg.gate_second_stamp),
+                                  msg.traverse_time, seconds(msg.header.stamp), now_s(self), self.started_s,
+                                  self.gates)
+        if problem:
+            self.passage_intake.refuse(problem)
+            return
         self.passages[msg.passage_id] = passage
         refusal = self.law.refusal(passage)  # decided now, before the load reaches the beam
         if refusal and self.law.mode == 'tv':
@@ -108,14 +145,16 @@ class ControllerNode(Node):
 
     def on_state(self, msg: ModalState) -> None:
         started = time.perf_counter()
-        if self.last is not None and msg.tick <= self.last.tick:
-            if msg.tick == self.last.tick:
-                self.pub.publish(self.last)
-            return
         t = seconds(msg.header.stamp)
-        if now_s(self) - t > self.max_age:
+        now = now_s(self)
+        if now - t > self.max_age:
             return                                 # history from before this node started: too late to answer
-        self.last_state_s = now_s(self)
+        verdict = self.state_intake.admit(msg, msg.tick, t, now, _MAX_LEAD_S, self._malformed(msg))
+        if verdict is Verdict.REPEAT and self.last is not None and self.last.tick == msg.tick:
+            self.pub.publish(self.last)
+        if verdict is not Verdict.NEW:
+            return
+        self.last_state_s = now
         self.stats.arrival(msg.tick, self.last_state_s, t)
         estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,
                                  tuple(msg.sensor_index), msg.status)
@@ -124,6 +163,18 @@ class ControllerNode(Node):
         cmd = self.law.step(t, estimate, list(self.passages.values()))
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+
+    def _malformed(self, msg: ModalState) -> str:
+        """Why a modal state does not fit this controller's model ('' if it does)."""
+        if len(msg.q) != self.n_modes or len(msg.q_dot) != self.n_modes:
+            return f'{len(msg.q)} q and {len(msg.q_dot)} q_dot values (the model has {self.n_modes} modes)'
+        if any(i >= self.n_sensors for i in msg.sensor_index):
+            return f'sensor index {max(msg.sensor_index)} (there are {self.n_sensors} sensors)'
+        return ''
+
+    def on_state_failed(self, reason: str, msg: ModalState) -> None:
+        """A tick that could not be computed gets 0 V (in lockstep the plant waits for its answer)."""
+        self.publish(self.law.fail(reason), msg.header, msg.tick)
 
     def publish(self, cmd: Command, header: Header, tick: int) -> None:
         out = ShakerCommand()
@@ -137,7 +188,7 @@ class ControllerNode(Node):
         out.load_position = cmd.load_position_m
         out.gain = cmd.gain.tolist()
         out.stale = cmd.stale
-        self.pub.publish(out)
+        self.pub.publish(self.auth.sign(COMMAND, out))
         self.last = out
 
     def on_watch(self) -> None:
@@ -167,7 +218,10 @@ class ControllerNode(Node):
             window.period_mean, window.period_min, window.period_max, window.period_std)
         msg.compute_time_mean, msg.compute_time_p99, msg.compute_time_max = (
             window.compute_mean, window.compute_p99, window.compute_max)
+        msg.refused_messages = self.state_intake.refused + self.passage_intake.refused
         msg.faults = [self.recorder_fault] if self.recorder_fault else []
+        if self.failures.count:
+            msg.faults.append(f'{self.failures.count} callbacks failed (0 V commanded for their ticks)')
         self.diag_pub.publish(msg)
 
 

@@ -3,7 +3,10 @@
 Subscribes /beam/deflection, publishes /beam/modal_state with the sample's stamp and tick. A sample
 repeated with the same tick (the lockstep plant resends a tick that got no answer) is answered with
 the same state again, without stepping the filter twice; a gap in the ticks (samples that never
-came) is passed to the core, which bridges or restarts.
+came) is passed to the core, which bridges or restarts. A sample that is not authenticated, whose
+arrays disagree in length, or whose tick runs ahead of its stamp (``core.admission``) is refused:
+not used, counted in ModalState.refused_samples, logged. The estimator follows no clock (in lockstep
+its states carry the samples' stamps), so stamps are checked against the stream itself.
 """
 
 from __future__ import annotations
@@ -14,9 +17,21 @@ import numpy as np
 from movingmass_interfaces.msg import BeamDeflection, ModalState
 from rclpy.node import Node
 
+from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.estimator import ModalEstimate, ModalEstimator
-from movingmass_ros.nodes.common import DEFLECTION, MODAL_STATE, STREAM_QOS, declare_rig, run
+from movingmass_ros.nodes.common import (
+    DEFLECTION,
+    MODAL_STATE,
+    STREAM_QOS,
+    authenticator,
+    declare_rig,
+    run,
+    seconds,
+)
+from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
+
+SAMPLE_SOURCES = ('sim_plant', 'sensor_driver')
 
 
 class EstimatorNode(Node):
@@ -27,8 +42,12 @@ class EstimatorNode(Node):
         cfg = declare_rig(self)
         self.core = ModalEstimator.from_config(cfg)
         self.positions = np.array(cfg.sensors.positions_m)
+        self.auth = authenticator(cfg)
+        self.intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
+        self.failures = Failures(self)
         self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
-        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.on_deflection, STREAM_QOS)
+        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.failures.wrap(self.on_deflection),
+                                            STREAM_QOS)
         self.inputs = InputWatch(self, {DEFLECTION: self.sub})
         self.last: ModalState | None = None
         self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '
@@ -36,16 +55,23 @@ class EstimatorNode(Node):
                                f'{self.core.settle_ticks} ticks')
 
     def on_deflection(self, msg: BeamDeflection) -> None:
-        if self.last is not None and msg.tick <= self.last.tick:
-            if msg.tick == self.last.tick:
-                self.pub.publish(self.last)
+        n = len(msg.deflection)
+        malformed = '' if len(msg.valid) == n == len(msg.sensor_position) else (
+            f'{n} deflections, {len(msg.valid)} validity flags, {len(msg.sensor_position)} positions')
+        previous = self.intake.sequence.tick
+        verdict = self.intake.admit(msg, msg.tick, seconds(msg.header.stamp), problem=malformed)
+        if verdict is Verdict.REPEAT and self.last is not None:
+            self.pub.publish(self.last)
+        if verdict is not Verdict.NEW:
             return
-        if len(msg.deflection) != self.positions.size or not np.allclose(msg.sensor_position, self.positions):
+        if n != self.positions.size or not np.allclose(msg.sensor_position, self.positions):
             est = ModalEstimate(np.full(self.core.n, np.nan), np.full(self.core.n, np.nan), False, (),
                                 f'sensor layout {list(msg.sensor_position)} m differs from the configured '
                                 f'{self.positions.tolist()} m')
         else:
-            elapsed = msg.tick - self.last.tick if self.last is not None else 1
+            # a re-based stream (a restarted source) is a gap too long to bridge
+            elapsed = msg.tick - previous if previous is not None and msg.tick > previous else (
+                1 if previous is None else 10**6)
             est = self.core.step(np.asarray(msg.deflection, dtype=float), list(msg.valid), elapsed)
         self.last = self.to_msg(msg, est)
         self.pub.publish(self.last)
@@ -59,7 +85,8 @@ class EstimatorNode(Node):
         out.sensor_index = list(est.sensors)
         out.sensor_position = [float(self.positions[i]) for i in est.sensors]
         out.status = est.status
-        return out
+        out.refused_samples = self.intake.refused
+        return self.auth.sign(MODAL_STATE, out)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -4,6 +4,11 @@ Backends: ``topic`` (/gate/pulse, from sim_plant) and ``nidaqmx`` (a counter tim
 gate 2). Every accepted or rejected pair is published on /load/passage (transient local, so a
 late subscriber still gets it) and rejections are logged with their reason. The mass of the next
 load comes from /load/mass (a scale, an identifier, the operator, or the simulation).
+
+Pulses are taken only from the simulated plant (authenticated, ``movingmass_ros.auth``) and in time
+order per gate; a resent tick repeats a pulse with its stamp, so a repeat is a pulse already seen with
+the same gate, sequence number and stamp (a stray pulse cannot make the real one a "repeat"). A mass
+that is not finite and positive is refused. Refusals are counted and logged.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from movingmass_ros.nodes.common import (
     MASS,
     PASSAGE,
     STREAM_QOS,
+    authenticator,
     declare_rig,
     declare_settings,
     now_s,
@@ -30,8 +36,10 @@ from movingmass_ros.nodes.common import (
     seconds,
     to_time,
 )
+from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
 
+_MAX_LEAD_S = 0.1  # a pulse stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 _POLL_S = 0.005  # how often the pending gate-1 pulse is checked for its timeout (and the DAQ polled)
 
 
@@ -44,12 +52,17 @@ class LightGateNode(Node):
         settings = declare_settings(self)
         self.detector = PassageDetector.from_config(cfg)
         self.next_mass = math.nan
-        self.seen: set[tuple[int, int]] = set()
+        self.seen: set[tuple[int, int, int]] = set()
+        self.auth = authenticator(cfg)
+        self.pulse_intake = Intake(self, GATE_PULSE, self.auth, ('sim_plant',))
+        self.mass_intake = Intake(self, MASS, self.auth, ())
+        self.failures = Failures(self)
         self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
-        inputs = {MASS: self.create_subscription(LoadMass, MASS, self.on_mass, EVENT_QOS)}
+        inputs = {MASS: self.create_subscription(LoadMass, MASS, self.failures.wrap(self.on_mass), EVENT_QOS)}
         self.device = None
         if settings['backend'] == 'topic':
-            inputs[GATE_PULSE] = self.create_subscription(GatePulse, GATE_PULSE, self.on_pulse, STREAM_QOS)
+            inputs[GATE_PULSE] = self.create_subscription(GatePulse, GATE_PULSE, self.failures.wrap(self.on_pulse),
+                                                          STREAM_QOS)
         else:
             self.device = NidaqmxGates(settings['nidaqmx_counter'], tuple(settings['nidaqmx_terminals']),
                                        self.detector.timeout_s)
@@ -61,15 +74,27 @@ class LightGateNode(Node):
                                f'{g.max_speed_m_s:g} m/s')
 
     def on_mass(self, msg: LoadMass) -> None:
+        if not (math.isfinite(msg.mass) and msg.mass > 0.0):
+            self.mass_intake.refuse(f'mass {msg.mass!r} kg from {msg.source or "?"}: expected a finite mass > 0')
+            return
         if msg.passage_id == 0:
             self.next_mass = msg.mass
 
     def on_pulse(self, msg: GatePulse) -> None:
-        key = (msg.gate, msg.sequence)
+        if not self.pulse_intake.authentic(msg):
+            return
+        t = seconds(msg.header.stamp)
+        key = (msg.gate, msg.sequence, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
         if key in self.seen:  # a resent tick repeats its pulses
             return
+        if t - now_s(self) > _MAX_LEAD_S:
+            self.pulse_intake.refuse(f'gate {msg.gate + 1} pulse stamped {t - now_s(self):.3g} s ahead of the clock')
+            return
+        if msg.gate in self.detector.last and t < self.detector.last[msg.gate]:
+            self.pulse_intake.refuse(f'gate {msg.gate + 1} pulse at {t:.6f} s is older than the last one')
+            return
         self.seen.add(key)
-        self.publish_event(self.detector.pulse(msg.gate, seconds(msg.header.stamp)))
+        self.publish_event(self.detector.pulse(msg.gate, t))
 
     def on_poll(self) -> None:
         now = now_s(self)
@@ -103,7 +128,7 @@ class LightGateNode(Node):
         else:
             msg.traverse_time = math.nan
             self.get_logger().warning(f'rejected: {event.reason}')
-        self.pub.publish(msg)
+        self.pub.publish(self.auth.sign(PASSAGE, msg))
 
     def close(self) -> None:
         if self.device is not None:

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
-from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, declare_rig, declare_settings, run
+from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, authenticator, declare_rig, declare_settings, run
 
 
 class SensorDriverNode(Node):
@@ -42,6 +42,7 @@ class SensorDriverNode(Node):
         self.tare_ticks = max(1, round(settings['tare_s'] / cfg.controller.period_s))
         self.tare_samples: list[list[float]] = [[] for _ in range(n)]
         self.tick = 0
+        self.auth = authenticator(cfg)
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.create_timer(cfg.controller.period_s, self.on_tick)
         self.get_logger().info(f'lasers on {list(settings["ports"])} at {settings["baud"]} baud, MR '
@@ -71,7 +72,7 @@ class SensorDriverNode(Node):
                 self.get_logger().warning(f'sensor {i} ({self.positions[i]} m): {reason}', throttle_duration_sec=1.0)
         if self.tick == self.tare_ticks - 1:
             self._set_tare()
-        self.pub.publish(msg)
+        self.pub.publish(self.auth.sign(DEFLECTION, msg))
         self.tick += 1
 
     def _set_tare(self) -> None:

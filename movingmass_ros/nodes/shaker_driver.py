@@ -10,6 +10,13 @@ carries FAULT_LATE_COMMAND with the output left as it was. An unstamped command 
 ``ros2 topic pub``) has no known age: it is applied, and its status reports the age as NaN. Backends:
 ``sim`` (the published status voltage is what sim_plant integrates) and ``nidaqmx`` (analog output).
 A device error drives the output to 0 V and sets FAULT_BACKEND.
+
+Only the controller's commands are applied: a command without the controller's authentication tag
+(``movingmass_ros.auth``), one whose tick runs ahead of its stamp or whose stamp is ahead of the
+clock (``core.admission``) is refused: not applied, not answered, counted in
+ShakerStatus.refused_commands and logged. A late command is answered but its tick is not adopted.
+In real time (no ``use_sim_time``) the watchdog runs on the steady clock, so no change of the system
+clock can hold a voltage; ``use_sim_time`` cannot change while the node runs.
 """
 
 from __future__ import annotations
@@ -19,22 +26,28 @@ import math
 from typing import Any
 
 from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from movingmass_ros.core.shaker import FAULT_BACKEND, FAULT_LATE, Output, ShakerOutput
+from movingmass_ros.core.admission import TickSequence, Verdict
+from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
 from movingmass_ros.nodes.common import (
     COMMAND,
     STATUS,
     STREAM_QOS,
+    authenticator,
     declare_rig,
     declare_settings,
     now_s,
     run,
     seconds,
 )
+from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
+
+_MAX_LEAD_S = 0.1  # a command stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 
 
 class ShakerDriverNode(Node):
@@ -48,36 +61,58 @@ class ShakerDriverNode(Node):
         self.output = ShakerOutput(limit, settings['watchdog_timeout_s'], settings['ramp_time_s'])
         self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
         self.backend = settings['backend']
-        self.tick = 0
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
+        self.intake = Intake(self, COMMAND, authenticator(cfg), ('controller',), TickSequence(cfg.controller.period_s))
+        self.failures = Failures(self)
+        # The watchdog's clock: sim time in lockstep (the plant pauses with the loop), else the steady clock.
+        sim_time = self.get_parameter('use_sim_time').value
+        self.watch_clock = self.get_clock() if sim_time else Clock(clock_type=ClockType.STEADY_TIME)
         self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
-        self.inputs = InputWatch(self, {COMMAND: self.create_subscription(ShakerCommand, COMMAND, self.on_command,
-                                                                          STREAM_QOS)})
-        self.create_timer(cfg.controller.period_s, self.on_timer)
+        self.inputs = InputWatch(self, {COMMAND: self.create_subscription(
+            ShakerCommand, COMMAND, self.failures.wrap(self.on_command, self.on_command_failed), STREAM_QOS)})
+        self.create_timer(cfg.controller.period_s, self.on_timer, clock=self.watch_clock)
         self.get_logger().info(f'backend {self.backend}, limit +-{limit:g} V, watchdog '
                                f'{settings["watchdog_timeout_s"]:g} s')
 
+    def _watch_s(self) -> float:
+        return self.watch_clock.now().nanoseconds * 1e-9
+
+    @property
+    def tick(self) -> int:
+        """The last command tick applied (0 before the first)."""
+        return self.intake.sequence.tick or 0
+
     def on_command(self, msg: ShakerCommand) -> None:
-        if msg.tick < self.tick:
-            return
         now = now_s(self)
         stamped = msg.header.stamp.sec != 0 or msg.header.stamp.nanosec != 0
         age = now - seconds(msg.header.stamp) if stamped else math.nan
-        out = self.output.command(msg.voltage, now, age)
-        if out.faults & FAULT_LATE:
+        if not self.intake.authentic(msg) or msg.tick < self.tick:
+            return
+        if age > self.output.timeout:      # history or a late loop: answered, not applied, its tick not adopted
+            out = self.output.command(msg.voltage, self._watch_s(), age)
             self.ignored += 1
             self.get_logger().warning(f'command of tick {msg.tick} is {age:.3f} s old (watchdog '
                                       f'{self.output.timeout:g} s): not applied ({self.ignored} so far)',
                                       throttle_duration_sec=1.0)
-        self.tick = msg.tick
-        self.apply(out, msg)
+            self.apply(out, msg, msg.tick)
+            return
+        # an unstamped command (ros2 topic pub) has no tick to check: applied, its tick not adopted
+        if stamped and self.intake.admit(msg, msg.tick, seconds(msg.header.stamp), now, _MAX_LEAD_S) in (
+                Verdict.OLD, Verdict.REFUSED):
+            return
+        self.apply(self.output.command(msg.voltage, self._watch_s(), age), msg, msg.tick)
+
+    def on_command_failed(self, _reason: str, _msg: ShakerCommand) -> None:
+        """A command that could not be handled: the output goes to 0 V at once (not after the watchdog)."""
+        self.output.command(0.0, self._watch_s(), math.nan)
+        self.apply(self.output.tick(self._watch_s()), None, self.tick)
 
     def on_timer(self) -> None:
-        out = self.output.tick(now_s(self))
+        out = self.output.tick(self._watch_s())
         if out.watchdog != 0:
-            self.apply(out, None)
+            self.apply(out, None, self.tick)
 
-    def apply(self, out: Output, cmd: ShakerCommand | None) -> None:
+    def apply(self, out: Output, cmd: ShakerCommand | None, tick: int) -> None:
         faults = out.faults
         voltage = out.voltage
         try:
@@ -91,13 +126,14 @@ class ShakerDriverNode(Node):
             msg.header = cmd.header
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
-        msg.tick = self.tick
+        msg.tick = tick
         msg.voltage = voltage
         msg.commanded_voltage = self.output.command_v
         msg.command_age = out.command_age_s
         msg.watchdog = out.watchdog
         msg.faults = faults
         msg.backend = self.backend
+        msg.refused_commands = self.intake.refused
         self.pub.publish(msg)
 
     def close(self) -> None:

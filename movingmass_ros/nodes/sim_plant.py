@@ -47,6 +47,7 @@ from movingmass_ros.nodes.common import (
     STATUS,
     STREAM_QOS,
     TRUTH,
+    authenticator,
     declare_rig,
     declare_settings,
     run,
@@ -99,6 +100,7 @@ class SimPlantNode(Node):
         self.start_timeout = settings['start_timeout_s']
         self.start_deadline = time.monotonic() + self.start_timeout
 
+        self.auth = authenticator(cfg)
         self.pub_w = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.pub_truth = self.create_publisher(BeamDeflection, TRUTH, STREAM_QOS)
         self.pub_gate = self.create_publisher(GatePulse, GATE_PULSE, STREAM_QOS)
@@ -234,12 +236,12 @@ class SimPlantNode(Node):
                 self.sequence[index] += 1
                 pulse = GatePulse(gate=index, sequence=self.sequence[index])
                 pulse.header.stamp = to_time(self.t0 + t_event)
-                out.append((self.pub_gate, pulse))
+                out.append((self.pub_gate, self.auth.sign(GATE_PULSE, pulse)))
         w_true = self.plant.C_sensors @ self.x
         out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
         w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))
         if publish:
-            out.append((self.pub_w, self._sample(stamp, w, valid)))
+            out.append((self.pub_w, self.auth.sign(DEFLECTION, self._sample(stamp, w, valid))))
         self.outbox = out
         self.sent_at = time.monotonic()
         self.send(out)

@@ -18,7 +18,7 @@ import resource
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -72,6 +72,8 @@ class Recorded:
     deflection_log: dict[int, int]            # tick -> log ns
     passages: list[Any]
     command_log: list[tuple[int, Any]] = field(default_factory=list)   # (log ns, command), all of them
+    state_log: list[Any] = field(default_factory=list)                 # every modal state, in order
+    diagnostics: list[Any] = field(default_factory=list)               # every ControllerDiagnostics
 
     def ticks_on_beam(self, entry_s: float = ENTRY, speed: float = SPEED, length: float = 0.6) -> list[int]:
         return [k for k in sorted(self.command) if entry_s <= k * T < entry_s + length / speed]
@@ -122,6 +124,9 @@ def _read(result: dict[str, Any]) -> Recorded:
             rec.deflection_log.setdefault(msg.tick, m.log_ns)
         elif m.topic == '/beam/modal_state':
             rec.state.setdefault(msg.tick, msg)
+            rec.state_log.append(msg)
+        elif m.topic == '/controller/diagnostics':
+            rec.diagnostics.append(msg)
         elif m.topic == '/shaker/command':
             rec.command_log.append((m.log_ns, msg))
             if msg.stale:
@@ -294,7 +299,7 @@ def _schedule_case(mass: float, overrides: Mapping[str, Any], reason: str) -> Ca
 
 # ---- a node killed and restarted ------------------------------------------------------------
 
-_SLOW_SPEED, _SLOW_ENTRY = 0.2, 0.8    # a slow load (t_f 3 s): a restarted process is up while it is on the beam
+_SLOW_SPEED, _SLOW_ENTRY = 0.16, 1.0   # t_f 3.75 s: a restarted process (2.3-2.7 s to start) is up while on the beam
 
 
 def _kill_and_restart(name: str, events: dict[str, float], at_s: float = 1.0) -> Callable[[Any, Any], None]:
@@ -390,6 +395,233 @@ def _shaker_restarted(ctx: Context) -> Outcome:
             f'steps {step:.3f}')
     return Outcome(text, ok, {'oldest_applied_s': oldest, 'back_tick': back, 'latched': latched, 'refused': refused,
                               'max_step_v': step})
+
+
+# ---- careless or hostile messages ------------------------------------------------------------
+
+_INJECT_AT = FAULT_AT            # s of plant time: mid-passage (the load entered at 0.6 s)
+_SPARED = 10                     # ticks after the bad message that the 90 % rule does not count
+
+
+class _Injector:
+    """A run hook: publishes one message (``build(observer)``) on ``topic`` once the plant reaches
+    ``_INJECT_AT`` and the publisher is matched, signed with the run's key when ``signed`` (a buggy tool
+    on the rig that holds the key) or not (anyone else). ``tick`` is then the plant's tick at the time."""
+
+    def __init__(self, topic: str, msg_type: type, qos: Any, build: Callable[[Any], Any], signed: bool = True,
+                 at_s: float = _INJECT_AT) -> None:
+        self.topic, self.msg_type, self.qos, self.build, self.signed, self.at_s = \
+            topic, msg_type, qos, build, signed, at_s
+        self.pub: Any = None
+        self.tick: int | None = None
+        self.message: Any = None
+
+    def __call__(self, observer: Any, _processes: Any) -> None:
+        if self.pub is None:
+            self.pub = observer.create_publisher(self.msg_type, self.topic, self.qos)
+        if self.tick is not None or observer.plant_tick * T < self.at_s or self.pub.get_subscription_count() < 1:
+            return
+        msg = self.build(observer)
+        if self.signed:
+            observer.auth.sign(self.topic, msg)
+        self.pub.publish(msg)
+        self.tick, self.message = observer.plant_tick, msg
+
+
+class _ParameterSetter:
+    """A run hook: ``ros2 param set /NODE NAME VALUE`` mid-passage; ``result`` is the node's answer."""
+
+    def __init__(self, node: str, parameter: Any) -> None:
+        self.node, self.parameter = node, parameter
+        self.client: Any = None
+        self.future: Any = None
+        self.tick: int | None = None
+        self.result: Any = None
+
+    def __call__(self, observer: Any, _processes: Any) -> None:
+        from rclpy.parameter_client import AsyncParameterClient
+
+        if self.client is None:
+            self.client = AsyncParameterClient(observer, self.node)
+        if self.future is None and observer.plant_tick * T >= _INJECT_AT and self.client.services_are_ready():
+            self.future, self.tick = self.client.set_parameters([self.parameter]), observer.plant_tick
+        if self.future is not None and self.future.done() and self.result is None:
+            self.result = self.future.result().results[0]
+
+
+def _authentic(auth: Any, topic: str, messages: Iterable[Any]) -> list[Any]:
+    return [m for m in messages if not auth.problem(topic, m)]
+
+
+def _seconds(stamp: Any) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _shift_passage(msg: Any, dt: float) -> None:
+    """Move every time of a passage announcement by ``dt`` seconds."""
+    from movingmass_ros.nodes.common import to_time
+
+    for name in ('gate_first_stamp', 'gate_second_stamp', 'entry_stamp', 'exit_stamp'):
+        setattr(msg, name, to_time(_seconds(getattr(msg, name)) + dt))
+    msg.header.stamp = to_time(_seconds(msg.header.stamp) + dt)
+
+
+def _served(rec: Recorded, after_tick: int, auth: Any) -> tuple[float, str]:
+    """Of the real ticks after ``after_tick`` (+ _SPARED), the share estimated, controlled and applied;
+    and what the shaker applied that the controller did not command ('' if nothing)."""
+    from movingmass_ros.nodes.common import COMMAND, DEFLECTION, MODAL_STATE
+
+    real_states = {m.tick for m in _authentic(auth, MODAL_STATE, rec.state_log) if m.valid}
+    commands = _authentic(auth, COMMAND, [c for _ns, c in rec.command_log])
+    commanded: dict[int, set[float]] = {}
+    for c in commands:
+        commanded.setdefault(c.tick, set()).add(c.voltage)
+    applied = [st for _ns, st in rec.status if st.watchdog == 0 and not st.faults & FAULT_LATE]
+    stray = [st for st in applied if st.voltage not in commanded.get(st.tick, set())]
+    applied_ticks = {st.tick for st in applied}
+    real_samples = _authentic(auth, DEFLECTION, rec.deflection.values())
+    ticks = sorted(m.tick for m in real_samples if m.tick > after_tick + _SPARED)
+    served = [k for k in ticks if k in real_states and k in commanded and k in applied_ticks]
+    share = len(served) / len(ticks) if ticks else 0.0
+    return share, (f'{len(stray)} statuses applied a voltage no authentic command gave (e.g. {stray[0].voltage:+.3f} '
+                   f'V at tick {stray[0].tick})' if stray else '')
+
+
+def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any], tuple[bool, str]],
+                  control: str = 'tv') -> Callable[[Context], Outcome]:
+    """A realtime passage with one bad message: no node dies, the shaker applies only what the
+    controller commanded, >= 90 % of the real ticks after it are served, and the defence (``refused``)
+    says it took the message out."""
+
+    def run(ctx: Context) -> Outcome:
+        hook = injector()
+        rec = ctx.run('hostile', _load(after=0.5), control=control, lockstep=False, hook=hook)
+        if getattr(hook, 'tick', None) is None:
+            return Outcome('the bad message was never sent (publisher not matched)', False)
+        from movingmass_ros.auth import Authenticator, load_key
+
+        auth = Authenticator(load_key(str(Path(rec.result['run_dir']) / 'control.key')))
+        share, stray = _served(rec, hook.tick, auth)
+        defended, how = refused(rec, hook)
+        ok = share >= 0.9 and not stray and defended
+        text = (f'{how}; {share:.0%} of the real ticks after it (its next {_SPARED} excepted) estimated, '
+                f'controlled and applied; the shaker applied only commanded voltages; no node died'
+                if ok else f'defended {defended} ({how}), served {share:.0%}, {stray or "no stray voltage"}')
+        return Outcome(text, ok, {'served': share, 'tick': hook.tick})
+
+    return run
+
+
+def _count(rec: Recorded, field_name: str) -> int:
+    """The largest refusal count a node reported (ShakerStatus.refused_commands, ModalState.refused_samples,
+    ControllerDiagnostics.refused_messages)."""
+    if field_name == 'refused_commands':
+        values = [st.refused_commands for _ns, st in rec.status]
+    elif field_name == 'refused_samples':
+        values = [m.refused_samples for m in rec.state_log]
+    else:
+        values = [d.refused_messages for d in rec.diagnostics]
+    return max(values, default=0)
+
+
+def _refused_by(field_name: str, what: str) -> Callable[[Recorded, Any], tuple[bool, str]]:
+    def check(rec: Recorded, _hook: Any) -> tuple[bool, str]:
+        n = _count(rec, field_name)
+        return n >= 1, f'{what}: refused ({field_name} = {n})'
+    return check
+
+
+def _passage_injector(change: Callable[[Any, Any], None]) -> Callable[[], _Injector]:
+    """A copy of the real (latched) passage announcement with ``change(msg, observer)`` applied."""
+    from movingmass_interfaces.msg import LoadPassage
+
+    from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE
+
+    def build(observer: Any) -> Any:
+        real = next(p for p in observer.passages if p.valid)
+        msg = LoadPassage()
+        for name in LoadPassage.get_fields_and_field_types():
+            setattr(msg, name, getattr(real, name))
+        change(msg, observer)
+        return msg
+
+    return lambda: _Injector(PASSAGE, LoadPassage, EVENT_QOS, build)
+
+
+def _command_injector(signed: bool, tick_ahead: int) -> Callable[[], _Injector]:
+    """A 4 V ShakerCommand stamped now, ``tick_ahead`` ticks beyond the plant's tick."""
+    from movingmass_interfaces.msg import ShakerCommand
+
+    from movingmass_ros.nodes.common import COMMAND, STREAM_QOS
+
+    def build(observer: Any) -> Any:
+        msg = ShakerCommand(tick=observer.plant_tick + tick_ahead, voltage=4.0, voltage_unsaturated=4.0)
+        msg.header.stamp = observer.get_clock().now().to_msg()
+        return msg
+
+    return lambda: _Injector(COMMAND, ShakerCommand, STREAM_QOS, build, signed=signed)
+
+
+def _sample_injector() -> _Injector:
+    """A BeamDeflection of tick 10^12 (finding: the estimator dropped every real sample after it)."""
+    from movingmass_interfaces.msg import BeamDeflection
+
+    from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS
+
+    def build(observer: Any) -> Any:
+        real = observer.deflection[max(observer.deflection)]
+        msg = BeamDeflection(tick=10**12, sensor_position=list(real.sensor_position), deflection=[-5e-3] * 3,
+                             valid=[True] * 3, sample_count=[1] * 3)
+        msg.header = real.header
+        return msg
+
+    return _Injector(DEFLECTION, BeamDeflection, STREAM_QOS, build)
+
+
+def _pulse_injector() -> _Injector:
+    """A stray GatePulse {gate 1, sequence 1} 0.2 s before the load's own (finding: the real one was
+    discarded as a repeat and the load rejected)."""
+    from movingmass_interfaces.msg import GatePulse
+
+    from movingmass_ros.nodes.common import GATE_PULSE, STREAM_QOS
+
+    def build(observer: Any) -> Any:
+        msg = GatePulse(gate=0, sequence=1)
+        msg.header.stamp = observer.get_clock().now().to_msg()
+        return msg
+
+    return _Injector(GATE_PULSE, GatePulse, STREAM_QOS, build, at_s=0.1)
+
+
+def _pulse_defended(rec: Recorded, _hook: Any) -> tuple[bool, str]:
+    modes = _law_on_beam(rec)
+    real = [p for p in rec.passages if p.valid and abs(p.speed - SPEED) < 1e-6]
+    ok = bool(real) and modes.get('tv', 0) > 0 and modes.get('ti', 0) <= 1
+    return ok, (f'the real load was accepted ({real[0].speed:.4f} m/s) and controlled tv for {modes.get("tv", 0)} '
+                f'ticks' if real else f'the real load was not accepted: {[p.reason for p in rec.passages]}')
+
+
+def _param_defended(rec: Recorded, hook: Any) -> tuple[bool, str]:
+    r = hook.result
+    ok = r is not None and not r.successful and 'cannot change' in r.reason
+    return ok, f'refused: "{r.reason}"' if r is not None else 'no answer'
+
+
+def _use_sim_time_case(ctx: Context) -> Outcome:
+    from rclpy.parameter import Parameter
+
+    setter = _ParameterSetter('shaker_driver', Parameter('use_sim_time', Parameter.Type.BOOL, True))
+    rec = ctx.run('hostile_use_sim_time', _load(after=0.5), lockstep=False, hook=setter)
+    if setter.tick is None:
+        return Outcome('the parameter service was never reached', False)
+    from movingmass_ros.auth import Authenticator, load_key
+
+    auth = Authenticator(load_key(str(Path(rec.result['run_dir']) / 'control.key')))
+    share, stray = _served(rec, setter.tick, auth)
+    defended, how = _param_defended(rec, setter)
+    ok = defended and share >= 0.9 and not stray
+    return Outcome(f'{how}; {share:.0%} of the real ticks after it served' if ok else
+                   f'{how}, served {share:.0%}, {stray}', ok, {'served': share})
 
 
 # ---- configuration ---------------------------------------------------------------------------
@@ -552,6 +784,33 @@ CASES: tuple[Case, ...] = (
     Case('shaker-restarted', 'the shaker driver is killed mid-passage, restarted', 'SIGKILL, real time, then a '
          'new process', 'the new driver applies none of the latched (old) commands, only fresh ones; no jump',
          _shaker_restarted),
+    Case('hostile-passage-speed-zero', 'a passage announced with speed 0', 'LoadPassage (signed) speed 0, '
+         'mid-passage', 'refused by the controller (it crashed on a division by zero); control goes on',
+         _hostile_case(_passage_injector(lambda m, _o: (setattr(m, 'speed', 0.0), setattr(m, 'passage_id', 9))),
+                       _refused_by('refused_messages', 'the passage'))),
+    Case('hostile-passage-past', 'a passage whose entry is in the past', 'LoadPassage (signed), entry 0.37 s ago, '
+         'decided then', 'refused (a wrong time base before); control goes on', _hostile_case(_passage_injector(
+             lambda m, o: (setattr(m, 'passage_id', 9), _shift_passage(m, o.get_clock().now().nanoseconds * 1e-9
+                                                                       - 0.37 - _seconds(m.entry_stamp)))),
+             _refused_by('refused_messages', 'the passage'))),
+    Case('hostile-passage-reused-id', 'the real passage id announced again with other values', 'LoadPassage '
+         '(signed), id 1, mass 0.261 kg', 'refused; the real passage keeps its values',
+         _hostile_case(_passage_injector(lambda m, _o: setattr(m, 'mass', 0.261)),
+                       _refused_by('refused_messages', 'the passage'))),
+    Case('hostile-command-high-tick', 'a 4 V shaker command with a tick 105 ahead', 'ShakerCommand (signed) '
+         'tick + 105, stamped now', 'refused (before: applied, then the real commands ignored 1.7 s)',
+         _hostile_case(_command_injector(True, 105), _refused_by('refused_commands', 'the command'))),
+    Case('hostile-command-unauthenticated', 'a 4 V shaker command from another process', 'ShakerCommand without '
+         'the key (ros2 topic pub), the next tick', 'refused: only the controller\'s commands are applied',
+         _hostile_case(_command_injector(False, 1), _refused_by('refused_commands', 'the command'))),
+    Case('hostile-sample-high-tick', 'a deflection sample with tick 10^12', 'BeamDeflection (signed), tick 10^12',
+         'refused (before: no modal state for the rest of the run)', _hostile_case(
+             _sample_injector, _refused_by('refused_samples', 'the sample'))),
+    Case('hostile-pulse-before-load', 'a stray gate pulse with the load\'s sequence number', 'GatePulse (signed) '
+         '{gate 1, sequence 1} at 0.1 s', 'the real pulses still make the passage (before: rejected)',
+         _hostile_case(_pulse_injector, _pulse_defended)),
+    Case('hostile-use-sim-time', '`ros2 param set /shaker_driver use_sim_time true`', 'parameter service, '
+         'mid-passage', 'refused with the reason (before: accepted, the watchdog froze)', _use_sim_time_case),
     Case('config-missing', 'a key missing', '`beam.length_m` deleted from the parameter file',
          'the node refuses to start, one line naming the key', _config_case(
              lambda p: p['beam'].pop('length_m'), 'beam.length_m')),
@@ -617,6 +876,22 @@ def figures(outcomes: Mapping[str, Outcome], directory: Path) -> dict[str, Path]
     return out
 
 
+SECURITY = """## DDS security on this machine: not available, so the nodes authenticate their own messages
+
+The Fast DDS of the ROS 2 Jazzy wheels (`ros-fastrtps` 2.14.5, `.venv/lib/libfastrtps.so.2.14.5`) is
+built without its security plugins: `nm -D` finds no `SecurityManager`, `PKIDH`, `Permissions` or
+`AESGCMGMAC` symbol and no `process_data_message_with_security` (only the `_without_security` path),
+and `strings` finds no `dds.sec.` property name (checked 2026-12-16). Authentication (PKI-DH), access
+control and encryption therefore cannot be configured here, and sros2 is not on PyPI. rclpy 7.1.6
+does not give a subscription the publisher's GID either (its message info holds timestamps and
+sequence numbers only), so a node cannot tell which publisher sent a message. The defence is the
+package's own: every control-path message carries an HMAC-SHA256 tag of its fields made with the
+rig's key (`movingmass_ros/auth.py`), checked by its subscriber, plus the tick, stamp and content
+checks; the `hostile-*` rows above measure it. On a rig whose ROS 2 install has the plugins, SROS2
+enclaves would add encryption; the tags stay useful against a process that runs as the rig's user
+without the key file."""
+
+
 def markdown(outcomes: Mapping[str, Outcome], command: str, images: Mapping[str, str] | None = None) -> str:
     """docs/reliability.md: the table of the campaign (and its figures, paths relative to the file)."""
     lines = ['# Reliability: the fault campaign', '',
@@ -630,6 +905,7 @@ def markdown(outcomes: Mapping[str, Outcome], command: str, images: Mapping[str,
             o = outcomes[case.name]
             lines.append(f'| {case.fault} | {case.injected} | {case.expected} | {o.measured} | '
                          f'{"yes" if o.ok else "**no**"} |')
+    lines += ['', SECURITY]
     if images:
         lines += ['', '## What the shaker got', '',
                   'The voltage applied to the shaker (its driver\'s status) in the runs above; red: the fault, '

@@ -19,7 +19,7 @@ import rclpy
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.dds import use_profile
 from movingmass_ros.graph import SIM
-from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, make_executor, stop_node
+from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, authenticator, make_executor, stop_node
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.launcher import Processes, RunError, RunFiles, pick_domain, ros_environment, write_run_files
 from movingmass_ros.run.observer import Observer
@@ -45,6 +45,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     """
     domain = pick_domain() if domain is None else domain
     files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
+    if cfg.security.key_file:              # authenticated: a fresh key of this run's own (auth.load_key makes it)
+        cfg = cfg.updated({'security.key_file': str(files.key_file)})
     n_ticks = SampledPlant.tick_count(cfg, scenario)
     recording = record_root is not None
     graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
@@ -71,7 +73,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     use_profile(os.environ)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
-    observer = Observer(context)
+    observer = Observer(context, authenticator(cfg))
     executor = make_executor(context)
     executor.add_node(observer)
     processes: Processes | None = None

@@ -56,16 +56,18 @@ def pick_domain() -> int:
 
 @dataclass
 class RunFiles:
-    """The files of a run in ``directory``: parameters, scenario, logs."""
+    """The files of a run in ``directory``: parameters, scenario, the control path's key, logs."""
 
     directory: Path
     params_file: Path = field(init=False)
     scenario_file: Path = field(init=False)
+    key_file: Path = field(init=False)
 
     def __post_init__(self) -> None:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.params_file = self.directory / 'params.yaml'
         self.scenario_file = self.directory / 'scenario.yaml'
+        self.key_file = self.directory / 'control.key'
 
     def log(self, node: str) -> Path:
         return self.directory / f'{node}.log'

@@ -21,6 +21,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from std_msgs.msg import Empty
 
+from movingmass_ros.auth import Authenticator
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.nodes.common import (
     COMMAND,
@@ -42,8 +43,9 @@ from movingmass_ros.params import RigConfig
 class Observer(Node):
     """Subscribes the graph's periodic topics and passages; indexes them by tick."""
 
-    def __init__(self, context: Context) -> None:
+    def __init__(self, context: Context, auth: Authenticator | None = None) -> None:
         super().__init__('sim_run_observer', context=context)
+        self.auth = auth if auth is not None else Authenticator(None)   # the run's key (a hook that injects signs)
         self.deflection: dict[int, BeamDeflection] = {}
         self.command: dict[int, ShakerCommand] = {}
         self.applied: dict[int, float] = {}
@@ -103,11 +105,15 @@ class Observer(Node):
         self.stamps[topic].append(seconds(stamp))
 
     def on_deflection(self, msg: BeamDeflection) -> None:
+        if self.auth.problem(DEFLECTION, msg):     # not the plant's (an injected fault): not the run's
+            return
         if msg.tick not in self.deflection:
             self._arrived(DEFLECTION, msg.header.stamp)
         self.deflection[msg.tick] = msg
 
     def on_command(self, msg: ShakerCommand) -> None:
+        if self.auth.problem(COMMAND, msg):        # not the controller's
+            return
         if msg.tick not in self.command:   # the tick's answer (a repeat, or 0 V for want of a state, keeps it)
             self._arrived(COMMAND, msg.header.stamp)
             self.command[msg.tick] = msg

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.control import ControlLaw, Passage, passage_problem
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.schedule import GainSchedule
 
@@ -88,3 +88,39 @@ def test_continuous_design_leaves_the_straddling_tick_to_the_post_passage_law(cf
     sample = ControlLaw(c.updated({'controller.final_tick': 'sample'}), sched)
     sample.set_mode('tv')
     assert sample.step(last, _est(), [p]).mode == 'tv'
+
+
+def test_a_passage_with_a_speed_that_is_not_finite_and_positive_or_a_bad_mass_cannot_be_built():
+    for speed in (0.0, -0.3, float('nan'), float('inf')):
+        with pytest.raises(ValueError, match='speed'):
+            Passage(1, 1.0, speed, 0.5, 0.6)
+    with pytest.raises(ValueError, match='mass'):
+        Passage(1, 1.0, 0.3, -0.5, 0.6)
+    with pytest.raises(ValueError, match='entry'):
+        Passage(1, float('nan'), 0.3, 0.5, 0.6)
+    assert np.isnan(Passage(1, 1.0, 0.3, float('nan'), 0.6).mass_kg)       # unknown mass: allowed
+
+
+def _announced(cfg, entry_s=2.0, speed=0.3):
+    """What the light gates would announce for a load entering at entry_s: (passage, t1, t2, t_f, decided)."""
+    g = cfg.light_gates
+    t2 = entry_s - g.distance_to_beam_m / speed
+    return Passage(1, entry_s, speed, 0.5, 0.6), t2 - g.spacing_m / speed, t2, 0.6 / speed, t2
+
+
+def test_a_passage_the_gates_would_announce_is_accepted_and_each_inconsistency_is_named(cfg):
+    g = cfg.light_gates
+    p, t1, t2, tf, decided = _announced(cfg)
+    now = decided + 0.004
+    assert passage_problem(p, t1, t2, tf, decided, now, 0.0, g) == ''
+    assert 'disagrees with its gate pulses' in passage_problem(p, t1 + 0.01, t2, tf, decided, now, 0.0, g)
+    assert 'entry' in passage_problem(Passage(1, 2.2, 0.3, 0.5, 0.6), t1, t2, tf, decided, now, 0.0, g)
+    assert 't_f' in passage_problem(p, t1, t2, 1.0, decided, now, 0.0, g)
+    assert 'outside' in passage_problem(Passage(1, 2.0, 3.0, 0.5, 0.6), t1, t2, tf, decided, now, 0.0, g)
+    assert 'passage id 0' in passage_problem(Passage(0, 2.0, 0.3, 0.5, 0.6), t1, t2, tf, decided, now, 0.0, g)
+    # against the clock: from the future, arriving late, entering further ahead than the gates can see
+    assert 'future' in passage_problem(p, t1, t2, tf, decided, decided - 0.5, 0.0, g)
+    assert 'arrived' in passage_problem(p, t1, t2, tf, decided, decided + 0.37, 0.0, g)
+    assert passage_problem(p, t1, t2, tf, decided, decided + 0.37, decided + 0.3, g) == ''   # latched, before start
+    far, f1, f2, ftf, _ = _announced(cfg, entry_s=4.0)          # pulses "from the future", decided now
+    assert 'ahead' in passage_problem(far, f1, f2, ftf, 2.0, 2.0, 0.0, g)

@@ -23,6 +23,8 @@ def test_the_rig_configuration_is_predicted_stable_over_the_gate_speed_range(cfg
         for v in (g.min_speed_m_s, 0.55, g.max_speed_m_s):
             assert guard.passage_rho(m, v) < 1.0 and guard.check(m, v) == ''
     assert guard.ti_reason() == ''
+    for mass, speed in ((0.5, 0.0), (0.5, -0.3), (0.5, float('nan')), (0.0, 0.3), (float('inf'), 0.3)):
+        assert 'no prediction' in guard.check(mass, speed)          # refused, no division by zero
 
 
 def test_the_hold_matches_scipys_zero_order_hold(cfg):

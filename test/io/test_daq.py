@@ -15,6 +15,7 @@ from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
 from rclpy.node import Node
 
 from movingmass_ros import params
+from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io import daq
 from movingmass_ros.nodes.common import COMMAND, STATUS, STREAM_QOS
@@ -65,7 +66,8 @@ def test_missing_driver_is_a_clear_device_error(monkeypatch):
 @pytest.mark.integration
 def test_shaker_driver_node_drives_the_analog_output(ros_env, ros_domain, tmp_path):
     log = tmp_path / 'calls.jsonl'
-    cfg = params.load()
+    cfg = params.load().updated({'security.key_file': str(tmp_path / 'control.key')})
+    auth = Authenticator(load_key(cfg.security.key_file))          # the test commands as the controller does
     path = tmp_path / 'p.yaml'
     path.write_text(yaml.safe_dump(params.parameter_file(cfg, {'shaker_driver': {'backend': 'nidaqmx'}})))
     env = {**ros_env, 'FAKE_NIDAQMX_LOG': str(log), 'PYTHONPATH': f'{FAKES}{os.pathsep}{ros_env.get("PYTHONPATH", "")}'}
@@ -84,8 +86,8 @@ def test_shaker_driver_node_drives_the_analog_output(ros_env, ros_domain, tmp_pa
         while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
             assert proc.poll() is None, proc.stderr.read().decode()
-        pub.publish(ShakerCommand(tick=1, voltage=2.0))
-        pub.publish(ShakerCommand(tick=2, voltage=9.0))          # beyond +-4 V
+        pub.publish(auth.sign(COMMAND, ShakerCommand(tick=1, voltage=2.0)))
+        pub.publish(auth.sign(COMMAND, ShakerCommand(tick=2, voltage=9.0)))          # beyond +-4 V
         def tripped_after_commands():
             oks = [i for i, s in enumerate(status) if s.watchdog == ShakerStatus.WATCHDOG_OK]
             return len(oks) >= 2 and any(s.watchdog == ShakerStatus.WATCHDOG_TRIPPED for s in status[oks[-1]:])

@@ -51,6 +51,17 @@ def test_tick_average_error_codes_and_range():
     assert not far.valid and 'out of range' in far.reason
 
 
+class Timeline:
+    """The scripts' time: 0 until the driver is up (its first sample came), then seconds since then, so
+    the driver's tare always sees the rest values however long its process takes to start."""
+
+    start: float | None = None
+
+    @classmethod
+    def now(cls) -> float:
+        return 0.0 if cls.start is None else time.monotonic() - cls.start
+
+
 class Laser(threading.Thread):
     """An ILD1700 on a pseudo-terminal: values at about 2.5 kHz, scripted by a function of time."""
 
@@ -67,11 +78,10 @@ class Laser(threading.Thread):
         start = time.monotonic()
         sent = 0
         while not self.stop.is_set():
-            t = time.monotonic() - start
-            due = int(t * 2500)
+            due = int((time.monotonic() - start) * 2500)
             chunk = b''
             while sent < due:
-                chunk += self.script(t, sent)
+                chunk += self.script(Timeline.now(), sent)
                 sent += 1
             if chunk:
                 os.write(self.master, chunk)
@@ -106,7 +116,14 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     rclpy.init(context=context, domain_id=ros_domain)
     node = Node('laser_test', context=context)
     got: list[tuple[float, BeamDeflection]] = []
-    node.create_subscription(BeamDeflection, DEFLECTION, lambda m: got.append((time.monotonic(), m)), STREAM_QOS)
+    Timeline.start = None
+
+    def received(m):
+        if Timeline.start is None:
+            Timeline.start = time.monotonic()
+        got.append((time.monotonic(), m))
+
+    node.create_subscription(BeamDeflection, DEFLECTION, received, STREAM_QOS)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     for las in lasers:
@@ -115,7 +132,7 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.nodes.sensor_driver', '--ros-args',
                              '--params-file', str(path)], env=ros_env, stderr=subprocess.PIPE)
     try:
-        while time.monotonic() - started < 25 and (not got or got[-1][0] - started < 3.0):
+        while time.monotonic() - started < 25 and (not got or got[-1][0] - Timeline.start < 2.0):
             executor.spin_once(timeout_sec=0.05)
             assert proc.poll() is None, proc.stderr.read().decode()
     finally:

@@ -16,10 +16,13 @@ from movingmass_interfaces.msg import (
     ShakerStatus,
 )
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 
+from movingmass_ros import params
+from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.core import shaker
 from movingmass_ros.core.estimator import mode_shape_matrix
-from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, to_time
+from movingmass_ros.nodes.common import COMMAND, DEFLECTION, EVENT_QOS, GATE_PULSE, MODAL_STATE, PASSAGE, to_time
 from movingmass_ros.nodes.controller import ControllerNode
 from movingmass_ros.nodes.estimator import EstimatorNode
 from movingmass_ros.nodes.light_gate import LightGateNode
@@ -30,11 +33,38 @@ RIG = Path(__file__).resolve().parents[2] / 'config' / 'rig.yaml'
 
 
 @pytest.fixture
-def context(ros_domain):
+def key_file(tmp_path):
+    return tmp_path / 'control.key'
+
+
+@pytest.fixture
+def sign(key_file):
+    """Signs an injected message as the graph's own nodes do (the test is a tool holding the key)."""
+    auth = Authenticator(load_key(str(key_file)))
+    return lambda topic, msg: auth.sign(topic, msg)
+
+
+@pytest.fixture
+def context(ros_domain, key_file):
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=ros_domain, args=['--ros-args', '--params-file', str(RIG)])
+    rclpy.init(context=ctx, domain_id=ros_domain, args=['--ros-args', '--params-file', str(RIG), '-p',
+                                                        f'security.key_file:={key_file}'])
     yield ctx
     rclpy.try_shutdown(context=ctx)
+
+
+def _set_clock(node, t_s):
+    """The sim time of a use_sim_time node, as a /clock message would set it."""
+    node._time_source.clock_callback(Clock(clock=to_time(t_s)))
+
+
+def _passage(cfg_gates, entry_s, speed, mass, passage_id=1):
+    """The LoadPassage the light gate announces for a load that enters at entry_s (decided at gate 2)."""
+    t2 = entry_s - cfg_gates.distance_to_beam_m / speed
+    msg = LoadPassage(passage_id=passage_id, valid=True, speed=speed, mass=mass, traverse_time=0.6 / speed)
+    msg.gate_first_stamp, msg.gate_second_stamp = to_time(t2 - cfg_gates.spacing_m / speed), to_time(t2)
+    msg.header.stamp, msg.entry_stamp, msg.exit_stamp = to_time(t2), to_time(entry_s), to_time(entry_s + 0.6 / speed)
+    return msg
 
 
 def _sample(tick, q=(-1e-3, 1e-4, 0.0)):
@@ -45,19 +75,19 @@ def _sample(tick, q=(-1e-3, 1e-4, 0.0)):
     return msg
 
 
-def test_estimator_answers_a_repeated_tick_without_stepping_twice(context):
+def test_estimator_answers_a_repeated_tick_without_stepping_twice(context, sign):
     node = EstimatorNode(context=context)
-    node.on_deflection(_sample(0))
-    node.on_deflection(_sample(1, q=(-2e-3, 1e-4, 0.0)))
+    node.on_deflection(sign(DEFLECTION, _sample(0)))
+    node.on_deflection(sign(DEFLECTION, _sample(1, q=(-2e-3, 1e-4, 0.0))))
     state = node.core.filter.z.copy()
     first = node.last
-    node.on_deflection(_sample(1, q=(-5e-3, 0.0, 0.0)))   # a resend of tick 1 (content ignored)
+    node.on_deflection(sign(DEFLECTION, _sample(1, q=(-5e-3, 0.0, 0.0))))   # a resend of tick 1 (content ignored)
     np.testing.assert_array_equal(node.core.filter.z, state)
     assert node.last is first and node.last.tick == 1
     np.testing.assert_allclose(node.last.q, [-2e-3, 1e-4, 0.0], atol=1e-15)
     bad = _sample(2)
     bad.sensor_position = [0.1, 0.2, 0.3]
-    node.on_deflection(bad)
+    node.on_deflection(sign(DEFLECTION, bad))
     assert not node.last.valid and 'differs from the configured' in node.last.status
     node.destroy_node()
 
@@ -68,28 +98,28 @@ def _state(tick, valid=True):
     return msg
 
 
-def test_controller_follows_passages_modes_and_refuses_bad_parameters(context):
+def test_controller_follows_passages_modes_and_refuses_bad_parameters(context, sign):
     node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True)])
-    passage = LoadPassage(passage_id=1, valid=True, speed=0.55, mass=0.509, traverse_time=0.6 / 0.55)
-    passage.entry_stamp = to_time(1.0)
-    node.on_passage(passage)
-    node.on_state(_state(10))
+    _set_clock(node, 0.95)
+    node.on_passage(sign(PASSAGE, _passage(params.load().light_gates, 1.0, 0.55, 0.509)))
+    _set_clock(node, 1.15)
+    node.on_state(sign(MODAL_STATE, _state(10)))
     cmd = node.last
     assert cmd.mode == ShakerCommand.MODE_TV and cmd.passage_id == 1
     assert cmd.load_position == pytest.approx(0.15 * 0.55)
     np.testing.assert_allclose(cmd.gain, node.law.schedule.gain(0.509, 0.55, 0.15 / (0.6 / 0.55)))
     assert node.set_parameters([Parameter('controller.mode', value='off')])[0].successful
-    node.on_state(_state(11))
+    node.on_state(sign(MODAL_STATE, _state(11)))
     assert node.last.voltage == 0.0 and node.last.mode == ShakerCommand.MODE_OFF
     bad = node.set_parameters([Parameter('controller.mode', value='fast')])[0]
     assert not bad.successful and "controller.mode = 'fast'" in bad.reason
     frozen = node.set_parameters([Parameter('controller.r_weight', value=1.0)])[0]
     assert not frozen.successful  # read-only: the schedule was built with it
     node.set_parameters([Parameter('controller.mode', value='ti')])
-    node.on_state(_state(12, valid=False))
+    node.on_state(sign(MODAL_STATE, _state(12, valid=False)))
     assert node.last.voltage == 0.0 and node.last.reason.startswith('state invalid')
     assert node.stats.invalid == 1 and node.stats.missed == 0
-    node.on_state(_state(15))
+    node.on_state(sign(MODAL_STATE, _state(15)))
     assert node.stats.missed == 2   # ticks 13 and 14 never came
     node.destroy_node()
 
@@ -105,7 +135,7 @@ def _receive(context, node, out, count):
     executor.remove_node(node)
 
 
-def test_light_gate_publishes_passages_with_the_announced_mass(context):
+def test_light_gate_publishes_passages_with_the_announced_mass(context, sign):
     node = LightGateNode(context=context)
     listener = rclpy.create_node('gate_listener', context=context)
     out = []
@@ -114,14 +144,14 @@ def test_light_gate_publishes_passages_with_the_announced_mass(context):
     for gate, t in ((0, 2.0), (1, 2.0 + 0.1 / 0.3)):
         pulse = GatePulse(gate=gate, sequence=1)
         pulse.header.stamp = to_time(t)
-        node.on_pulse(pulse)
+        node.on_pulse(sign(GATE_PULSE, pulse))
         node.on_pulse(pulse)  # repeated by a resent tick: ignored
     _receive(context, listener, out, 1)
     assert len(out) == 1 and out[0].valid and out[0].mass == 0.371
     assert out[0].speed == pytest.approx(0.3) and out[0].traverse_time == pytest.approx(2.0)
     reversed_pulse = GatePulse(gate=1, sequence=2)
     reversed_pulse.header.stamp = to_time(5.0)
-    node.on_pulse(reversed_pulse)
+    node.on_pulse(sign(GATE_PULSE, reversed_pulse))
     _receive(context, listener, out, 2)
     assert len(out) == 2 and not out[-1].valid and 'gate 2 without gate 1' in out[-1].reason
     assert math.isnan(out[-1].mass)
@@ -144,7 +174,7 @@ def test_realtime_plant_publishes_the_ticks_a_late_timer_skipped_in_order(contex
 
 
 
-def test_shaker_driver_answers_a_late_command_without_applying_it(context):
+def test_shaker_driver_answers_a_late_command_without_applying_it(context, sign):
     """A command older than the watchdog timeout (a loop running late, a latched backlog) gets a status
     that says so, with the output held; the core's fault bits are the message's."""
     assert (shaker.FAULT_STALE, shaker.FAULT_SATURATED, shaker.FAULT_NONFINITE, shaker.FAULT_BACKEND,
@@ -159,9 +189,149 @@ def test_shaker_driver_answers_a_late_command_without_applying_it(context):
     fresh.header.stamp = to_time(now - 0.004)
     late = ShakerCommand(tick=6, voltage=-3.0)
     late.header.stamp = to_time(now - 0.5)
-    node.on_command(fresh)
-    node.on_command(late)
+    node.on_command(sign(COMMAND, fresh))
+    node.on_command(sign(COMMAND, late))
     assert [(s.tick, s.voltage, s.watchdog) for s in sent] == [(5, 1.5, 0), (6, 1.5, 0)]
     assert not sent[0].faults and sent[1].faults == ShakerStatus.FAULT_LATE_COMMAND
     assert sent[1].command_age >= 0.5 and sent[1].commanded_voltage == 1.5 and node.ignored == 1
+    node.destroy_node()
+
+
+# ---- careless or hostile messages (issue: one message must not take the shaker) --------------
+
+def test_controller_refuses_impossible_passages_without_crashing_and_counts_them(context, sign):
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True)])
+    gates = params.load().light_gates
+    _set_clock(node, 0.95)
+    zero = _passage(gates, 1.0, 0.55, 0.509)
+    zero.speed = 0.0                                   # finding: float division by zero in traverse_s
+    negative = _passage(gates, 1.0, 0.55, 0.509, passage_id=2)
+    negative.speed = -0.55
+    nan_mass = _passage(gates, 1.0, 0.55, float('inf'), passage_id=3)
+    past = _passage(gates, 0.6, 0.55, 0.509, passage_id=4)     # decided 0.44 s ago: a wrong time base
+    future = _passage(gates, 3.0, 0.55, 0.509, passage_id=5)   # decided 2 s in the future
+    unsigned = _passage(gates, 1.0, 0.55, 0.509, passage_id=6)
+    for msg in (zero, negative, nan_mass, past, future):
+        node.on_passage(sign(PASSAGE, msg))
+    node.on_passage(unsigned)
+    node.on_passage(sign(PASSAGE, LoadPassage(passage_id=0, valid=False, reason='')))    # rejected, no reason: logged
+    assert node.passages == {} and node.passage_intake.refused == 6
+    good = sign(PASSAGE, _passage(gates, 1.0, 0.55, 0.509, passage_id=7))
+    node.on_passage(good)
+    node.on_passage(good)                              # the latched announcement again: nothing new
+    reused = sign(PASSAGE, _passage(gates, 1.01, 0.55, 0.3, passage_id=7))
+    node.on_passage(reused)                            # the same id with other values: refused
+    assert list(node.passages) == [7] and node.passages[7].mass_kg == 0.509 and node.passage_intake.refused == 7
+    _set_clock(node, 1.15)
+    node.on_state(sign(MODAL_STATE, _state(10)))
+    assert node.last.mode == ShakerCommand.MODE_TV and node.last.passage_id == 7
+    node.publish_diagnostics()
+    node.destroy_node()
+
+
+def test_controller_refuses_states_that_would_stop_the_real_stream_or_do_not_fit_the_model(context, sign):
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True)])
+    _set_clock(node, 1.15)
+    node.on_state(sign(MODAL_STATE, _state(10)))
+    high = sign(MODAL_STATE, _state(10**12))
+    high.header.stamp = to_time(1.0 + 0.015 * 11)
+    node.on_state(high)                                # a tick far ahead of its stamp: refused
+    short = _state(11)
+    short.q = [0.0]
+    node.on_state(sign(MODAL_STATE, short))           # one mode where the model has three: refused
+    node.on_state(_state(11))                          # not authenticated: refused
+    assert node.last.tick == 10 and node.state_intake.refused == 3
+    _set_clock(node, 1.18)
+    for k in (11, 12):                                 # the real stream goes on
+        node.on_state(sign(MODAL_STATE, _state(k)))
+        assert node.last.tick == k
+    node.destroy_node()
+
+
+def test_a_controller_callback_that_fails_commands_zero_volts_for_its_tick(context, sign):
+    node = ControllerNode(context=context)
+    sent: list[ShakerCommand] = []
+    node.pub.publish = sent.append
+    callback = node.failures.wrap(node.on_state, node.on_state_failed)
+    node.law.step = lambda *a: 1 / 0
+    state = _state(3)
+    state.header.stamp = node.get_clock().now().to_msg()
+    callback(sign(MODAL_STATE, state))
+    assert node.failures.count == 1 and sent[-1].voltage == 0.0 and sent[-1].tick == 3
+    assert 'ZeroDivisionError' in sent[-1].reason
+    node.destroy_node()
+
+
+def test_estimator_refuses_a_sample_with_a_tick_far_ahead_and_keeps_estimating_the_real_stream(context, sign):
+    node = EstimatorNode(context=context)
+    for k in range(3):
+        node.on_deflection(sign(DEFLECTION, _sample(k)))
+    bogus = _sample(3)
+    bogus.tick = 10**12                                 # finding: every real sample was dropped after it
+    node.on_deflection(sign(DEFLECTION, bogus))
+    lengths = _sample(3)
+    lengths.valid = [True]
+    node.on_deflection(sign(DEFLECTION, lengths))       # arrays of different lengths: refused, no exception
+    node.on_deflection(_sample(3))                      # not authenticated
+    assert node.last.tick == 2 and node.intake.refused == 3 and node.failures.count == 0
+    for k in range(3, 6):
+        node.on_deflection(sign(DEFLECTION, _sample(k)))
+        assert node.last.tick == k and node.last.valid
+    assert node.last.refused_samples == 3
+    node.destroy_node()
+
+
+def test_shaker_driver_applies_only_the_controllers_commands_and_never_adopts_a_bogus_tick(context, sign):
+    node = ShakerDriverNode(context=context)
+    sent: list[ShakerStatus] = []
+    node.pub.publish = sent.append
+    now = node.get_clock().now().nanoseconds * 1e-9
+
+    def command(tick, voltage, age=0.004):
+        cmd = ShakerCommand(tick=tick, voltage=voltage)
+        cmd.header.stamp = to_time(now - age)
+        return cmd
+
+    node.on_command(sign(COMMAND, command(100, 0.5)))
+    node.on_command(command(101, 4.0))                          # unauthenticated: not applied, not answered
+    node.on_command(sign(COMMAND, command(100 + 105, 4.0)))     # finding: tick ~ now + 105, 4 V applied
+    node.on_command(sign(COMMAND, command(10**12, 4.0)))
+    node.on_command(sign(COMMAND, command(10**12 + 1, 4.0, age=1.0)))   # late: answered, tick not adopted
+    future = command(101, 4.0)
+    future.header.stamp = to_time(now + 1.0)
+    node.on_command(sign(COMMAND, future))                      # stamped ahead of the clock
+    assert [s.voltage for s in sent] == [0.5, 0.5] and sent[1].faults == ShakerStatus.FAULT_LATE_COMMAND
+    assert node.intake.refused == 4 and node.tick == 100
+    node.on_command(sign(COMMAND, command(101, -0.25, age=0.003)))     # the real stream goes on
+    assert sent[-1].voltage == -0.25 and sent[-1].tick == 101 and sent[-1].refused_commands == 4
+    refused = node.set_parameters([Parameter('use_sim_time', value=True)])[0]
+    assert not refused.successful and 'use_sim_time cannot change' in refused.reason
+    assert not node.set_parameters([Parameter('watchdog_timeout_s', value=10.0)])[0].successful
+    node.destroy_node()
+
+
+def test_light_gate_keeps_the_real_pulse_after_a_stray_one_with_its_sequence_number(context, sign):
+    node = LightGateNode(context=context)
+    listener = rclpy.create_node('gate_listener', context=context)
+    out = []
+    listener.create_subscription(LoadPassage, PASSAGE, out.append, EVENT_QOS)
+    stray = GatePulse(gate=0, sequence=2)
+    stray.header.stamp = to_time(1.0)
+    node.on_pulse(stray)                                        # unauthenticated: refused
+    node.on_pulse(sign(GATE_PULSE, stray))                      # a tool with the key: a pulse like any other
+    for gate, t in ((0, 2.0), (1, 2.0 + 0.1 / 0.3)):
+        pulse = GatePulse(gate=gate, sequence=2)
+        pulse.header.stamp = to_time(t)
+        node.on_pulse(sign(GATE_PULSE, pulse))                  # finding: discarded as a repeat of the stray one
+    ahead = GatePulse(gate=0, sequence=3)
+    ahead.header.stamp = node.get_clock().now().to_msg()
+    ahead.header.stamp.sec += 5
+    node.on_pulse(sign(GATE_PULSE, ahead))
+    node.on_mass(LoadMass(passage_id=0, mass=float('nan')))
+    node.on_mass(LoadMass(passage_id=0, mass=-1.0))
+    assert node.pulse_intake.refused == 2 and node.mass_intake.refused == 2
+    _receive(context, listener, out, 2)
+    accepted = [p for p in out if p.valid]
+    assert len(accepted) == 1 and accepted[0].speed == pytest.approx(0.3)
+    assert any('gate 1 twice' in p.reason for p in out if not p.valid)     # the stray one is what is rejected
     node.destroy_node()

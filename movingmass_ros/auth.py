@@ -1,0 +1,128 @@
+"""One source per control-path topic: every message the control path acts on carries an HMAC.
+
+rclpy (Jazzy, 7.1.6) does not tell a subscription which publisher sent a message (its message info
+has timestamps and sequence numbers, no publisher GID), and the Fast DDS of the PyPI wheels is built
+without the DDS security plugins (docs/reliability.md has the evidence). So the graph's own nodes
+authenticate what they publish on the control path: the publisher puts an HMAC-SHA256 (truncated
+to 16 bytes) of the topic name and every other field of the message into its ``auth`` field, the
+subscriber recomputes it with the same key and refuses a message whose tag is missing or wrong.
+``ros2 topic pub``, a buggy tool or a participant on the lab network without the key cannot drive
+the shaker, feed the estimator or announce a load; a replayed genuine message is refused by the
+tick and stamp checks (``core.admission``). Messages read back from a bag (rosbags) check the same way.
+
+The key is a file of 32 random bytes (``security.key_file``), created on first use with mode 0600
+by whichever node comes first (atomically: the others read the winner's); sim-run writes a fresh one
+per run. An empty ``security.key_file`` turns authentication off (a bench test that must inject).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import hashlib
+import hmac
+import os
+import secrets
+import struct
+from pathlib import Path
+from typing import Any
+
+from movingmass_ros.errors import ConfigError
+
+KEY_BYTES = 32
+TAG_BYTES = 16
+
+
+def load_key(path: str) -> bytes | None:
+    """The key in ``path`` (created when missing); None for an empty path (no authentication).
+
+    Raises:
+        ConfigError: the file cannot be read or created, or does not hold a key.
+    """
+    if not path:
+        return None
+    file = Path(path).expanduser()
+    try:
+        if not file.exists():
+            file.parent.mkdir(parents=True, exist_ok=True)
+            tmp = file.with_name(f'.{file.name}.{os.getpid()}.{secrets.token_hex(4)}')
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            with os.fdopen(fd, 'wb') as out:
+                out.write(secrets.token_bytes(KEY_BYTES))
+            with contextlib.suppress(FileExistsError):     # another node created it first: use theirs
+                os.link(tmp, file)
+            tmp.unlink()
+        key = file.read_bytes()
+    except OSError as err:
+        raise ConfigError(f'security.key_file = {path!r}: {err.strerror or err}') from None
+    if len(key) < 16:
+        raise ConfigError(f'security.key_file = {path!r}: holds {len(key)} bytes, expected a key of at least 16')
+    return key
+
+
+def _field_names(value: Any) -> list[str] | None:
+    """The fields of a message in definition order: an rclpy message, or a rosbags one (a bag read
+    back); None for anything else."""
+    if hasattr(value, 'get_fields_and_field_types'):
+        return list(value.get_fields_and_field_types())
+    if dataclasses.is_dataclass(value):
+        # rosbags adds the type name and the constants (upper case, as rosidl requires of constants)
+        return [f.name for f in dataclasses.fields(value) if f.name != '__msgtype__' and not f.name.isupper()]
+    return None
+
+
+def _encode(value: Any, out: list[bytes]) -> None:
+    """A canonical byte form of a message field (independent of CDR padding, which is not deterministic)."""
+    names = _field_names(value)
+    if names is not None:
+        for name in names:
+            if name != 'auth':
+                out.append(name.encode())
+                _encode(getattr(value, name), out)
+    elif isinstance(value, bool):
+        out.append(b'T' if value else b'F')
+    elif isinstance(value, int):
+        out.append(b'i%d;' % value)
+    elif isinstance(value, float):
+        out.append(struct.pack('<d', value))
+    elif isinstance(value, str):
+        data = value.encode()
+        out.append(b's%d:' % len(data) + data)
+    else:                                   # sequences and arrays (array.array, numpy, list)
+        items = list(value)
+        out.append(b'[%d' % len(items))
+        for item in items:
+            _encode(item.item() if hasattr(item, 'item') else item, out)
+
+
+class Authenticator:
+    """Signs and checks control-path messages with one key (None: neither signs nor checks)."""
+
+    def __init__(self, key: bytes | None) -> None:
+        self.key = key
+
+    @property
+    def enabled(self) -> bool:
+        return self.key is not None
+
+    def _tag(self, topic: str, msg: Any) -> bytes:
+        parts: list[bytes] = [topic.encode()]
+        _encode(msg, parts)
+        return hmac.new(self.key or b'', b'\0'.join(parts), hashlib.sha256).digest()[:TAG_BYTES]
+
+    def sign(self, topic: str, msg: Any) -> Any:
+        """Put the tag of ``msg`` on ``topic`` into its ``auth`` field; returns ``msg``."""
+        if self.key is not None:
+            msg.auth = self._tag(topic, msg)
+        return msg
+
+    def problem(self, topic: str, msg: Any) -> str:
+        """Why ``msg`` on ``topic`` is not authentic ('' when it is, or when authentication is off)."""
+        if self.key is None:
+            return ''
+        tag = bytes(msg.auth)
+        if not tag:
+            return 'not authenticated (no auth tag)'
+        if not hmac.compare_digest(tag, self._tag(topic, msg)):
+            return 'auth tag does not match (another key, or the message was altered)'
+        return ''

@@ -1,0 +1,108 @@
+"""What a node does with an incoming message before it acts on it, and with a callback that fails.
+
+:class:`Intake` is one input of the control path: it checks the message's authentication tag
+(``movingmass_ros.auth``), its content (the node's own check, e.g. array lengths or a speed), and its
+tick and stamp (``core.admission``). A refused message is not used: it is counted (the node reports
+the count in its diagnostics or status) and logged, throttled, with its reason and the nodes other
+than the expected source that publish on the topic (rclpy does not say which publisher sent a
+message; the graph says who publishes). :class:`Failures` wraps a callback so that nothing a message
+does can raise out of it: the error is logged and counted, and the node's fail-safe action runs.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.node import Node
+
+from movingmass_ros.auth import Authenticator
+from movingmass_ros.core.admission import Admission, TickSequence, Verdict
+
+_THROTTLE_S = 1.0
+
+
+class Intake:
+    """One input topic of a node.
+
+    Args:
+        node: the node (its logger, its view of the graph).
+        topic: the topic, part of what the tag authenticates.
+        auth: the node's authenticator.
+        sources: names of the nodes that may publish on it (for the log of a refusal).
+        sequence: the tick rule of a periodic stream (None: an event topic without ticks).
+    """
+
+    def __init__(self, node: Node, topic: str, auth: Authenticator, sources: tuple[str, ...],
+                 sequence: TickSequence | None = None) -> None:
+        self.node = node
+        self.topic = topic
+        self.auth = auth
+        self.sources = sources
+        self.sequence = sequence
+        self.refused = 0
+
+    def strangers(self) -> list[str]:
+        """Nodes publishing on the topic that are not its expected sources."""
+        try:
+            infos = self.node.get_publishers_info_by_topic(self.topic)
+        except Exception:
+            return []
+        return sorted({i.node_name for i in infos if i.node_name not in self.sources})
+
+    def refuse(self, reason: str) -> None:
+        """Count and log (throttled) a refused message."""
+        self.refused += 1
+        others = self.strangers()
+        sender = f'; publishers other than {"/".join(self.sources)}: {", ".join(others)}' if others else ''
+        self.node.get_logger().warning(f'{self.topic}: message refused: {reason} ({self.refused} refused so far'
+                                       f'{sender})', throttle_duration_sec=_THROTTLE_S)
+
+    def authentic(self, msg: Any, problem: str = '') -> bool:
+        """Whether ``msg`` may be used: authentic and without ``problem`` (the node's content check);
+        a refusal is counted and logged."""
+        why = self.auth.problem(self.topic, msg) or problem
+        if why:
+            self.refuse(why)
+            return False
+        return True
+
+    def admit(self, msg: Any, tick: int, stamp_s: float, now_s: float | None = None, max_lead_s: float = 0.0,
+              problem: str = '') -> Verdict:
+        """The verdict on a periodic message (authentic, content, tick and stamp); refusals counted."""
+        if not self.authentic(msg, problem):
+            return Verdict.REFUSED
+        assert self.sequence is not None
+        admission: Admission = self.sequence.admit(tick, stamp_s, now_s, max_lead_s)
+        if admission.verdict is Verdict.REFUSED:
+            self.refuse(admission.reason)
+        elif admission.reason:
+            self.node.get_logger().warning(f'{self.topic}: {admission.reason} (the source restarted)')
+        return admission.verdict
+
+
+class Failures:
+    """Callbacks that cannot raise: :meth:`wrap` logs (throttled) and counts an exception, then runs
+    the node's fail-safe action."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.count = 0
+
+    def wrap(self, callback: Callable[..., None], on_error: Callable[..., None] | None = None
+             ) -> Callable[..., None]:
+        """``callback`` made safe; ``on_error(reason, *args)`` runs after a failure (e.g. command 0 V),
+        with the arguments the callback had."""
+        @functools.wraps(callback)
+        def run(*args: Any) -> None:
+            try:
+                callback(*args)
+            except Exception as err:
+                self.count += 1
+                reason = f'{callback.__name__} failed: {type(err).__name__}: {err}'
+                self.node.get_logger().error(f'{reason} ({self.count} so far)', throttle_duration_sec=_THROTTLE_S)
+                if on_error is not None:
+                    on_error(reason, *args)
+
+        return run
