@@ -31,7 +31,7 @@ def _plant_trace(cfg: params.RigConfig, scenario: Scenario, step: float) -> tupl
     dt = time.perf_counter() - t0
     x, out = np.zeros(plant.model.n_states), []
     for k in range(plant.n_ticks):
-        x = plant.step(k, x, u[k % u.size])
+        x = plant.step(k, x, u[k % u.size], u[(k - 1) % u.size] if k > 0 else 0.0)
         out.append(plant.C_sensors @ x)
     return np.array(out), dt / scenario.duration_s
 

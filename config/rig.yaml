@@ -55,6 +55,21 @@
                                         # measured speed (paper 5.3). 0.55 m/s: the faster of the paper's speeds
       schedule_points: 2001             # samples of the normalised time grid tau = t/t_f in [0, 1] per schedule entry
                                         # (0.5 ms at 0.55 m/s: resolves the gain's rise in the last 20-30 ms)
+      delay_s: 0.005                    # sample -> shaker: the graph measured 3-6 ms (tick latency p50 3.4 ms, p99 4.8-6.4 ms,
+                                        # docs/performance.md) and the lasers average over the tick. Not in the paper. The
+                                        # plant applies it; the preview design and the Kalman filter model it
+      # Preview LQ (controller mode preview; movingmass_ros/core/preview.py). Not in the paper: its Q/R make any
+      # preview weak (the z weight dominates), so these weigh what the rig is judged by, the deflection.
+      preview_sensor_weights: [2.0e+6, 1.2e+7, 1.0e+6]  # 1/m^2 at 0.15/0.25/0.35 m: 1 mm at the evaluation sensor
+                                        # (the one the paper reports) weighs as much as 7.7 V of command (1.2e7 * 1e-6 =
+                                        # 0.2 * 7.7^2); 0.15 m, the sensor farthest from the shaker, twice 0.35 m. Chosen by the sweep in
+                                        # docs/model.md section 8 (worst case over masses, speeds, beliefs, beta)
+      preview_beam_weight: 2.0e+6       # 1/m^3 on int w^2 dx: keeps the rest of the beam (x > 0.35 m) from paying for it
+      preview_qdot_weight: 1.0e+2       # s^2/m^2 per modal velocity: a little damping of the free vibration after exit
+      preview_r_weight: 0.2             # 1/V^2: the heaviest ball needs |u| <= 3.1 V (beta 20 % low), inside the 3.2 V
+                                        # target (u_0 = 4 V); 0.15 buys 0.4 % of peak for the same voltage
+      preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
+                                        # 1/e in 0.2 s; the empty-beam law takes over after it
 
     estimator:
       lowpass_order: 10                 # Butterworth low-pass on the deflection derivative: 10th order (paper 5.1)
@@ -65,6 +80,13 @@
                                         # about the tared rest; the paper's peaks are 1.5 mm): the sensor is invalid
       max_bridged_ticks: 2              # one or two lost samples (30 ms) are bridged by linear interpolation; a
                                         # longer gap restarts the 10 Hz derivative filter (settles in ~0.3 s)
+      kalman_sensor_noise_m: 3.0e-6     # Kalman filter (controller mode preview): the ILD1700's ~1 um plus what modes
+                                        # 4-8 add at the sensors through Psi (a few um while the load is on the beam)
+      kalman_velocity_noise_m_s: 2.0e-5 # per tick: model error of the 3-mode model (unmodelled modes, damping)
+      kalman_force_noise_n: 0.03        # per tick, each modal force beyond the believed load: a 20 % mass error of a
+                                        # 0.5 kg ball is up to 1 N of modal force, changing over a passage of >= 0.6 s.
+                                        # 0.03 N tracks it; 0.08 made the loop oscillate for a light, fast-believed
+                                        # load (docs/model.md section 8), so this keeps a factor 2.5
 
     loads:                              # the paper's experiments (paper 5.2, Tables 1-2)
       masses_kg: [0.261, 0.371, 0.509]  # steel balls

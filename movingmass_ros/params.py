@@ -108,8 +108,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('controller.states', 'str[]', '', f'fed-back states: {STATE_NAMES_HELP}'),
     ParamSpec('controller.design', str, '', 'discrete: exact ZOH model at the period; continuous: '
               'Riccati ODE, gains sampled', choices=('discrete', 'continuous')),
-    ParamSpec('controller.mode', str, '', 'control mode: off, ti (time-invariant), tv (time-varying)',
-              choices=('off', 'ti', 'tv'), read_only=False),
+    ParamSpec('controller.mode', str, '', 'control mode: off, ti (time-invariant), tv (time-varying), preview '
+              '(preview LQ of the announced load with a Kalman filter)',
+              choices=('off', 'ti', 'tv', 'preview'), read_only=False),
     ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'off'),
               read_only=False),
     ParamSpec('controller.schedule_masses_kg', 'float[]', 'kg', 'masses of the gain schedule k(m)',
@@ -121,6 +122,14 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('controller.final_tick', str, '', 'continuous design only: the tick whose hold outlasts t_f '
               'applies the post-passage law (post_passage) or the sampled TV gain (sample)',
               default='post_passage', choices=('post_passage', 'sample')),
+    _f('controller.delay_s', 's', 'time from a sample to its command reaching the shaker; the plant applies it, '
+       'the preview design and the Kalman filter model it', 0.0),
+    ParamSpec('controller.preview_sensor_weights', 'float[]', '1/m^2', 'preview LQ: weight of the deflection at '
+              'each sensor', bounds=(0.0, None)),
+    _f('controller.preview_beam_weight', '1/m^3', 'preview LQ: weight of int w^2 dx over the beam', 0.0),
+    _f('controller.preview_qdot_weight', 's^2/m^2', 'preview LQ: weight of each modal velocity', 0.0),
+    _pos('controller.preview_r_weight', '1/V^2', 'preview LQ: weight of the voltage'),
+    _f('controller.preview_settle_s', 's', 'preview horizon after the last load has left', 0.0),
     # estimator
     ParamSpec('estimator.lowpass_order', int, '', 'order of the Butterworth low-pass on dw/dt', bounds=(1, 20)),
     _pos('estimator.lowpass_cutoff_hz', 'Hz', 'cut-off f_3dB of the low-pass'),
@@ -128,6 +137,12 @@ SPECS: tuple[ParamSpec, ...] = (
     _pos('estimator.max_deflection_m', 'm', 'a deflection beyond +- this is no measurement: that sensor is invalid'),
     ParamSpec('estimator.max_bridged_ticks', int, 'ticks', 'missing samples bridged by interpolation; a longer '
               'gap restarts the derivative filter', bounds=(0, 100)),
+    _pos('estimator.kalman_sensor_noise_m', 'm', 'Kalman filter: std of a sample beyond the model (laser noise and '
+         'the modes the model leaves out)'),
+    _f('estimator.kalman_velocity_noise_m_s', 'm/s', 'Kalman filter: std per tick of the unmodelled change of '
+       'each modal velocity', 0.0),
+    _pos('estimator.kalman_force_noise_n', 'N', 'Kalman filter: std per tick of the random walk of each modal '
+         'force beyond the believed load'),
     # loads of the paper's experiments
     ParamSpec('loads.masses_kg', 'float[]', 'kg', 'masses of the experiments', bounds=(0.0, None),
               open_lower=True),
@@ -283,6 +298,12 @@ class ControllerParams:
     schedule_speeds_m_s: tuple[float, ...]
     schedule_points: int
     final_tick: str
+    delay_s: float
+    preview_sensor_weights: tuple[float, ...]
+    preview_beam_weight: float
+    preview_qdot_weight: float
+    preview_r_weight: float
+    preview_settle_s: float
 
 
 @dataclass(frozen=True)
@@ -292,6 +313,9 @@ class EstimatorParams:
     max_condition_number: float
     max_deflection_m: float
     max_bridged_ticks: int
+    kalman_sensor_noise_m: float
+    kalman_velocity_noise_m_s: float
+    kalman_force_noise_n: float
 
 
 @dataclass(frozen=True)
@@ -557,6 +581,11 @@ def _cross_checks(cfg: RigConfig) -> None:
         grid = getattr(ctl, key)
         if list(grid) != sorted(set(grid)):
             raise ConfigError(f'controller.{key} = {list(grid)}: expected strictly increasing values')
+    if len(ctl.preview_sensor_weights) != len(sens.positions_m):
+        raise ConfigError(f'controller.preview_sensor_weights = {list(ctl.preview_sensor_weights)}: expected one '
+                          f'entry per sensor ({len(sens.positions_m)})')
+    if ctl.delay_s >= ctl.period_s:
+        raise ConfigError(f'controller.delay_s = {ctl.delay_s}: expected below controller.period_s = {ctl.period_s}')
     if len(cfg.simulation.sensor_offset_m) != len(sens.positions_m):
         raise ConfigError(f'simulation.sensor_offset_m = {list(cfg.simulation.sensor_offset_m)}: expected one entry '
                           f'per sensor ({len(sens.positions_m)})')

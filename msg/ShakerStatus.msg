@@ -18,3 +18,5 @@ uint32 FAULT_LATE_COMMAND = 16     # the answered command was older than the wat
 uint32 faults                 # bit set of FAULT_* active in this period
 string backend                # "sim" or "nidaqmx"
 uint64 refused_commands       # commands refused since start: not authenticated, tick or stamp implausible, or malformed
+uint8[] auth                  # HMAC-SHA256 (16 bytes) by the shaker driver (movingmass_ros/auth.py): the controller's
+                              # Kalman filter and sim_plant take the applied voltage only from it

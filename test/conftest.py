@@ -62,12 +62,13 @@ def module_ros_env() -> dict[str, str]:
 @pytest.fixture(scope='session')
 def recorded_runs(tmp_path_factory) -> dict[str, dict]:
     """Recorded sim-runs (one process per node, lockstep) of 0.509 kg at 0.55 m/s under no control,
-    time-invariant and time-varying control: mode -> sim-run's JSON result (its 'bag' is the bag)."""
+    time-invariant, time-varying and preview control: mode -> sim-run's JSON result (its 'bag' is the bag)."""
     from cli_runs import sim_run
 
     env = _child_env(_next_domain())
     root = tmp_path_factory.mktemp('recorded') / 'runs'
-    runs = {c: sim_run(env, root, '--mass', '0.509', '--speed', '0.55', '--control', c) for c in ('none', 'ti', 'tv')}
+    runs = {c: sim_run(env, root, '--mass', '0.509', '--speed', '0.55', '--control', c)
+            for c in ('none', 'ti', 'tv', 'preview')}
     for run in runs.values():
         assert run['recorder_error'] == '' and run['missed_ticks'] == 0
     return runs

@@ -1,7 +1,7 @@
 """make demo: the main job on the simulated rig, as a ROS 2 graph in lockstep, under the paper's loads.
 
 For every mass and speed of loads.masses_kg x loads.speeds_m_s (the paper's Tables 1-2) and each of
-no control, time-invariant and time-varying control, `movingmass sim-run` passes one load across the
+no control, time-invariant, time-varying and preview control, `movingmass sim-run` passes one load across the
 simulated rig (one process per node) and the recorder writes the run's bag. `movingmass report`
 then reads the bags back and writes the report (table, deflection, voltage, gains, poles); the
 table and the report's path are printed at the end.
@@ -21,7 +21,7 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
 
-CONTROLS = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
+CONTROLS = {'none': 'off', 'ti': 'ti', 'tv': 'tv', 'preview': 'preview'}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,14 +40,15 @@ def main(argv: list[str] | None = None) -> int:
             run = run_graph(cfg.updated({'controller.mode': mode}), Scenario.single(cfg, m, v), record_root=root)
             if run['recorder_error'] or not run['bag']:
                 failed.append(f'{m} kg, {v} m/s, {control}: {run["recorder_error"] or "no bag"}')
-            progress(3 * i + j, 3 * len(cases), f'({m} kg, {v} m/s, {control}: {run["ticks"]} ticks, '
+            progress(len(CONTROLS) * i + j, len(CONTROLS) * len(cases), f'({m} kg, {v} m/s, {control}: '
+                                                                          f'{run["ticks"]} ticks, '
                                                 f'{run["missed_ticks"]} missed)')
     if failed:
         print('demo: recording failed for ' + '; '.join(failed), file=sys.stderr)
         return 1
     report = build_report([root], Path(args.report), Progress('report'))
     print(f'\nThe simulated rig as a ROS 2 graph (6 nodes, lockstep, {cfg.controller.design} design), '
-          f'{3 * len(cases)} runs recorded in {root}/\n')
+          f'{len(CONTROLS) * len(cases)} runs recorded in {root}/\n')
     print(format_table(report.rows, report.position_m, source='bags'))
     reproduced = sum(r['reproduced'] for r in report.runs)
     print(f'\nreplay reproduces the recorded commands of {reproduced} of {len(report.runs)} runs')

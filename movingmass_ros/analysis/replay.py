@@ -5,7 +5,8 @@ metadata unless another is given. The core's estimator and control law, the clas
 run, step through the recorded deflection samples in tick order, with the passages known at each
 tick (announced no later than its sample time) and the mass they carry. For an unchanged
 configuration the recomputed modal states and commands equal the recorded ones to floating-point
-tolerance; a changed gain, filter or law shows up as a difference.
+tolerance; a changed gain, filter or law shows up as a difference. A preview run is replayed with
+the preview law on the samples and the voltages the driver reported applying.
 """
 
 from __future__ import annotations
@@ -25,13 +26,14 @@ from movingmass_ros import params
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
+from movingmass_ros.core.preview_law import PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
-_MODE = {0: 'off', 1: 'ti', 2: 'tv'}
+_MODE = {0: 'off', 1: 'ti', 2: 'tv', 3: 'preview'}
 
 
 def _s(stamp: Any) -> float:
@@ -186,8 +188,9 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
     cfg = cfg if cfg is not None else run.cfg
     schedule = schedule if schedule is not None else GainSchedule.build(cfg)
     estimator = ModalEstimator.from_config(cfg)
+    preview = PreviewLaw(cfg) if run.requested_mode == 'preview' else None   # runs on the samples, as the node
     law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
-    law.set_mode(run.requested_mode)
+    law.set_mode(run.requested_mode if preview is None else 'off')
     n = cfg.controller.n_modes
     K = run.ticks.size
     q, qdot, u, compute = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K), np.zeros(K)
@@ -200,7 +203,13 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
                 decided.add(p.passage_id)
         started = time.perf_counter()
         est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
-        cmd = law.step(float(run.t[i]), est, known)
+        if preview is not None:
+            announced = [(t_d, p) for t_d, p in run.passages if t_d <= run.t[i] + 1e-9]
+            cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced)
+            if np.isfinite(run.u_applied[i]):
+                preview.set_applied(float(run.u_applied[i]))     # what the driver's status said it applied
+        else:
+            cmd = law.step(float(run.t[i]), est, known)
         compute[i] = time.perf_counter() - started
         q[i], qdot[i], u[i] = est.q, est.qdot, cmd.voltage
         if int(run.ticks[i]) in run.stale_after:

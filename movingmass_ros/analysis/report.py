@@ -1,7 +1,7 @@
 """A report over recorded runs: Markdown and PNG figures in the style of the paper's section 6.
 
 Bags are grouped by load (mass and speed of the run's first load) and controller mode. Per load:
-the deflection at each sensor for no control / time-invariant / time-varying (Fig. 11, 13) and the
+the deflection at each sensor for no control / time-invariant / time-varying / preview (Fig. 11, 13) and the
 control voltage (Fig. 12); per speed, the gains k(t) the time-varying controller applied for each
 mass (Fig. 8); per time-varying run, the frozen-time closed-loop poles along the passage with
 those gains (Fig. 9); over all loads, the relative peak deflection table (Tables 1-2). Every run is
@@ -34,8 +34,8 @@ from movingmass_ros.params import state_names
 
 Array = NDArray[np.float64]
 Progress = Callable[[int, int, str], None]
-MODES = ('none', 'ti', 'tv')
-_MODE_OF = {'off': 'none', 'ti': 'ti', 'tv': 'tv'}
+MODES = ('none', 'ti', 'tv', 'preview')
+_MODE_OF = {'off': 'none', 'ti': 'ti', 'tv': 'tv', 'preview': 'preview'}
 REPLAY_TOLERANCE_V = 1e-9
 
 

@@ -34,13 +34,14 @@ def format_table(rows: Sequence[Mapping[str, Any]], position: float, source: str
     lines = [f'Relative maximum deflection at x = {position:g} m in percent of no control '
              f'({source} / paper)',
              '',
-             f'| v (m/s) | m (kg) | no control: peak (mm) | TI {source} | TI paper | TV {source} | TV paper |',
-             '|---:|---:|---:|---:|---:|---:|---:|']
+             f'| v (m/s) | m (kg) | no control: peak (mm) | TI {source} | TI paper | TV {source} | TV paper | '
+             f'preview {source} |',
+             '|---:|---:|---:|---:|---:|---:|---:|---:|']
     for r in rows:
         rel, paper = r['relative_percent'], r['paper_percent'] or {}
         none = r['peak_m'].get('none')
         lines.append(f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | "
                      f"{'-' if none is None else f'{none * 1e3:.3f}'} | "
                      f"{_pct(rel.get('ti'))} | {_pct(paper.get('ti'))} | {_pct(rel.get('tv'))} | "
-                     f"{_pct(paper.get('tv'))} |")
+                     f"{_pct(paper.get('tv'))} | {_pct(rel.get('preview'))} |")
     return '\n'.join(lines)

@@ -22,7 +22,7 @@ from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.scenario import scenario_to_dict
 
-_MODE = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
+_MODE = {'none': 'off', 'ti': 'ti', 'tv': 'tv', 'preview': 'preview'}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

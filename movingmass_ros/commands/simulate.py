@@ -11,10 +11,13 @@ from movingmass_ros.commands.common import (
     controller_info,
     effective_params,
     load_config,
+    positive,
     scenario_of,
     to_json,
 )
-from movingmass_ros.core.simulate import CONTROLS, gains_for, simulate
+from movingmass_ros.core.beam import Load
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.simulate import CONTROLS, Belief, gains_for, passages_of, simulate
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.scenario import scenario_to_dict
 
@@ -30,6 +33,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='time-varying gains designed for each load (exact, default) or the configured schedule '
                         'interpolated in mass and time-stretched to the speed (schedule, as the controller node)')
     add_controller_arguments(p)
+    p.add_argument('--belief-mass', type=positive, metavar='KG',
+                   help='the mass the controller believes (default: the true one); the plant moves the true load')
+    p.add_argument('--belief-speed', type=positive, metavar='MPS',
+                   help='the speed the light gates report (default: the true one), with the entry time it predicts')
     p.add_argument('--noise', type=float, metavar='M', help='sensor noise std, m (default: simulation.sensor_noise_m)')
     p.add_argument('--seed', type=int, help='noise seed (default: simulation.seed)')
     add_config_arguments(p)
@@ -38,16 +45,37 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def belief_of(args: argparse.Namespace, scenario: Scenario) -> Belief:
+    """--belief-mass/--belief-speed as factors of the (first) load's truth.
+
+    Raises:
+        ConfigError: a belief given for a scenario without loads.
+    """
+    if args.belief_mass is None and args.belief_speed is None:
+        return Belief()
+    if not scenario.loads:
+        raise ConfigError('--belief-mass/--belief-speed: the scenario has no load')
+    load = scenario.loads[0]
+    return Belief(1.0 if args.belief_mass is None else args.belief_mass / load.mass_kg,
+                  1.0 if args.belief_speed is None else args.belief_speed / load.speed_m_s)
+
+
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(args)
     scenario = scenario_of(args, cfg)
     if args.noise is not None and not args.noise >= 0:
         raise ConfigError(f'--noise {args.noise}: expected >= 0')
-    schedule = gains_for(cfg, scenario.loads, args.gains)
-    result = simulate(cfg, scenario, args.control, schedule=schedule, noise_m=args.noise, seed=args.seed)
+    belief = belief_of(args, scenario)
+    believed = [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)]
+    schedule = gains_for(cfg, believed, args.gains) if args.control in ('ti', 'tv') else None
+    result = simulate(cfg, scenario, args.control, schedule=schedule, noise_m=args.noise, seed=args.seed,
+                      belief=belief)
     metrics = result.metrics()
     t_f = [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads]
-    out = {'t_f': t_f[0] if len(t_f) == 1 else t_f, **metrics, 'control': args.control, 'fallbacks': result.reasons,
+    first = believed[0] if believed else None
+    out = {'t_f': t_f[0] if len(t_f) == 1 else t_f, **metrics,
+           'belief': {'mass_kg': first.mass_kg, 'speed_m_s': first.speed_m_s} if first else None,
+           'control': args.control, 'fallbacks': result.reasons,
            'scenario': scenario_to_dict(scenario, cfg), 'params': effective_params(cfg),
            'controller': controller_info(cfg, args.gains)}
     if args.plot:
@@ -62,6 +90,7 @@ def run(args: argparse.Namespace) -> int:
     for key, label in (('peak_deflection', 'peak |w| (sampled)'),
                        ('peak_deflection_truth', 'peak |w| (between samples)')):
         print(f'  {label:28s} ' + '  '.join(f'{x} m: {v * 1e3:.4f} mm' for x, v in metrics[key].items()))
+    print(f'  {"peak |w| over the whole beam":28s} {metrics["peak_deflection_beam"] * 1e3:.4f} mm')
     print(f'  peak voltage {metrics["peak_voltage"]:.3f} V, control energy {metrics["control_energy"]:.4g} V^2 s, '
           f'saturated {metrics["saturation_time"]:.3f} s')
     return 0

@@ -15,7 +15,8 @@ from movingmass_ros.commands.common import (
     to_json,
 )
 from movingmass_ros.core.plant import SampledPlant, Scenario
-from movingmass_ros.core.simulate import gains_for, simulate
+from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.simulate import CONTROLS, gains_for, simulate
 from movingmass_ros.params import RigConfig
 from movingmass_ros.progress import Progress
 
@@ -23,7 +24,7 @@ from movingmass_ros.progress import Progress
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser('table', help="recompute the paper's Tables 1-2 (relative peak deflection)",
                        description='Relative maximum deflection at the evaluation sensor (0.25 m) for no control, '
-                                   'time-invariant and time-varying control, for the masses and speeds of '
+                                   'time-invariant, time-varying and preview control, for the masses and speeds of '
                                    'loads.masses_kg and loads.speeds_m_s, beside the paper\'s numbers.')
     add_controller_arguments(p)
     add_config_arguments(p)
@@ -35,22 +36,23 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def compute(cfg: RigConfig, progress: Progress | None = None) -> list[dict[str, Any]]:
     """Rows (speed, mass, peaks and relative peaks per controller, the paper's values)."""
     key = f'{cfg.sensors.evaluation_position_m:g}'
+    preview = PreviewDesign(cfg)                      # the empty-beam law is solved once for every load
     rows = []
     cases = [(v, m) for v in cfg.loads.speeds_m_s for m in cfg.loads.masses_kg]
     for i, (v, m) in enumerate(cases, start=1):
         scenario = Scenario.single(cfg, m, v)
-        plant = SampledPlant(cfg, scenario)           # shared by the three controllers
+        plant = SampledPlant(cfg, scenario)           # shared by the controllers
         schedule = gains_for(cfg, scenario.loads, 'exact')
         peaks, truth, volts = {}, {}, {}
-        for control in ('none', 'ti', 'tv'):
-            met = simulate(cfg, scenario, control, schedule=schedule, plant=plant).metrics()
+        for control in CONTROLS:
+            met = simulate(cfg, scenario, control, schedule=schedule, plant=plant, preview=preview).metrics()
             peaks[control] = met['peak_deflection'][key]
             truth[control] = met['peak_deflection_truth'][key]
             volts[control] = met['peak_voltage']
         rows.append({
             'speed_m_s': v, 'mass_kg': m, 'peak_m': peaks, 'peak_truth_m': truth, 'peak_voltage_v': volts,
-            'relative_percent': {c: 100.0 * peaks[c] / peaks['none'] for c in peaks},
-            'relative_truth_percent': {c: 100.0 * truth[c] / truth['none'] for c in truth},
+            'relative_percent': {c: 100.0 * (peaks[c] / peaks['none']) for c in peaks},
+            'relative_truth_percent': {c: 100.0 * (truth[c] / truth['none']) for c in truth},
             'paper_percent': paper_percent(v, m),
         })
         if progress is not None:

@@ -4,6 +4,10 @@ The scenario is known in advance, so the affine map of every tick, x_{k+1} = Phi
 + g_k (u held over the tick), is computed once, all ticks in one batch (``core.ltv``). Ticks with no
 load on the beam share one map. The maps to every piece end inside a tick give the deflection
 between samples (the truth peak).
+
+With a command delay d (``controller.delay_s``: the command of the sample of tick k reaches the
+shaker at t_k + d) every tick is two intervals, [t_k, t_k + d] with the previous voltage and
+[t_k + d, t_{k+1}] with the new one, each with its own map.
 """
 
 from __future__ import annotations
@@ -60,8 +64,14 @@ class SampledPlant:
         self.model = BeamModel.truth_model(cfg)
         self.scenario = scenario
         self.period = cfg.controller.period_s
+        self.delay = cfg.controller.delay_s
         self.t = self.period * np.arange(self.tick_count(cfg, scenario))
-        self.maps = self._maps(cfg.simulation.max_step_s)
+        if self.delay > 0.0:       # interval 2k: [t_k, t_k + d] (previous voltage), 2k + 1: the rest of the tick
+            t0 = np.stack([self.t, self.t + self.delay], axis=1).ravel()
+            t1 = np.stack([self.t + self.delay, self.t + self.period], axis=1).ravel()
+        else:
+            t0, t1 = self.t, self.t + self.period
+        self.maps = self._maps(t0, t1, cfg.simulation.max_step_s)
         self.C_sensors = self.model.output_matrix(cfg.sensors.positions_m)
 
     @staticmethod
@@ -73,9 +83,8 @@ class SampledPlant:
     def n_ticks(self) -> int:
         return self.t.size
 
-    def _maps(self, max_step: float) -> SampledMaps:
+    def _maps(self, t0: Array, t1: Array, max_step: float) -> SampledMaps:
         loads, L = self.scenario.loads, self.model.length
-        t0, t1 = self.t, self.t + self.period
         loaded = np.zeros(t0.size, dtype=bool)
         for ld in loads:
             loaded |= (t1 > ld.entry_s) & (t0 < ld.exit_s(L))
@@ -88,14 +97,18 @@ class SampledPlant:
         def b_fn(t: Array) -> Array:
             return model.state_matrices(loads, t)[1]
 
-        # One representative for the unloaded ticks: they share A = A_0, b = 0.
+        # One representative per interval length for the unloaded intervals: they share A = A_0, b = 0.
         idx = np.nonzero(loaded)[0]
-        if (~loaded).any():
-            idx = np.append(idx, np.argmin(loaded))
+        lengths = np.round((t1 - t0) / 1e-12).astype(np.int64)
+        first_unloaded = {}
+        for i in np.nonzero(~loaded)[0]:
+            first_unloaded.setdefault(lengths[i], i)
+        representative = {length: idx.size + r for r, length in enumerate(first_unloaded)}
+        idx = np.append(idx, list(first_unloaded.values())).astype(int)
         part = sampled_maps(A_fn, model.B, b_fn, t0[idx], t1[idx], max_step, breaks)
-        # Spread back over all ticks; the unloaded ones copy the representative, shifted in time.
-        src = np.full(t0.size, idx.size - 1)
-        src[idx] = np.arange(idx.size)
+        # Spread back over all intervals; the unloaded ones copy their representative, shifted in time.
+        src = np.array([representative[lengths[i]] if not loaded[i] else 0 for i in range(t0.size)], dtype=int)
+        src[np.nonzero(loaded)[0]] = np.arange(np.count_nonzero(loaded))
         starts = np.searchsorted(part.piece_owner, np.arange(idx.size))
         counts = np.bincount(part.piece_owner, minlength=idx.size)
         pieces = np.concatenate([starts[s] + np.arange(counts[s]) for s in src])
@@ -104,9 +117,13 @@ class SampledPlant:
         return SampledMaps(t0, t1, part.Phi[src], part.Gamma[src], part.g[src],
                            part.piece_t[pieces] + shift, owner, part.piece_map[pieces])
 
-    def step(self, k: int, x: Array, u: float) -> Array:
-        """The state at t_{k+1} from the state at t_k and the voltage held over tick k."""
+    def step(self, k: int, x: Array, u: float, u_prev: float = 0.0) -> Array:
+        """The state at t_{k+1} from the state at t_k, the voltage of tick k and (with a delay) the
+        voltage of tick k - 1, which the shaker still gets until t_k + d."""
         m = self.maps
+        if self.delay > 0.0:
+            x = m.Phi[2 * k] @ x + m.Gamma[2 * k] * u_prev + m.g[2 * k]
+            k = 2 * k + 1
         return m.Phi[k] @ x + m.Gamma[k] * u + m.g[k]
 
     def between_samples(self, x: Array, u: Array, C: Array) -> tuple[Array, Array]:
@@ -116,6 +133,11 @@ class SampledPlant:
             ``(t, y)``: times (P,) and outputs (P, rows of C).
         """
         m = self.maps
+        if self.delay > 0.0:       # the states at the interval starts and the voltage each interval gets
+            u_prev = np.concatenate([[0.0], u[:-1]])
+            x_mid = np.einsum('kij,kj->ki', m.Phi[0::2], x) + m.Gamma[0::2] * u_prev[:, None] + m.g[0::2]
+            x = np.stack([x, x_mid], axis=1).reshape(-1, x.shape[1])
+            u = np.stack([u_prev, u], axis=1).ravel()
         aug = np.concatenate([x, u[:, None], np.ones((u.size, 1))], axis=1)[m.piece_owner]
         states = np.einsum('pij,pj->pi', m.piece_map, aug)
         return m.piece_t, states @ C.T

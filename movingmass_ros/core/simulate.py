@@ -6,10 +6,15 @@ passages the light gates have announced by then (the second gate precedes the be
 ``light_gates.distance_to_beam_m``), and the plant integrates over the period with that voltage
 held. The run continues ``simulation.t_after_s`` after the last load leaves.
 
-Controllers: ``none`` (the powered shaker at 0 V), ``ti``, ``tv``. The time-varying gains come from
-a :class:`GainSchedule`: ``gains='exact'`` computes one for each load's own mass and speed (the
-paper's Tables 1-2), ``gains='schedule'`` uses the configured grid k(m) / k(m, v), interpolated in
-mass and time-stretched to the speed (paper 5.3), as the controller node does.
+Controllers: ``none`` (the powered shaker at 0 V), ``ti``, ``tv``, ``preview``. The time-varying
+gains come from a :class:`GainSchedule`: ``gains='exact'`` computes one for each load's own mass and
+speed (the paper's Tables 1-2), ``gains='schedule'`` uses the configured grid k(m) / k(m, v),
+interpolated in mass and time-stretched to the speed (paper 5.3), as the controller node does.
+``preview`` (``core.preview_law``) runs its own Kalman filter on the samples instead of the
+estimator. The controller's belief of each load (``belief``: mass and speed factors) may differ
+from the load that moves: the gates then announce the believed speed, with the entry time it
+predicts from the second gate's pulse. The command reaches the plant ``controller.delay_s`` after
+its sample (``core.plant``).
 """
 
 from __future__ import annotations
@@ -25,14 +30,26 @@ from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.preview_law import PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
 
-CONTROLS = ('none', 'ti', 'tv')
+CONTROLS = ('none', 'ti', 'tv', 'preview')
 _MODE_OF = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
+_BEAM_POINTS = 61  # positions (every 1 cm) at which the deflection over the whole beam is evaluated
+
+
+@dataclass(frozen=True)
+class Belief:
+    """What the controller believes of every load, as factors of the truth: mass (1.2 = 20 % heavy) and
+    speed (the gates' measurement)."""
+
+    mass_factor: float = 1.0
+    speed_factor: float = 1.0
 
 
 @dataclass
@@ -69,6 +86,7 @@ class SimResult:
     gain: Array
     on_beam: Array
     reasons: list[str] = field(default_factory=list)
+    peak_beam: float = float('nan')
 
     def metrics(self) -> dict[str, object]:
         """Peaks per sensor (keys: position in m as text), voltage, control energy, saturation."""
@@ -87,6 +105,7 @@ class SimResult:
             'control_energy': float(np.sum(self.u**2) * T),
             'saturation_time': float(np.sum(np.abs(self.u_unsat) > self.cfg.shaker.voltage_limit_v) * T),
             'ticks': int(self.t.size),
+            'peak_deflection_beam': self.peak_beam,
         }
 
 
@@ -104,17 +123,21 @@ def gains_for(cfg: RigConfig, loads: Sequence[Load], gains: str) -> GainSchedule
     raise ValueError(f'gains {gains!r}: expected exact or schedule')
 
 
-def passages_of(cfg: RigConfig, loads: Sequence[Load]) -> list[tuple[float, Passage]]:
-    """(time the second gate fires, passage) of each load, in order of entry."""
+def passages_of(cfg: RigConfig, loads: Sequence[Load], belief: Belief = Belief()) -> list[tuple[float, Passage]]:
+    """(time the second gate fires, passage as the controller believes it) of each load, in order of entry."""
     out = []
+    distance = cfg.light_gates.distance_to_beam_m
     for i, ld in enumerate(sorted(loads, key=lambda d: d.entry_s), start=1):
-        gate2 = ld.entry_s - cfg.light_gates.distance_to_beam_m / ld.speed_m_s
-        out.append((gate2, Passage(i, ld.entry_s, ld.speed_m_s, ld.mass_kg, cfg.beam.length_m)))
+        gate2 = ld.entry_s - distance / ld.speed_m_s
+        speed = ld.speed_m_s * belief.speed_factor
+        out.append((gate2, Passage(i, gate2 + distance / speed, speed, ld.mass_kg * belief.mass_factor,
+                                   cfg.beam.length_m)))
     return out
 
 
 def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: GainSchedule | None = None,
-             plant: SampledPlant | None = None, noise_m: float | None = None, seed: int | None = None) -> SimResult:
+             plant: SampledPlant | None = None, noise_m: float | None = None, seed: int | None = None,
+             belief: Belief = Belief(), preview: PreviewDesign | None = None) -> SimResult:
     """Run one scenario closed loop.
 
     Args:
@@ -127,16 +150,22 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         noise_m: sensor noise std, m (default ``simulation.sensor_noise_m``); offset and resolution
             come from ``simulation.sensor_offset_m`` and ``sensor_quantum_m``.
         seed: noise seed (default ``simulation.seed``).
+        belief: the controller's belief of the loads (default: the truth).
+        preview: the preview design of ``cfg`` for ``preview`` (default: made here).
     """
     if control not in CONTROLS:
         raise ValueError(f'control {control!r}: expected one of {", ".join(CONTROLS)}')
     plant = plant if plant is not None else SampledPlant(cfg, scenario)
-    schedule = schedule if schedule is not None else gains_for(cfg, scenario.loads, 'exact')
-    law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
-    law.set_mode(_MODE_OF[control])
+    if control == 'preview':
+        law: ControlLaw | PreviewLaw = PreviewLaw(cfg, preview)
+    else:
+        schedule = schedule if schedule is not None else gains_for(
+            cfg, [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)], 'exact')
+        law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
+        law.set_mode(_MODE_OF[control])
     estimator = ModalEstimator.from_config(cfg)
     sensors = SimulatedSensors.from_config(cfg, noise_m, seed)
-    announced = passages_of(cfg, scenario.loads)
+    announced = passages_of(cfg, scenario.loads, belief)
 
     K, N, n = plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
     n_s = len(cfg.sensors.positions_m)
@@ -145,7 +174,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     w_true = np.empty((K, n_s))
     w_meas = np.empty((K, n_s))
     q_hat, qd_hat = np.empty((K, n)), np.empty((K, n))
-    modes = np.empty(K, dtype='<U3')
+    modes = np.empty(K, dtype='<U7')
     gains = np.empty((K, 2 * n + 1))
     reasons: list[str] = []
     valid = np.ones(n_s, dtype=bool)
@@ -154,18 +183,24 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         xs[k] = x
         w_true[k] = plant.C_sensors @ x
         w_meas[k] = sensors.read(w_true[k])
-        est = estimator.step(w_meas[k], valid)
         known = [p for t_gate, p in announced if t_gate <= t]
-        cmd = law.step(t, est, known)
+        if isinstance(law, PreviewLaw):
+            cmd = law.step(t, w_meas[k], valid, [(t_gate, p) for t_gate, p in announced if t_gate <= t])
+            est = law.last_estimate
+        else:
+            est = estimator.step(w_meas[k], valid)
+            cmd = law.step(t, est, known)
         q_hat[k], qd_hat[k] = est.q, est.qdot
         us[k], uraw[k], modes[k], gains[k] = cmd.voltage, cmd.voltage_unsaturated, cmd.mode, cmd.gain
         if cmd.reason and (not reasons or reasons[-1] != cmd.reason):
             reasons.append(cmd.reason)
-        x = plant.step(k, x, cmd.voltage)
+        x = plant.step(k, x, cmd.voltage, us[k - 1] if k > 0 else 0.0)
     t_fine, w_fine = plant.between_samples(xs, us, plant.C_sensors)
+    beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS))
+    peak_beam = float(np.max(np.abs(plant.between_samples(xs, us, beam)[1])))
     L = cfg.beam.length_m
     on_beam = np.zeros(K, dtype=bool)
     for ld in scenario.loads:
         on_beam |= (plant.t >= ld.entry_s) & (plant.t <= ld.exit_s(L))
     return SimResult(cfg, scenario, control, plant.t, w_meas, w_true, t_fine, w_fine, xs, us, uraw, q_hat, qd_hat,
-                     modes, gains, on_beam, reasons)
+                     modes, gains, on_beam, reasons, peak_beam)

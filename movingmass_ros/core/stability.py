@@ -201,7 +201,9 @@ def sampled_loop(cfg: RigConfig, mass_kg: float, speed_m_s: float, *, with_estim
     est = ModalEstimator.from_config(cfg)
     L_beam = cfg.beam.length_m
     load = Load(mass_kg, speed_m_s, 0.0)
-    plant = SampledPlant(cfg, Scenario((load,), load.exit_s(L_beam)))
+    # The loop of the sampled analysis applies each command at its sample (no delay): the tick map is
+    # the hold of one voltage over the period (the preview design is where the delay is modelled).
+    plant = SampledPlant(cfg.updated({'controller.delay_s': 0.0}), Scenario((load,), load.exit_s(L_beam)))
     S = _spillover_map(cfg, plant.model, est)
     # The gain of every tick exactly as the control law picks it (schedule lookup, final-tick rule).
     law = ControlLaw(cfg, GainSchedule.build(cfg, masses=[mass_kg], speeds=[speed_m_s]))

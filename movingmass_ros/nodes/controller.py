@@ -1,6 +1,9 @@
 """controller: modal state + announced passages -> shaker command, every tick (paper 5.2-5.3).
 
-Modes off / ti / tv (parameter ``controller.mode``, changeable at run time). The time-varying gain
+Modes off / ti / tv / preview (parameter ``controller.mode``, changeable at run time). In preview the
+node runs ``core.preview_law`` on the deflection samples themselves (its Kalman filter replaces the
+estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's status) and designs
+the plan of each load when the light gates announce it. The time-varying gain
 schedule is computed at start-up, or read from ``schedule_cache`` keyed by the configuration's hash.
 A state repeated with the same tick is answered with the same command again; one older than
 ``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
@@ -24,7 +27,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from movingmass_interfaces.msg import ControllerDiagnostics, LoadPassage, ModalState, RecorderStatus, ShakerCommand
+from movingmass_interfaces.msg import (
+    BeamDeflection,
+    ControllerDiagnostics,
+    LoadPassage,
+    ModalState,
+    RecorderStatus,
+    ShakerCommand,
+    ShakerStatus,
+)
 from rclpy.node import Node
 from std_msgs.msg import Header
 
@@ -33,14 +44,17 @@ from movingmass_ros.core.control import Command, ControlLaw, Passage, passage_pr
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
+from movingmass_ros.core.preview_law import PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.nodes.common import (
     COMMAND,
+    DEFLECTION,
     DIAGNOSTICS,
     EVENT_QOS,
     MODAL_STATE,
     PASSAGE,
     RECORDER_STATUS,
+    STATUS,
     STREAM_QOS,
     authenticator,
     declare_rig,
@@ -50,10 +64,12 @@ from movingmass_ros.nodes.common import (
     run,
     seconds,
 )
+from movingmass_ros.nodes.estimator import SAMPLE_SOURCES
 from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
 
-MODE_CODES = {'off': ShakerCommand.MODE_OFF, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV}
+MODE_CODES = {'off': ShakerCommand.MODE_OFF, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV,
+              'preview': ShakerCommand.MODE_PREVIEW}
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
 _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
 
@@ -72,7 +88,12 @@ class ControllerNode(Node):
             f'{cfg.controller.design} design, states {",".join(cfg.controller.states)}; gain schedule '
             f'{len(schedule.masses)} masses x {len(schedule.speeds)} speeds ({time.monotonic() - started:.2f} s), '
             f'mode {cfg.controller.mode}')
-        self.law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
+        self.mode = cfg.controller.mode
+        self.law = ControlLaw(cfg.updated({'controller.mode': 'off'}) if self.mode == 'preview' else cfg, schedule,
+                              StabilityGuard(cfg, schedule))
+        self.cfg = cfg
+        self.preview = PreviewLaw(cfg)
+        self.last_sample_s: float | None = None    # stamp of the last sample answered in preview
         if self.law.ti_refused:
             self.get_logger().error(f'{self.law.ti_refused}: 0 V instead of the time-invariant law')
         self.length = cfg.beam.length_m
@@ -81,11 +102,14 @@ class ControllerNode(Node):
         self.auth = authenticator(cfg)
         self.state_intake = Intake(self, MODAL_STATE, self.auth, ('estimator',), TickSequence(cfg.controller.period_s))
         self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
+        self.sample_intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
+        self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.failures = Failures(self)
         self.started_s = now_s(self)
         self.default_mass = settings['default_mass_kg']
         self.stats = LoopStats(settings['deadline_s'])
         self.passages: dict[int, Passage] = {}
+        self.decided: dict[int, float] = {}        # passage id -> when the gates decided it (header stamp)
         self.last: ShakerCommand | None = None
         self.recorder_fault = ''
         self.stale_after = settings['stale_after_s']
@@ -98,7 +122,10 @@ class ControllerNode(Node):
         self.inputs = InputWatch(self, {
             MODAL_STATE: self.create_subscription(ModalState, MODAL_STATE,
                                                   self.failures.wrap(self.on_state, self.on_state_failed), STREAM_QOS),
-            PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS)})
+            PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS),
+            DEFLECTION: self.create_subscription(BeamDeflection, DEFLECTION,
+                                                 self.failures.wrap(self.on_sample, self.on_state_failed), STREAM_QOS)})
+        self.create_subscription(ShakerStatus, STATUS, self.failures.wrap(self.on_status), STREAM_QOS)
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.failures.wrap(self.on_recorder), STREAM_QOS)
         self.create_timer(settings['diagnostics_period_s'], self.publish_diagnostics)
         self.create_timer(cfg.controller.period_s / 3, self.on_watch)  # a stop is seen within a third of a tick
@@ -106,7 +133,11 @@ class ControllerNode(Node):
 
     def on_parameter(self, name: str, value: Any) -> None:
         if name == 'controller.mode':
-            self.law.set_mode(value)
+            if value == 'preview' and self.mode != 'preview':
+                self.preview = PreviewLaw(self.cfg, self.preview.design)   # its filter starts from the next sample
+            else:
+                self.law.set_mode(value if value != 'preview' else 'off')
+            self.mode = value
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
             self.law.post_passage = value
@@ -136,14 +167,62 @@ class ControllerNode(Node):
             self.passage_intake.refuse(problem)
             return
         self.passages[msg.passage_id] = passage
+        self.decided[msg.passage_id] = seconds(msg.header.stamp)
+        if self.mode == 'preview' and self.last_sample_s is not None:
+            # design the plan now, between two samples, for the first tick that may use it
+            first = self.decided[msg.passage_id] + self.period
+            ticks = max(1, math.ceil((first - self.last_sample_s) / self.period - 1e-6))
+            self.preview.prepare(self.last_sample_s + ticks * self.period, self._announced())
         refusal = self.law.refusal(passage)  # decided now, before the load reaches the beam
-        if refusal and self.law.mode == 'tv':
+        if refusal and self.mode == 'tv':
             self.get_logger().warning(f'{refusal}: not controlled time-varying, {self.law.post_passage} instead')
 
     def on_recorder(self, msg: RecorderStatus) -> None:
         self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
 
+    def on_sample(self, msg: BeamDeflection) -> None:
+        """Preview mode: a deflection sample -> the command of its tick (the filter runs here)."""
+        if self.mode != 'preview':
+            return
+        started = time.perf_counter()
+        t = seconds(msg.header.stamp)
+        now = now_s(self)
+        if now - t > self.max_age:
+            return
+        n = len(msg.deflection)
+        malformed = '' if len(msg.valid) == n == self.n_sensors else (
+            f'{n} deflections and {len(msg.valid)} validity flags ({self.n_sensors} sensors)')
+        verdict = self.sample_intake.admit(msg, msg.tick, t, now, _MAX_LEAD_S, malformed)
+        if verdict is Verdict.REPEAT and self.last is not None and self.last.tick == msg.tick:
+            self.pub.publish(self.last)
+        if verdict is not Verdict.NEW:
+            return
+        self.last_state_s = now
+        self.stats.arrival(msg.tick, now, t)
+        self._forget(t)
+        self.last_sample_s = t
+        cmd = self.preview.step(t, np.asarray(msg.deflection, dtype=float), list(msg.valid), self._announced())
+        self.publish(cmd, msg.header, msg.tick)
+        self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+
+    def _announced(self) -> list[tuple[float, Passage]]:
+        """The passages known, with the time the gates decided each."""
+        return [(self.decided[pid], p) for pid, p in self.passages.items()]
+
+    def on_status(self, msg: ShakerStatus) -> None:
+        """The voltage the shaker applied for the last command: the preview filter predicts with it."""
+        if self.status_intake.authentic(msg) and self.last is not None and msg.tick == self.last.tick \
+                and msg.watchdog == ShakerStatus.WATCHDOG_OK:
+            self.preview.set_applied(msg.voltage)
+
+    def _forget(self, t_s: float) -> None:
+        for pid in [p for p, passage in self.passages.items() if t_s > passage.exit_s + _KEEP_AFTER_EXIT_S]:
+            del self.passages[pid]
+            self.decided.pop(pid, None)
+
     def on_state(self, msg: ModalState) -> None:
+        if self.mode == 'preview':
+            return                                 # preview runs on the samples (on_sample)
         started = time.perf_counter()
         t = seconds(msg.header.stamp)
         now = now_s(self)
@@ -158,8 +237,7 @@ class ControllerNode(Node):
         self.stats.arrival(msg.tick, self.last_state_s, t)
         estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,
                                  tuple(msg.sensor_index), msg.status)
-        for pid in [p for p, passage in self.passages.items() if t > passage.exit_s + _KEEP_AFTER_EXIT_S]:
-            del self.passages[pid]
+        self._forget(t)
         cmd = self.law.step(t, estimate, list(self.passages.values()))
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)

@@ -62,7 +62,8 @@ class ShakerDriverNode(Node):
         self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
         self.backend = settings['backend']
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
-        self.intake = Intake(self, COMMAND, authenticator(cfg), ('controller',), TickSequence(cfg.controller.period_s))
+        self.auth = authenticator(cfg)
+        self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s))
         self.failures = Failures(self)
         # The watchdog's clock: sim time in lockstep (the plant pauses with the loop), else the steady clock.
         sim_time = self.get_parameter('use_sim_time').value
@@ -134,7 +135,7 @@ class ShakerDriverNode(Node):
         msg.faults = faults
         msg.backend = self.backend
         msg.refused_commands = self.intake.refused
-        self.pub.publish(msg)
+        self.pub.publish(self.auth.sign(STATUS, msg))
 
     def close(self) -> None:
         with contextlib.suppress(DeviceError):

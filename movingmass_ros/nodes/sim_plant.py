@@ -1,7 +1,9 @@
 """sim_plant: the stand-in for the rig. Truth model, laser readings, light-gate pulses, load masses.
 
 Integrates the truth plant (``simulation.n_modes`` modes) over a scenario of loads with the voltage
-the shaker driver applies (/shaker/status), and publishes every tick: the sensor deflections with
+the shaker driver applies (/shaker/status, authenticated), each tick's voltage from
+``controller.delay_s`` after the tick's sample on (before that the previous one: the command's way
+from sample to shaker), and publishes every tick: the sensor deflections with
 the simulated sensors' offset, noise and resolution (/beam/deflection), the noise-free ones
 (/sim/deflection_true), and the gate pulses and masses due by then (/gate/pulse, /load/mass).
 
@@ -53,6 +55,7 @@ from movingmass_ros.nodes.common import (
     run,
     to_time,
 )
+from movingmass_ros.nodes.intake import Intake
 from movingmass_ros.params import RigConfig
 from movingmass_ros.scenario import load_scenario
 
@@ -106,6 +109,7 @@ class SimPlantNode(Node):
         self.pub_gate = self.create_publisher(GatePulse, GATE_PULSE, STREAM_QOS)
         self.pub_mass = self.create_publisher(LoadMass, MASS, EVENT_QOS)
         self.pub_clock = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
+        self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.status_sub = self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS)
         self.start_signal = not settings['wait_for_start']
         if settings['wait_for_start']:
@@ -114,6 +118,7 @@ class SimPlantNode(Node):
         self.k = 0                       # the tick being answered
         self.x = np.zeros(self.plant.model.n_states)
         self.voltage = 0.0               # last applied voltage received
+        self.voltage_before = 0.0        # the voltage the last tick integrated (held until t_k + delay)
         self.next_event = 0
         self.sequence = [0, 0]
         self.outbox: list[tuple[object, object]] = []
@@ -188,6 +193,8 @@ class SimPlantNode(Node):
     # ---- ticks ----------------------------------------------------------------------------
 
     def on_status(self, msg: ShakerStatus) -> None:
+        if not self.status_intake.authentic(msg):       # only the shaker driver's voltage is integrated
+            return
         self.voltage = msg.voltage
         if self.lockstep and self.state == 'running' and msg.tick == self.k:
             self.advance()
@@ -210,7 +217,8 @@ class SimPlantNode(Node):
 
     def advance(self) -> None:
         """Integrate tick k with the voltage received, then publish tick k + 1 (or finish)."""
-        self.x = self.plant.step(self.k, self.x, self.voltage)
+        self.x = self.plant.step(self.k, self.x, self.voltage, self.voltage_before)
+        self.voltage_before = self.voltage      # with controller.delay_s the next tick starts on it
         self.k += 1
         if self.k >= self.plant.n_ticks:
             self.state = 'done'

@@ -38,7 +38,7 @@ from movingmass_ros.scenario import scenario_from_dict
 T = 0.015                        # s, the control period of config/rig.yaml (checked in Context)
 MASS, SPEED, ENTRY = 0.509, 0.55, 0.6
 FAULT_AT = 0.9                   # s: 0.3 s after the load entered, mid-passage
-_MODES = {0: 'off', 1: 'ti', 2: 'tv'}
+_MODES = {0: 'off', 1: 'ti', 2: 'tv', 3: 'preview'}
 
 
 @dataclass(frozen=True)

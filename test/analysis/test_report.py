@@ -13,7 +13,7 @@ from movingmass_ros.analysis.tables import PAPER
 @pytest.fixture(scope='module')
 def report(recorded_runs, tmp_path_factory):
     out = tmp_path_factory.mktemp('report')
-    bags = [recorded_runs[c]['bag'] for c in ('none', 'ti', 'tv')]
+    bags = [recorded_runs[c]['bag'] for c in ('none', 'ti', 'tv', 'preview')]
     res = movingmass(None, 'report', *bags, '--out', out, '--json', '--quiet')
     return out, json.loads(res.stdout)
 
@@ -22,7 +22,7 @@ def test_the_table_is_computed_from_the_recorded_samples(report, recorded_runs):
     _, result = report
     (row,) = result['rows']
     assert (row['mass_kg'], row['speed_m_s']) == (0.509, 0.55)
-    peak = {c: recorded_runs[c]['peak_deflection']['0.25'] for c in ('none', 'ti', 'tv')}
+    peak = {c: recorded_runs[c]['peak_deflection']['0.25'] for c in ('none', 'ti', 'tv', 'preview')}
     assert row['peak_m'] == pytest.approx(peak, rel=1e-12)
     assert row['relative_percent'] == pytest.approx({c: 100 * peak[c] / peak['none'] for c in peak})
     assert (row['paper_percent']['ti'], row['paper_percent']['tv']) == PAPER[0.55][0.509]
@@ -30,7 +30,7 @@ def test_the_table_is_computed_from_the_recorded_samples(report, recorded_runs):
 
 def test_every_run_is_replayed_and_reproduced(report):
     _, result = report
-    assert sorted(r['mode'] for r in result['runs']) == ['none', 'ti', 'tv']
+    assert sorted(r['mode'] for r in result['runs']) == ['none', 'preview', 'ti', 'tv']
     assert all(r['reproduced'] and r['missed_ticks'] == 0 for r in result['runs'])
 
 
@@ -51,7 +51,7 @@ def test_the_figures_exist_are_images_and_the_markdown_shows_them(report):
 def test_a_runs_directory_is_read_as_its_bags(recorded_runs, tmp_path):
     root = Path(recorded_runs['tv']['bag']).parent
     res = movingmass(None, 'report', root, '--out', tmp_path / 'r', '--json', '--quiet')
-    assert len(json.loads(res.stdout)['runs']) == 3
+    assert len(json.loads(res.stdout)['runs']) == 4
 
 
 def test_a_path_that_is_not_a_bag_is_named(tmp_path):

@@ -22,7 +22,16 @@ from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.core import shaker
 from movingmass_ros.core.estimator import mode_shape_matrix
-from movingmass_ros.nodes.common import COMMAND, DEFLECTION, EVENT_QOS, GATE_PULSE, MODAL_STATE, PASSAGE, to_time
+from movingmass_ros.nodes.common import (
+    COMMAND,
+    DEFLECTION,
+    EVENT_QOS,
+    GATE_PULSE,
+    MODAL_STATE,
+    PASSAGE,
+    STATUS,
+    to_time,
+)
 from movingmass_ros.nodes.controller import ControllerNode
 from movingmass_ros.nodes.estimator import EstimatorNode
 from movingmass_ros.nodes.light_gate import LightGateNode
@@ -334,4 +343,31 @@ def test_light_gate_keeps_the_real_pulse_after_a_stray_one_with_its_sequence_num
     accepted = [p for p in out if p.valid]
     assert len(accepted) == 1 and accepted[0].speed == pytest.approx(0.3)
     assert any('gate 1 twice' in p.reason for p in out if not p.valid)     # the stray one is what is rejected
+    node.destroy_node()
+
+
+def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan(context, sign):
+    """Mode preview: the node runs core.preview_law on the samples (not the estimator's states), plans
+    the announced load from the next tick, and its filter takes the applied voltage from the status."""
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                                Parameter('controller.mode', value='preview')])
+    sent: list[ShakerCommand] = []
+    node.pub.publish = sent.append
+    gates = params.load().light_gates
+    _set_clock(node, 0.0)
+    node.on_sample(sign(DEFLECTION, _sample(0, q=(0.0, 0.0, 0.0))))
+    node.on_state(sign(MODAL_STATE, _state(0)))                 # states are not answered in preview
+    assert len(sent) == 1 and sent[0].mode == ShakerCommand.MODE_PREVIEW and sent[0].reason == 'no load announced'
+    passage = _passage(gates, 0.1, 0.55, 0.509)                  # decided at 0.009 s, during tick 0
+    _set_clock(node, 0.01)
+    node.on_passage(sign(PASSAGE, passage))
+    assert node.preview.pending is not None and node.preview.pending[2] == pytest.approx(0.03)   # tick 2
+    status = ShakerStatus(tick=0, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)
+    node.on_status(sign(STATUS, status))
+    for k in (1, 2, 3):
+        _set_clock(node, 0.015 * k)
+        node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
+    assert [c.tick for c in sent] == [0, 1, 2, 3]
+    assert sent[1].reason == 'no load announced' and sent[2].reason == '' and sent[3].reason == ''
+    assert sent[3].voltage != 0.0                               # the feedforward pushes before the entry
     node.destroy_node()

@@ -1,0 +1,118 @@
+"""The preview controller against its targets: every case, belief corner and actuator-gain error.
+
+    .venv/bin/python bench/preview.py [--out docs/preview.md]
+
+8-mode truth plant, the default configuration (controller.delay_s 5 ms, u_0 = 4 V), 1 um sensor noise
+(seed 1). For each load: no control, then preview with the controller's belief right, off by
++-20 % in mass and +-5 % in speed (the four corners), and with the shaker's input gain beta 20 %
+below and above the model (the belief right). Peaks are the truth between samples (every 1 ms
+piece), in percent of the no-control run of the same load and noise. "rest" is the largest |w| at
+0.25 m from 0.9 s to 1 s after the load left, in percent of the no-control peak. Also: the time to
+design a plan (the light gates' lead at 1 m/s is 50 ms).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from movingmass_ros import params
+from movingmass_ros.core.beam import Load
+from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.simulate import Belief, simulate
+
+CASES = [(m, v) for v in (0.3, 0.55) for m in (0.261, 0.371, 0.509)] + [(0.3, 0.25), (0.4, 0.4), (0.45, 0.6)]
+VARIANTS = [('belief right', Belief(), 1.0), ('m +20 %, v +5 %', Belief(1.2, 1.05), 1.0),
+            ('m -20 %, v -5 %', Belief(0.8, 0.95), 1.0), ('m +20 %, v -5 %', Belief(1.2, 0.95), 1.0),
+            ('m -20 %, v +5 %', Belief(0.8, 1.05), 1.0), ('beta -20 %', Belief(), 0.8), ('beta +20 %', Belief(), 1.2)]
+TARGETS = {'0.25': 10.0, 'sensor': 25.0, 'beam': 35.0, 'u': 3.2}
+
+
+def evaluate(cfg: params.RigConfig) -> list[dict[str, object]]:
+    design = PreviewDesign(cfg)
+    rows = []
+    for m, v in CASES:
+        sc = Scenario.single(cfg, m, v)
+        nominal = SampledPlant(cfg, sc)
+        none = simulate(cfg, sc, 'none', plant=nominal, noise_m=1e-6).metrics()
+        for label, belief, beta in VARIANTS:
+            plant = nominal if beta == 1.0 else SampledPlant(
+                cfg.updated({'shaker.input_gain': beta * cfg.shaker.input_gain}), sc)
+            run = simulate(cfg, sc, 'preview', plant=plant, noise_m=1e-6, belief=belief, preview=design)
+            got = run.metrics()
+            pct = {x: 100 * got['peak_deflection_truth'][x] / none['peak_deflection_truth'][x]
+                   for x in got['peak_deflection_truth']}
+            exit_s = sc.loads[0].exit_s(cfg.beam.length_m)
+            tail = np.abs(run.w_true[run.t > exit_s + 0.9, 1]).max()
+            rest = 100 * float(tail) / none['peak_deflection_truth']['0.25']
+            rows.append({'mass_kg': m, 'speed_m_s': v, 'variant': label, 'pct': pct,
+                         'beam': 100 * got['peak_deflection_beam'] / none['peak_deflection_beam'],
+                         'u': got['peak_voltage'], 'saturation_s': got['saturation_time'], 'rest': rest})
+        print(f'{m} kg at {v} m/s done', file=sys.stderr, flush=True)
+    return rows
+
+
+def design_times(cfg: params.RigConfig) -> list[tuple[float, int, float]]:
+    """(speed, plan ticks, fastest of 5 designs in s) for a 0.5 kg load."""
+    design = PreviewDesign(cfg)
+    out = []
+    for v in (1.0, 0.55, 0.3, 0.15):
+        best = np.inf
+        for _ in range(5):
+            t0 = time.perf_counter()
+            plan = design.plan([Load(0.5, v, 0.05)], 0.0)
+            best = min(best, time.perf_counter() - t0)
+        out.append((v, plan.gains.shape[0], best))
+    return out
+
+
+def markdown(rows: list[dict[str, object]], times: list[tuple[float, int, float]], command: str) -> str:
+    met = all(r['pct']['0.25'] <= TARGETS['0.25'] and max(r['pct'].values()) <= TARGETS['sensor']
+              and r['beam'] <= TARGETS['beam'] and r['u'] <= TARGETS['u'] and r['saturation_s'] == 0.0
+              for r in rows)
+    worst = {key: max(rows, key=fn) for key, fn in (
+        ('0.25', lambda r: r['pct']['0.25']), ('sensor', lambda r: max(r['pct'].values())),
+        ('beam', lambda r: r['beam']), ('u', lambda r: r['u']))}
+    lines = ['# Preview control against its targets', '',
+             f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
+             + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '',
+             f'**All {len(rows)} runs meet every target: {"yes" if met else "no"}.** Worst cases: '
+             f'{worst["0.25"]["pct"]["0.25"]:.1f} % at 0.25 m (target 10 %, {worst["0.25"]["mass_kg"]} kg, '
+             f'{worst["0.25"]["speed_m_s"]} m/s, {worst["0.25"]["variant"]}); '
+             f'{max(worst["sensor"]["pct"].values()):.1f} % at a sensor (target 25 %); '
+             f'{worst["beam"]["beam"]:.1f} % over the beam (target 35 %); {worst["u"]["u"]:.2f} V (target 3.2 V).', '',
+             '| m (kg) | v (m/s) | controller belief / plant | 0.15 m | 0.25 m | 0.35 m | beam | max \\|u\\| (V) '
+             '| saturated (s) | rest (%) |', '|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|']
+    for r in rows:
+        p = r['pct']
+        lines.append(f"| {r['mass_kg']} | {r['speed_m_s']} | {r['variant']} | {p['0.15']:.1f} | {p['0.25']:.1f} | "
+                     f"{p['0.35']:.1f} | {r['beam']:.1f} | {r['u']:.2f} | {r['saturation_s']:.3f} | {r['rest']:.2f} |")
+    lines += ['', '## Time to design a plan (0.5 kg, this 2-core machine)', '',
+              'The plan is designed when the light gates announce the load and used from the next tick; the '
+              'load enters (distance to the beam) / v after the second gate.', '',
+              '| v (m/s) | plan ticks | design (ms) | gate 2 to entry (ms) |', '|---:|---:|---:|---:|']
+    distance = params.load().light_gates.distance_to_beam_m
+    lines += [f'| {v} | {n} | {1e3 * s:.1f} | {1e3 * distance / v:.0f} |' for v, n, s in times]
+    return '\n'.join(lines) + '\n'
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=(__doc__ or '').split('\n\n')[0])
+    parser.add_argument('--out', type=Path, help='write the Markdown table here (default: print it)')
+    args = parser.parse_args(argv)
+    cfg = params.load()
+    text = markdown(evaluate(cfg), design_times(cfg), 'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
+    if args.out:
+        args.out.write_text(text)
+    else:
+        print(text)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

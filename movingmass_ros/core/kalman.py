@@ -1,0 +1,107 @@
+"""Time-varying Kalman filter of the modal state with the load as a known input (an estimator option).
+
+The filter's model is the controller's tick map with the delay (``core.delayed``): the applied
+(clipped) voltages u_{k-1}, u_k and the believed load's gravity are known inputs, and n modal forces
+delta are states of their own, a random walk:
+
+    chi = [x; delta],  chi_{k+1} = [[Phi, E], [0, I]] chi_k + [G0 u_{k-1} + G1 u_k + g; 0] + w_k,
+    y_k = Psi q_k + v_k        (the valid sensors of the sample).
+
+delta absorbs what the believed load gets wrong (mass, speed, entry time), the actuator's gain and
+the modes the model leaves out; with delta the filter does not trust the load model blindly (the
+preview law then counteracts delta, which is integral action). Noise: ``estimator.kalman_sensor_noise_m``
+per sample (the lasers' noise plus modes 4-8, which alias through Psi), ``estimator.kalman_force_noise_n``
+per tick on each modal force, ``estimator.kalman_velocity_noise_m_s`` per tick on each modal velocity
+(unmodelled dynamics). A sample with no valid sensor is a prediction only; more than
+``max_blind_ticks`` of those in a row make the estimate invalid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros.core.delayed import DelayedMaps
+from movingmass_ros.core.estimator import ModalEstimate, mode_shape_matrix
+from movingmass_ros.params import RigConfig
+
+Array = NDArray[np.float64]
+
+
+class LoadKalmanFilter:
+    """Streaming filter of chi = [q, qdot, z, delta] from the deflection sensors.
+
+    Args:
+        cfg: configuration (sensors, model size, noise levels).
+        max_blind_ticks: samples in a row without a valid sensor after which the estimate is invalid.
+    """
+
+    def __init__(self, cfg: RigConfig, max_blind_ticks: int | None = None) -> None:
+        n = cfg.controller.n_modes
+        est = cfg.estimator
+        self.n = n
+        self.N = 2 * n + 1
+        self.C = np.zeros((len(cfg.sensors.positions_m), self.N + n))
+        self.C[:, :n] = mode_shape_matrix(cfg.sensors.positions_m, cfg.beam.length_m, n)
+        self.R = est.kalman_sensor_noise_m**2
+        self.Qn = np.zeros((self.N + n, self.N + n))
+        self.Qn[n:2 * n, n:2 * n] = est.kalman_velocity_noise_m_s**2 * np.eye(n)
+        self.Qn[self.N:, self.N:] = est.kalman_force_noise_n**2 * np.eye(n)
+        self.max_blind = est.max_bridged_ticks if max_blind_ticks is None else max_blind_ticks
+        self.max_deflection = est.max_deflection_m
+        self.reset()
+
+    def reset(self) -> None:
+        """At rest, with the initial uncertainty of a beam that may be moving a little."""
+        self.chi = np.zeros(self.N + self.n)
+        self.P = np.diag(np.concatenate([np.full(self.n, 1e-6), np.full(self.n, 1e-4), [1e-6],
+                                         np.full(self.n, 1.0)]))
+        self.blind = 0
+        self.started = False
+
+    @property
+    def x(self) -> Array:
+        """The state estimate [q, qdot, z]."""
+        return self.chi[:self.N]
+
+    @property
+    def delta(self) -> Array:
+        """The modal forces beyond the believed load, N."""
+        return self.chi[self.N:]
+
+    def predict(self, maps: DelayedMaps, u_prev: float, u: float) -> None:
+        """Over one tick (the one-tick ``maps``), the shaker getting u_prev then u (V, as applied)."""
+        N = self.N
+        F = np.eye(N + self.n)
+        F[:N, :N] = maps.Phi[0]
+        F[:N, N:] = maps.E[0]
+        self.chi = F @ self.chi
+        self.chi[:N] += maps.G0[0] * u_prev + maps.G1[0] * u + maps.g[0]
+        self.P = F @ self.P @ F.T + self.Qn
+
+    def update(self, w: Array, valid: Sequence[bool]) -> ModalEstimate:
+        """The sample of this tick: deflections (m) and their validity -> the estimate."""
+        w = np.asarray(w, dtype=float)
+        with np.errstate(invalid='ignore'):
+            ok = np.asarray(valid, dtype=bool) & np.isfinite(w) & (np.abs(w) <= self.max_deflection)
+        used = tuple(int(i) for i in np.nonzero(ok)[0])
+        if used:
+            C = self.C[ok]
+            S = C @ self.P @ C.T + self.R * np.eye(len(used))
+            gain = np.linalg.solve(S, C @ self.P).T
+            self.chi = self.chi + gain @ (w[ok] - C @ self.chi)
+            IKC = np.eye(self.P.shape[0]) - gain @ C
+            self.P = IKC @ self.P @ IKC.T + self.R * gain @ gain.T      # Joseph form: stays symmetric PSD
+            self.blind = 0
+            self.started = True
+        else:
+            self.blind += 1
+        n = self.n
+        valid_state = self.started and self.blind <= self.max_blind
+        status = '' if len(used) == ok.size else (
+            f'sensors {[i for i in range(ok.size) if not ok[i]]} invalid: filtered on {len(used)}')
+        if not valid_state:
+            status = 'no valid sensor: the filter has no measurement'
+        return ModalEstimate(self.chi[:n].copy(), self.chi[n:2 * n].copy(), valid_state, used, status)
