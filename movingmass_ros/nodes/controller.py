@@ -259,7 +259,7 @@ class ControllerNode(Node):
         out.header = header
         out.tick = tick
         out.voltage, out.voltage_unsaturated = cmd.voltage, cmd.voltage_unsaturated
-        out.requested_mode, out.mode = MODE_CODES[cmd.requested_mode], MODE_CODES[cmd.mode]
+        out.requested_mode, out.mode = MODE_CODES[self.mode], MODE_CODES[cmd.mode]   # the operator's mode
         out.reason = cmd.reason
         out.passage_id = cmd.passage_id
         out.schedule_mass, out.schedule_speed = cmd.schedule_mass_kg, cmd.schedule_speed_m_s

@@ -11,15 +11,25 @@ def continuous(cfg):
     return cfg.updated({'controller.design': 'continuous'})
 
 
-def test_paper_margins_on_the_design_model(continuous):
-    """Paper 5.2: reduced order [q1, q2, qdot1] stable at 0.509 kg / 0.55 m/s, unstable at 5.6 m/s
-    where the full-state controller stays stable; heavy masses destabilise it at 0.55 m/s."""
+def test_the_continuous_reduced_order_loop_loses_stability_far_below_the_papers_limits(continuous):
+    """Frozen poles of the continuous loop on the design model, reduced order [q1, q2, qdot1]: stable at
+    the paper's 0.509 kg / 0.55 m/s, but the limits are thresholds far below the paper's 6.5 kg and
+    5.6 m/s: between 0.65 and 0.68 kg at 0.55 m/s, between 1.15 and 1.2 m/s at 0.5 kg. The full-state
+    gain is still stable at 0.5 kg / 5.6 m/s, as in the paper's Fig. 10."""
     reduced = continuous
     full = continuous.updated({'controller.states': ['all']})
     assert passage_poles(reduced, 0.509, 0.55).max_real < 0
-    assert passage_poles(reduced, 0.5, 5.6).max_real > 0
+    assert passage_poles(reduced, 0.65, 0.55).max_real < 0 < passage_poles(reduced, 0.68, 0.55).max_real
+    assert passage_poles(reduced, 0.5, 1.15).max_real < 0 < passage_poles(reduced, 0.5, 1.2).max_real
     assert passage_poles(full, 0.5, 5.6).max_real < 0
-    assert passage_poles(reduced, 6.5, 0.55).max_real > 0
+
+
+def test_the_sampled_loop_with_the_estimator_has_limits_near_the_papers(continuous):
+    """The loop that runs (continuous reduced-order gains through the 15 ms hold, the estimator with its
+    filter, the 8-mode truth): growth per tick crosses 1 between 5.2 and 5.6 m/s at 0.5 kg (paper 5.6 m/s)
+    and between 4 and 5 kg at 0.55 m/s (paper 6.5 kg)."""
+    assert sampled_loop(continuous, 0.5, 5.2).growth < 1.0 < sampled_loop(continuous, 0.5, 5.6).growth
+    assert sampled_loop(continuous, 4.0, 0.55).growth < 1.0 < sampled_loop(continuous, 5.0, 0.55).growth
 
 
 def test_continuous_full_state_gain_is_unstable_through_the_hold(continuous):

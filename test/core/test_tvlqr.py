@@ -77,7 +77,8 @@ def test_discrete_gains_converge_to_continuous_as_the_period_shrinks(cfg):
     k_cont = Design(cfg.updated({'controller.design': 'continuous'})).ti().K
     errors = []
     for T in (1e-4, 1e-5, 2e-6):
-        k = Design(cfg.updated({'controller.period_s': T, 'simulation.max_step_s': min(T, 0.001)})).ti().K
+        k = Design(cfg.updated({'controller.period_s': T, 'simulation.max_step_s': min(T, 0.001),
+                                'controller.delay_s': 0.0})).ti().K
         errors.append(np.abs(k - k_cont).max() / np.abs(k_cont).max())
     assert errors[0] > errors[1] > errors[2] and errors[2] < 0.15, errors  # first order in T: 0.82, 0.33, 0.09
 
@@ -88,7 +89,7 @@ def test_discrete_gains_converge_to_continuous_as_the_period_shrinks(cfg):
     cont = Design(slow.updated({'controller.design': 'continuous'})).tv(0.509, 2.0, tau)[inner]
     errors = []
     for T in (5e-4, 1.25e-4, 3.125e-5):
-        d = Design(slow.updated({'controller.period_s': T, 'simulation.max_step_s': T}))
+        d = Design(slow.updated({'controller.period_s': T, 'simulation.max_step_s': T, 'controller.delay_s': 0.0}))
         errors.append(np.abs(d.tv(0.509, 2.0, tau)[inner] - cont).max() / np.abs(cont).max())
     assert errors[0] > errors[1] > errors[2] and errors[2] < 0.3 * errors[0], errors
 
