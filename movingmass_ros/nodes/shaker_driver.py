@@ -97,9 +97,12 @@ class ShakerDriverNode(Node):
                                       throttle_duration_sec=1.0)
             self.apply(out, msg, msg.tick)
             return
-        # an unstamped command (ros2 topic pub) has no tick to check: applied, its tick not adopted
-        if stamped and self.intake.admit(msg, msg.tick, seconds(msg.header.stamp), now, _MAX_LEAD_S) in (
-                Verdict.OLD, Verdict.REFUSED):
+        # An unstamped command (ros2 topic pub) has no tick to check, and a stale one (the controller's 0 V
+        # while no state comes) repeats the last state's tick with the time it was sent: both are applied
+        # without their tick being adopted (a stale one after a late command would else pair an old tick
+        # with a new stamp and make every real command look ahead of its stamp).
+        if stamped and not msg.stale and self.intake.admit(msg, msg.tick, seconds(msg.header.stamp), now,
+                                                           _MAX_LEAD_S) in (Verdict.OLD, Verdict.REFUSED):
             return
         self.apply(self.output.command(msg.voltage, self._watch_s(), age), msg, msg.tick)
 

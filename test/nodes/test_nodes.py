@@ -1,6 +1,7 @@
 """Node logic: real nodes from the real parameter file, callbacks called directly (no spinning)."""
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -370,4 +371,26 @@ def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan
     assert [c.tick for c in sent] == [0, 1, 2, 3]
     assert sent[1].reason == 'no load announced' and sent[2].reason == '' and sent[3].reason == ''
     assert sent[3].voltage != 0.0                               # the feedforward pushes before the entry
+    node.destroy_node()
+
+
+def test_shaker_driver_follows_the_real_stream_after_a_late_command_and_a_stale_zero(context, sign):
+    """Found by the campaign: a command that came late (not adopted), then the controller's stale 0 V (the
+    last state's tick, stamped when sent), then the real stream again: every real command is applied."""
+    node = ShakerDriverNode(context=context)
+    sent: list[ShakerStatus] = []
+    node.pub.publish = sent.append
+    now = node.get_clock().now().nanoseconds * 1e-9
+
+    def command(tick, voltage, stamp, stale=False):
+        cmd = ShakerCommand(tick=tick, voltage=voltage, stale=stale)
+        cmd.header.stamp = to_time(stamp)
+        return sign(COMMAND, cmd)
+
+    node.on_command(command(136, 0.4, now - 0.004))                   # on time
+    time.sleep(0.1)                                                    # the loop stalls
+    node.on_command(command(137, 0.5, now + 0.011))                   # 89 ms old: answered, not applied
+    node.on_command(command(137, 0.0, now + 0.1, stale=True))          # 0 V for want of a state, sent now
+    node.on_command(command(146, 0.7, now + 0.146))                    # the real stream, 9 ticks on
+    assert [s.voltage for s in sent] == [0.4, 0.0, 0.0, 0.7] and node.intake.refused == 0   # (watchdog: 0 V by then)
     node.destroy_node()
