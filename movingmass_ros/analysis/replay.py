@@ -26,7 +26,7 @@ from movingmass_ros import params
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.preview_law import PreviewLaw
+from movingmass_ros.core.preview_law import NO_LOAD, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
@@ -63,6 +63,7 @@ class RecordedRun:
     rejected: list[str]
     stale_after: set[int]           # ticks after which the controller commanded 0 V for want of a state
     diagnostics: list[Any] = field(default_factory=list)
+    reason: list[str] = field(default_factory=list)      # per tick: the recorded command's reason
 
     @property
     def requested_mode(self) -> str:
@@ -158,7 +159,7 @@ def load_run(path: Path | str) -> RecordedRun:
         mode=[_MODE.get(command[k].mode, '?') if k in command else '-' for k in ticks],
         gain=arr(command, 'gain', 2 * n + 1), load_position=col(command, 'load_position'),
         u_applied=np.array([applied.get(k, np.nan) for k in ticks]), passages=passages, rejected=rejected,
-        stale_after=stale, diagnostics=diagnostics)
+        stale_after=stale, diagnostics=diagnostics, reason=[command[k].reason if k in command else '' for k in ticks])
 
 
 @dataclass(frozen=True)
@@ -205,7 +206,9 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
         est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         if preview is not None:
             announced = [(t_d, p) for t_d, p in run.passages if t_d <= run.t[i] + 1e-9]
-            cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced)
+            # the node takes a plan up from the first tick after the passage reached it: in a fast lockstep
+            # run that can be a tick later than the rule's; its command then still said NO_LOAD
+            cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced, install=run.reason[i] != NO_LOAD)
             if np.isfinite(run.u_applied[i]):
                 preview.set_applied(float(run.u_applied[i]))     # what the driver's status said it applied
         else:

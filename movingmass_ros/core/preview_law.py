@@ -26,6 +26,9 @@ from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
 
+NO_LOAD = 'no load announced'
+"""The reason of a preview tick before any plan: the empty-beam law."""
+
 
 
 class PreviewLaw:
@@ -93,23 +96,26 @@ class PreviewLaw:
             self.plan, self.plan_ids, _ = self.pending
             self.pending = None
 
-    def step(self, t_s: float, w: Array, valid: Sequence[bool], announced: Sequence[tuple[float, Passage]] = ()
-             ) -> Command:
+    def step(self, t_s: float, w: Array, valid: Sequence[bool], announced: Sequence[tuple[float, Passage]] = (),
+             install: bool = True) -> Command:
         """The command for the sample of time t_s (deflections w in m, per-sensor validity), with the
-        passages announced so far as (time decided, passage)."""
+        passages announced so far as (time decided, passage). ``install`` False: a pending plan is not
+        taken up at this tick (replay of a run whose node had not received the passage yet: its
+        command said NO_LOAD)."""
         if self.t_last is not None:
             self.filter.predict(self._maps(self.t_last), self.u_prev2, self.u_prev)
         estimate = self.filter.update(w, valid)
         self.last_estimate = estimate
         self.prepare(t_s, announced)
-        self._install(t_s)
+        if install:
+            self._install(t_s)
         reason = self.reason
         j = self.plan.index(t_s) if self.plan is not None else None
         if j is not None:
             K = self.plan.gains[j]
         else:
             K = self.design.empty_gain()
-            reason = reason or ('no load announced' if self.plan is None else 'after the preview horizon')
+            reason = reason or (NO_LOAD if self.plan is None else 'after the preview horizon')
         xi = np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]])
         mode, state_ok = 'preview', True
         u_raw = -float(K @ xi)
