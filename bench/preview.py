@@ -31,26 +31,33 @@ VARIANTS = [('belief right', Belief(), 1.0), ('m +20 %, v +5 %', Belief(1.2, 1.0
             ('m -20 %, v -5 %', Belief(0.8, 0.95), 1.0), ('m +20 %, v -5 %', Belief(1.2, 0.95), 1.0),
             ('m -20 %, v +5 %', Belief(0.8, 1.05), 1.0), ('beta -20 %', Belief(), 0.8), ('beta +20 %', Belief(), 1.2)]
 TARGETS = {'0.25': 10.0, 'sensor': 25.0, 'beam': 35.0, 'u': 3.2}
+# Not used to tune the weights: other loads, milder and the extreme beliefs, other noise seeds.
+HOLDOUT = [(0.28, 0.33, 7), (0.49, 0.58, 11), (0.33, 0.45, 13), (0.43, 0.27, 17), (0.51, 0.25, 19), (0.26, 0.6, 23)]
+HOLDOUT_VARIANTS = [('m +10 %, v -3 %', Belief(1.1, 0.97), 1.0), ('m -15 %, v +3 %', Belief(0.85, 1.03), 1.0),
+                    ('m +20 %, v +5 %', Belief(1.2, 1.05), 1.0), ('m -20 %, v -5 %', Belief(0.8, 0.95), 1.0)]
 
 
-def evaluate(cfg: params.RigConfig) -> list[dict[str, object]]:
+def evaluate(cfg: params.RigConfig, cases: list[tuple[float, float, int]] | None = None,
+             variants: list[tuple[str, Belief, float]] | None = None) -> list[dict[str, object]]:
+    """Rows of (load, variant) for ``cases`` (mass, speed, noise seed; default CASES, seed 1)."""
     design = PreviewDesign(cfg)
     rows = []
-    for m, v in CASES:
+    for m, v, seed in cases or [(m, v, 1) for m, v in CASES]:
         sc = Scenario.single(cfg, m, v)
         nominal = SampledPlant(cfg, sc)
-        none = simulate(cfg, sc, 'none', plant=nominal, noise_m=1e-6).metrics()
-        for label, belief, beta in VARIANTS:
+        none = simulate(cfg, sc, 'none', plant=nominal, noise_m=1e-6, seed=seed).metrics()
+        for label, belief, beta in variants or VARIANTS:
             plant = nominal if beta == 1.0 else SampledPlant(
                 cfg.updated({'shaker.input_gain': beta * cfg.shaker.input_gain}), sc)
-            run = simulate(cfg, sc, 'preview', plant=plant, noise_m=1e-6, belief=belief, preview=design)
+            run = simulate(cfg, sc, 'preview', plant=plant, noise_m=1e-6, seed=seed, belief=belief, preview=design)
             got = run.metrics()
             pct = {x: 100 * got['peak_deflection_truth'][x] / none['peak_deflection_truth'][x]
                    for x in got['peak_deflection_truth']}
             exit_s = sc.loads[0].exit_s(cfg.beam.length_m)
             tail = np.abs(run.w_true[run.t > exit_s + 0.9, 1]).max()
             rest = 100 * float(tail) / none['peak_deflection_truth']['0.25']
-            rows.append({'mass_kg': m, 'speed_m_s': v, 'variant': label, 'pct': pct,
+            rows.append({'mass_kg': m, 'speed_m_s': v, 'variant': label + ('' if seed == 1 else f', seed {seed}'),
+                         'pct': pct,
                          'beam': 100 * got['peak_deflection_beam'] / none['peak_deflection_beam'],
                          'u': got['peak_voltage'], 'saturation_s': got['saturation_time'], 'rest': rest})
         print(f'{m} kg at {v} m/s done', file=sys.stderr, flush=True)
@@ -71,27 +78,37 @@ def design_times(cfg: params.RigConfig) -> list[tuple[float, int, float]]:
     return out
 
 
-def markdown(rows: list[dict[str, object]], times: list[tuple[float, int, float]], command: str) -> str:
+def _summary(rows: list[dict[str, object]]) -> str:
     met = all(r['pct']['0.25'] <= TARGETS['0.25'] and max(r['pct'].values()) <= TARGETS['sensor']
               and r['beam'] <= TARGETS['beam'] and r['u'] <= TARGETS['u'] and r['saturation_s'] == 0.0
               for r in rows)
     worst = {key: max(rows, key=fn) for key, fn in (
         ('0.25', lambda r: r['pct']['0.25']), ('sensor', lambda r: max(r['pct'].values())),
         ('beam', lambda r: r['beam']), ('u', lambda r: r['u']))}
-    lines = ['# Preview control against its targets', '',
-             f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
-             + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '',
-             f'**All {len(rows)} runs meet every target: {"yes" if met else "no"}.** Worst cases: '
-             f'{worst["0.25"]["pct"]["0.25"]:.1f} % at 0.25 m (target 10 %, {worst["0.25"]["mass_kg"]} kg, '
-             f'{worst["0.25"]["speed_m_s"]} m/s, {worst["0.25"]["variant"]}); '
-             f'{max(worst["sensor"]["pct"].values()):.1f} % at a sensor (target 25 %); '
-             f'{worst["beam"]["beam"]:.1f} % over the beam (target 35 %); {worst["u"]["u"]:.2f} V (target 3.2 V).', '',
-             '| m (kg) | v (m/s) | controller belief / plant | 0.15 m | 0.25 m | 0.35 m | beam | max \\|u\\| (V) '
+    return (f'**All {len(rows)} runs meet every target: {"yes" if met else "no"}.** Worst cases: '
+            f'{worst["0.25"]["pct"]["0.25"]:.1f} % at 0.25 m (target 10 %, {worst["0.25"]["mass_kg"]} kg, '
+            f'{worst["0.25"]["speed_m_s"]} m/s, {worst["0.25"]["variant"]}); '
+            f'{max(worst["sensor"]["pct"].values()):.1f} % at a sensor (target 25 %); '
+            f'{worst["beam"]["beam"]:.1f} % over the beam (target 35 %); {worst["u"]["u"]:.2f} V (target 3.2 V).')
+
+
+def _table(rows: list[dict[str, object]]) -> list[str]:
+    lines = ['| m (kg) | v (m/s) | controller belief / plant | 0.15 m | 0.25 m | 0.35 m | beam | max \\|u\\| (V) '
              '| saturated (s) | rest (%) |', '|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|']
     for r in rows:
         p = r['pct']
         lines.append(f"| {r['mass_kg']} | {r['speed_m_s']} | {r['variant']} | {p['0.15']:.1f} | {p['0.25']:.1f} | "
                      f"{p['0.35']:.1f} | {r['beam']:.1f} | {r['u']:.2f} | {r['saturation_s']:.3f} | {r['rest']:.2f} |")
+    return lines
+
+
+def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], times: list[tuple[float, int, float]],
+             command: str) -> str:
+    lines = ['# Preview control against its targets', '',
+             f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
+             + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '', _summary(rows), '', *_table(rows), '',
+             '## Held out', '', 'Loads, beliefs and noise seeds the weights were not tuned on (the table above is '
+             'what they were tuned on).', '', _summary(held_out), '', *_table(held_out)]
     lines += ['', '## Time to design a plan (0.5 kg, this 2-core machine)', '',
               'The plan is designed when the light gates announce the load and used from the next tick; the '
               'load enters (distance to the beam) / v after the second gate.', '',
@@ -106,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, help='write the Markdown table here (default: print it)')
     args = parser.parse_args(argv)
     cfg = params.load()
-    text = markdown(evaluate(cfg), design_times(cfg), 'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
+    text = markdown(evaluate(cfg), evaluate(cfg, HOLDOUT, HOLDOUT_VARIANTS), design_times(cfg),
+                    'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
     if args.out:
         args.out.write_text(text)
     else:
