@@ -12,6 +12,8 @@ does can raise out of it: the error is logged and counted, and the node's fail-s
 from __future__ import annotations
 
 import functools
+import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -42,14 +44,19 @@ class Intake:
         self.sources = sources
         self.sequence = sequence
         self.refused = 0
+        self._strangers: tuple[float, list[str]] = (-math.inf, [])
 
     def strangers(self) -> list[str]:
-        """Nodes publishing on the topic that are not its expected sources."""
-        try:
-            infos = self.node.get_publishers_info_by_topic(self.topic)
-        except Exception:
-            return []
-        return sorted({i.node_name for i in infos if i.node_name not in self.sources})
+        """Nodes publishing on the topic that are not its expected sources (the graph is asked at most
+        once per log period: a flood of refused messages must not become a flood of graph queries)."""
+        now = time.monotonic()
+        if now - self._strangers[0] >= _THROTTLE_S:
+            try:
+                infos = self.node.get_publishers_info_by_topic(self.topic)
+            except Exception:     # the query only decorates a log line; the context may be going down
+                infos = []
+            self._strangers = (now, sorted({i.node_name for i in infos if i.node_name not in self.sources}))
+        return self._strangers[1]
 
     def refuse(self, reason: str) -> None:
         """Count and log (throttled) a refused message."""

@@ -495,7 +495,7 @@ def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any]
 
     def run(ctx: Context) -> Outcome:
         hook = injector()
-        rec = ctx.run('hostile', _load(after=0.5), control=control, lockstep=False, hook=hook)
+        rec = ctx.run('hostile', _load(after=0.5), control=control, lockstep=False, single_process=False, hook=hook)
         if getattr(hook, 'tick', None) is None:
             return Outcome('the bad message was never sent (publisher not matched)', False)
         from movingmass_ros.auth import Authenticator, load_key
@@ -611,7 +611,7 @@ def _use_sim_time_case(ctx: Context) -> Outcome:
     from rclpy.parameter import Parameter
 
     setter = _ParameterSetter('shaker_driver', Parameter('use_sim_time', Parameter.Type.BOOL, True))
-    rec = ctx.run('hostile_use_sim_time', _load(after=0.5), lockstep=False, hook=setter)
+    rec = ctx.run('hostile_use_sim_time', _load(after=0.5), lockstep=False, single_process=False, hook=setter)
     if setter.tick is None:
         return Outcome('the parameter service was never reached', False)
     from movingmass_ros.auth import Authenticator, load_key
