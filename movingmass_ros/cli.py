@@ -8,40 +8,37 @@ Exit codes: 0 success, 2 bad input or a failed run (one line on stderr), 130 int
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
 
 from movingmass_ros import __version__
-from movingmass_ros.commands import (
-    bag,
-    faults,
-    gains,
-    params_cmd,
-    play,
-    replay,
-    report,
-    sim_run,
-    simulate,
-    stability,
-    table,
-)
 from movingmass_ros.errors import MovingMassError
 
+COMMANDS = {'simulate': 'simulate', 'table': 'table', 'gains': 'gains', 'stability': 'stability',
+            'sim-run': 'sim_run', 'replay': 'replay', 'report': 'report', 'play': 'play', 'bag': 'bag',
+            'faults': 'faults', 'params': 'params_cmd'}
+"""Subcommand -> its module in movingmass_ros.commands (imported only when it is the command run:
+matplotlib, rclpy and the bag code cost seconds that `movingmass simulate` does not need)."""
 
-def build_parser() -> argparse.ArgumentParser:
+
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``argv`` naming a subcommand, only that subcommand's module is imported."""
     parser = argparse.ArgumentParser(
         prog='movingmass',
         description='Active vibration control of a beam under moving masses: simulate, synthesise '
                     'gains, run the ROS 2 graph, replay and report on bags.')
     parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
-    for module in (simulate, table, gains, stability, sim_run, replay, report, play, bag, faults, params_cmd):
-        module.add_parser(sub)
+    first = next((a for a in argv or () if not a.startswith('-')), None)
+    for name in [first] if first in COMMANDS else COMMANDS:
+        importlib.import_module(f'movingmass_ros.commands.{COMMANDS[name]}').add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if getattr(args, 'run', None) is None:
         parser.print_help()

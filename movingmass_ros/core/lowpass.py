@@ -4,12 +4,15 @@ Direct form II transposed, the form ``scipy.signal.sosfilt`` uses, vectorised ov
 call to :meth:`LowPass.step` per sample gives the output of ``sosfilt`` on the whole record (to
 rounding). The cascade is linear, so a step is one state-space update, z' = A z + B x, y = C z + D x,
 with (A, B, C, D) read off the sections once: two small matrix products per sample, whatever the order.
+
+The Butterworth design is written out here (analog poles, pre-warped bilinear transform, conjugate pairs
+into sections) rather than taken from ``scipy.signal``: importing that package costs 2-3 s of every
+node's start-up, and a restarted controller must be back within a passage.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
@@ -53,8 +56,7 @@ class LowPass:
     @classmethod
     def butterworth(cls, order: int, cutoff_hz: float, sample_rate_hz: float, channels: int) -> LowPass:
         """A Butterworth low-pass of ``order`` with -3 dB at ``cutoff_hz`` (paper 5.1: 10th order, 10 Hz)."""
-        sos = scipy.signal.butter(order, cutoff_hz, btype='low', output='sos', fs=sample_rate_hz)
-        return cls(sos, channels)
+        return cls(butterworth_sos(order, cutoff_hz, sample_rate_hz), channels)
 
     def step(self, x: Array) -> Array:
         """Filter one sample per channel; returns the outputs (channels,)."""
@@ -74,8 +76,44 @@ class LowPass:
     def settle_samples(self, tolerance: float = 0.01) -> int:
         """Samples after which the impulse response has fallen below ``tolerance`` of its total
         absolute sum: how long a restarted channel must run before its output is trusted."""
-        impulse = np.zeros(4096)
-        impulse[0] = 1.0
-        h = np.abs(scipy.signal.sosfilt(self.sos, impulse))
-        tail = np.cumsum(h[::-1])[::-1]
+        n = 4096
+        h = np.empty(n)
+        z = self.B.copy()                       # the state after a unit impulse at sample 0
+        h[0] = self.D
+        for k in range(1, n):
+            h[k] = self.C @ z
+            z = self.A @ z
+        tail = np.cumsum(np.abs(h)[::-1])[::-1]
         return int(np.argmax(tail < tolerance * tail[0]))
+
+
+def butterworth_sos(order: int, cutoff_hz: float, sample_rate_hz: float) -> Array:
+    """Second-order sections [b0, b1, b2, 1, a1, a2] of a digital Butterworth low-pass, -3 dB at ``cutoff_hz``.
+
+    The analog prototype's poles exp(i pi (2k + N + 1) / 2N), k = 0..N-1, are scaled to the pre-warped
+    cutoff 2 fs tan(pi fc / fs) and mapped by the bilinear transform z = (2 fs + s) / (2 fs - s); every
+    zero is at z = -1 and the gain makes H(1) = 1. Sections: an odd order's real pole first, then the
+    pairs by increasing pole radius, gain in the first; below fs/4 that is ``scipy.signal.butter``'s
+    output to rounding (above, scipy gives the odd zero to another section: the same filter).
+
+    Raises:
+        ValueError: order < 1, or a cutoff outside (0, fs/2).
+    """
+    if order < 1 or not 0.0 < cutoff_hz < sample_rate_hz / 2.0:
+        raise ValueError(f'butterworth: order {order} >= 1 and cutoff {cutoff_hz} Hz in (0, '
+                         f'{sample_rate_hz / 2.0} Hz) expected')
+    fs2 = 2.0 * sample_rate_hz
+    warped = fs2 * np.tan(np.pi * cutoff_hz / sample_rate_hz)
+    k = np.arange(order)
+    analog = warped * np.exp(1j * np.pi * (2 * k + order + 1) / (2 * order))
+    poles = (fs2 + analog) / (fs2 - analog)
+    upper = sorted((p for p in poles if p.imag > 1e-12), key=abs)            # one of each conjugate pair
+    sections = [[1.0, 2.0, 1.0, 1.0, -2.0 * p.real, abs(p) ** 2] for p in upper]
+    if order % 2:              # the real pole: first, with two zeros; the last pair keeps one zero
+        real = float(poles[np.argmin(np.abs(poles.imag))].real)
+        sections.insert(0, [1.0, 2.0, 1.0, 1.0, -real, 0.0])
+        sections[-1][:3] = [1.0, 1.0, 0.0]
+    sos = np.array(sections)
+    dc = np.prod(sos[:, :3].sum(axis=1) / sos[:, 3:].sum(axis=1))
+    sos[0, :3] /= dc
+    return sos

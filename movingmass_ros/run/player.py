@@ -129,7 +129,8 @@ def play(bag: Path, topics: Sequence[str] | None = None, rate: float = 1.0, cloc
             if progress is not None and (done % 500 == 0 or done == total):
                 progress(done, total)
         wall = time.monotonic() - start
-        unacked = [t for t, pub in node.pubs.items()
+        pubs = {**node.pubs, **({CLOCK: node.clock_pub} if node.clock_pub is not None else {})}
+        unacked = [t for t, pub in pubs.items()
                    if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE
                    and not pub.wait_for_all_acked(Duration(seconds=10))]
     finally:

@@ -10,3 +10,24 @@ def test_core_imports_without_rclpy():
             'print(bad); sys.exit(1 if bad else 0)')
     res = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=False)
     assert res.returncode == 0, res.stdout + res.stderr
+
+
+def _imported(code: str, prefixes: tuple[str, ...]) -> list[str]:
+    probe = (f'{code}; import sys; print(sorted({{m for m in sys.modules if m.startswith({prefixes!r})}}))')
+    res = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True, check=True)
+    return eval(res.stdout.strip().splitlines()[-1])  # noqa: S307 - our own probe's printed list
+
+
+HEAVY = ('scipy.signal', 'scipy.stats', 'scipy.interpolate', 'matplotlib', 'mcap', 'rosbags')
+
+
+def test_nodes_import_no_plotting_no_bag_code_no_scipy_signal():
+    """A restarted node must be back within a passage: scipy.signal alone cost 2-3 s of start-up."""
+    for node in ('controller', 'estimator', 'shaker_driver', 'light_gate', 'sim_plant'):
+        assert _imported(f'import movingmass_ros.nodes.{node}', HEAVY) == [], node
+
+
+def test_the_simulate_command_imports_only_what_it_uses():
+    code = ('import movingmass_ros.cli as c; '
+            "c.build_parser(['simulate', '--mass', '0.5']).parse_args(['simulate', '--mass', '0.5'])")
+    assert _imported(code, (*HEAVY, 'rclpy', 'movingmass_interfaces')) == []

@@ -42,7 +42,9 @@ def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(
                                    '/beam/deflection', '--rate', '4', '--wait-for', '/beam/deflection=1',
                                    '--wait-for', '/clock', '--json'],
                                   env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        while (len(states) < len(recorded) or player.poll() is None) and time.monotonic() < deadline + 60:
+        last_log_ns = max(deflection_log_ns)
+        while ((len(states) < len(recorded) or player.poll() is None or not clocks or clocks[-1] < last_log_ns)
+               and time.monotonic() < deadline + 60):
             executor.spin_once(timeout_sec=0.05)
         out, err = player.communicate(timeout=30)
     finally:
@@ -62,7 +64,10 @@ def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(
         assert list(states[tick].q) == list(msg.q) and list(states[tick].q_dot) == list(msg.q_dot), tick
         stamp = states[tick].header.stamp
         assert (stamp.sec, stamp.nanosec) == (msg.header.stamp.sec, msg.header.stamp.nanosec)
-    assert clocks == sorted(set(deflection_log_ns))     # /clock: the log time before each sample
+    # /clock: the log time before each sample. It keeps the last 10 (as a clock does), so a subscriber
+    # that falls behind on a loaded machine misses some; those it gets are log times, in order, up to the last.
+    assert clocks == sorted(set(clocks)) and set(clocks) <= set(deflection_log_ns)
+    assert clocks[-1] == max(deflection_log_ns)
 
 
 def test_play_names_a_topic_the_bag_does_not_have(recorded_runs, ros_env):
