@@ -48,8 +48,8 @@
       states: [q1, q2, q1dot]           # fed-back states (paper 5.2); "all" for full state (z from the actuator model)
       design: discrete                  # discrete: exact ZOH model at period_s (correct for the sampled loop);
                                         # continuous: Riccati ODE, gains sampled (the paper's MATLAB way). docs/model.md
-      mode: tv                          # off | ti | tv at start-up; changeable at run time
-      post_passage: ti                  # law between passages and after t_f: ti | off
+      mode: tv                          # none | ti | tv | preview at start-up; changeable at run time
+      post_passage: ti                  # law between passages and after t_f: ti | none
       schedule_masses_kg: [0.261, 0.322, 0.371, 0.509]  # gain schedule k(m): the paper's masses m1..m4 (paper 5.3)
       schedule_speeds_m_s: [0.55]       # nominal speed(s) of the schedule; gains are time-stretched to the
                                         # measured speed (paper 5.3). 0.55 m/s: the faster of the paper's speeds

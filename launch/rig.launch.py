@@ -1,25 +1,50 @@
-"""The rig: `ros2 launch movingmass_ros rig.launch.py params_file:=/path/to/rig.yaml`.
+"""The rig: `ros2 launch movingmass_ros rig.launch.py laser_ports:=/dev/ttyUSB0,/dev/ttyUSB1,/dev/ttyUSB2`.
 
-A thin mirror of movingmass_ros.graph.RIG: lasers on RS422 (sensor_driver.ports), light gates and
-shaker amplifier on NI-DAQmx (light_gate.backend: nidaqmx, shaker_driver.backend: nidaqmx; pip
-install nidaqmx and the NI-DAQmx runtime). Every node runs on the system clock.
+A thin mirror of movingmass_ros.graph.RIG: lasers on RS422 (sensor_driver), light gates and shaker
+amplifier on NI-DAQmx (pip install nidaqmx and the NI-DAQmx runtime). Every node runs on the system
+clock. A node that exits (a laser port that does not open, a DAQ channel that does not exist) ends
+the launch, exit 1: no half rig keeps running. `--show-args` describes every argument.
 """
 
-from pathlib import Path
-
-from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
 
-from launch import LaunchDescription
 from movingmass_ros.graph import RIG
+from movingmass_ros.launching import argument, default_params_file, description, required_nodes
+from movingmass_ros.params import CONTROLS, NODE_SPECS
+
+
+def _default(node, name):
+    value = next(spec.default for spec in NODE_SPECS[node] if spec.name == name)
+    return ','.join(value) if isinstance(value, tuple) else value
+
+
+ARGUMENTS = [
+    argument('laser_ports', _default('sensor_driver', 'ports'),
+             'serial devices of the lasers, comma-separated, in the order of sensors.positions_m'),
+    argument('gate_counter', _default('light_gate', 'nidaqmx_counter'), 'NI-DAQmx counter timing gate 1 -> gate 2'),
+    argument('gate_terminals', _default('light_gate', 'nidaqmx_terminals'),
+             'NI-DAQmx input terminals of gate 1 and gate 2, comma-separated'),
+    argument('shaker_channel', _default('shaker_driver', 'nidaqmx_channel'),
+             'NI-DAQmx analog output channel of the shaker amplifier'),
+    argument('control', 'tv', 'controller mode at start-up', CONTROLS),
+    argument('runs_root', 'runs', 'directory the recorder writes the bags under'),
+    argument('params_file', default_params_file(), 'ROS 2 parameter file of the rig'),
+]
+
+
+def nodes(context):
+    value = {name: LaunchConfiguration(name).perform(context) for name in
+             ('laser_ports', 'gate_counter', 'gate_terminals', 'shaker_channel', 'control', 'runs_root', 'params_file')}
+    own = {
+        'sensor_driver': {'ports': value['laser_ports'].split(',')},
+        'light_gate': {'backend': 'nidaqmx', 'nidaqmx_counter': value['gate_counter'],
+                       'nidaqmx_terminals': value['gate_terminals'].split(',')},
+        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': value['shaker_channel']},
+        'recorder': {'root': value['runs_root']},
+    }
+    return required_nodes(RIG, {n.name: [value['params_file'], {'controller.mode': value['control']},
+                                         own.get(n.name, {})] for n in RIG})
 
 
 def generate_launch_description():
-    default_params = str(Path(get_package_share_directory('movingmass_ros')) / 'config' / 'rig.yaml')
-    params_file = LaunchConfiguration('params_file')
-    hardware = {'light_gate': {'backend': 'nidaqmx'}, 'shaker_driver': {'backend': 'nidaqmx'}}
-    nodes = [Node(package='movingmass_ros', executable=node.name, name=node.name, output='screen',
-                  parameters=[params_file, hardware.get(node.name, {})]) for node in RIG]
-    return LaunchDescription([DeclareLaunchArgument('params_file', default_value=default_params), *nodes])
+    return description(ARGUMENTS, nodes)

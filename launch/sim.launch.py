@@ -1,34 +1,55 @@
-"""The simulated rig on a machine with ROS 2: `ros2 launch movingmass_ros sim.launch.py`.
+"""The simulated rig: `ros2 launch movingmass_ros sim.launch.py mass:=0.509 speed:=0.55 control:=tv`.
 
-A thin mirror of movingmass_ros.graph.SIM (what `movingmass sim-run` starts without launch).
-Arguments: params_file (default: the package's config/rig.yaml), clock_mode (lockstep|realtime).
+A thin mirror of movingmass_ros.graph.SIM (what `movingmass sim-run` starts without launch), with
+sim-run's defaults: lockstep, tv, bags under runs/. The plant starts once every node reports its
+inputs matched (/graph/ready) and, unless stay_up:=true, exits when its scenario is done; the launch
+then ends by itself (exit 0, bag closed). A node that exits with an error ends the launch (exit 1).
+`ros2 launch movingmass_ros sim.launch.py --show-args` describes every argument.
 """
 
-from pathlib import Path
+from launch.substitutions import LaunchConfiguration
 
-from ament_index_python.packages import get_package_share_directory
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PythonExpression
-from launch_ros.actions import Node
-
-from launch import LaunchDescription
 from movingmass_ros.graph import SIM
+from movingmass_ros.launching import (
+    CLOCK_CHOICES,
+    argument,
+    default_params_file,
+    description,
+    flag,
+    positive_or_nan,
+    required_nodes,
+)
+from movingmass_ros.params import CONTROLS
+
+ARGUMENTS = [
+    argument('mass', '', 'mass of the load, kg (empty: loads.masses_kg[0] of the parameter file)'),
+    argument('speed', '', 'speed of the load, m/s (empty: loads.speeds_m_s[0] of the parameter file)'),
+    argument('scenario', '', 'YAML scenario of several loads (movingmass_ros/scenario.py); replaces mass and speed'),
+    argument('control', 'tv', 'controller mode at start-up', CONTROLS),
+    argument('clock_mode', 'lockstep', 'lockstep: deterministic, /clock from the plant; realtime: wall clock',
+             CLOCK_CHOICES),
+    argument('runs_root', 'runs', 'directory the recorder writes the run\'s bag under'),
+    argument('params_file', default_params_file(), 'ROS 2 parameter file of the rig'),
+    argument('stay_up', 'false', 'true: the graph stays up after the scenario (stop it with Ctrl-C)',
+             ('true', 'false')),
+]
+
+
+def nodes(context):
+    value = {name: LaunchConfiguration(name).perform(context) for name in
+             ('scenario', 'control', 'clock_mode', 'runs_root', 'params_file')}
+    lockstep = value['clock_mode'] == 'lockstep'
+    common = {'controller.mode': value['control']}
+    own = {
+        'sim_plant': {'clock_mode': value['clock_mode'], 'scenario_file': value['scenario'],
+                      'mass_kg': positive_or_nan(context, 'mass'), 'speed_m_s': positive_or_nan(context, 'speed'),
+                      'wait_for_nodes': ','.join(n.name for n in SIM if n.name != 'sim_plant'),
+                      'exit_when_done': not flag(context, 'stay_up')},
+        'recorder': {'root': value['runs_root'], 'scenario_file': value['scenario']},
+    }
+    return required_nodes(SIM, {n.name: [value['params_file'], common, {'use_sim_time': lockstep and n.sim_time},
+                                         own.get(n.name, {})] for n in SIM})
 
 
 def generate_launch_description():
-    default_params = str(Path(get_package_share_directory('movingmass_ros')) / 'config' / 'rig.yaml')
-    params_file = LaunchConfiguration('params_file')
-    clock_mode = LaunchConfiguration('clock_mode')
-    lockstep = PythonExpression(["'", clock_mode, "' == 'lockstep'"])
-    nodes = [
-        Node(package='movingmass_ros', executable=node.name, name=node.name, output='screen',
-             parameters=[params_file,
-                         {'use_sim_time': lockstep} if node.sim_time else {},
-                         {'clock_mode': clock_mode} if node.name == 'sim_plant' else {}])
-        for node in SIM
-    ]
-    return LaunchDescription([
-        DeclareLaunchArgument('params_file', default_value=default_params),
-        DeclareLaunchArgument('clock_mode', default_value='realtime'),
-        *nodes,
-    ])
+    return description(ARGUMENTS, nodes)

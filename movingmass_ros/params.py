@@ -75,6 +75,10 @@ def _pos(name: str, unit: str, description: str, hi: float | None = None, **kw: 
     return _f(name, unit, description, 0.0, hi, open_lower=True, **kw)
 
 
+CONTROLS = ('none', 'ti', 'tv', 'preview')
+"""The controller modes, one vocabulary everywhere (parameter, CLI, launch, bags, tables); none of
+them is a YAML 1.1 boolean as off/on/yes/no are (ROS 2 reads parameters as YAML 1.1)."""
+
 SPECS: tuple[ParamSpec, ...] = (
     # beam (paper 5.1)
     _pos('beam.length_m', 'm', 'span L of the simply supported beam'),
@@ -110,8 +114,8 @@ SPECS: tuple[ParamSpec, ...] = (
               'Riccati ODE, gains sampled', choices=('discrete', 'continuous')),
     ParamSpec('controller.mode', str, '', 'control mode: off, ti (time-invariant), tv (time-varying), preview '
               '(preview LQ of the announced load with a Kalman filter)',
-              choices=('off', 'ti', 'tv', 'preview'), read_only=False),
-    ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'off'),
+              choices=CONTROLS, read_only=False),
+    ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'none'),
               read_only=False),
     ParamSpec('controller.schedule_masses_kg', 'float[]', 'kg', 'masses of the gain schedule k(m)',
               bounds=(0.0, None), open_lower=True),
@@ -190,6 +194,14 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
            open_lower=True, default=10.0),
         ParamSpec('wait_for_start', bool, '', 'also wait for a message on /sim/start (sim-run sends it once its '
                   'observer and recorder are matched)', default=False),
+        ParamSpec('wait_for_nodes', str, '', 'comma-separated nodes whose /graph/ready must say ready before tick 0 '
+                  '(the launch files name every node of the graph; empty: none)', default=''),
+        _pos('mass_kg', 'kg', 'mass of the one load when scenario_file is empty (NaN: loads.masses_kg[0])',
+             default=float('nan'), allow_nan=True),
+        _pos('speed_m_s', 'm/s', 'speed of the one load when scenario_file is empty (NaN: loads.speeds_m_s[0])',
+             default=float('nan'), allow_nan=True),
+        ParamSpec('exit_when_done', bool, '', 'exit (code 0) once the scenario is done and every sample is '
+                  'delivered: a launch then ends by itself', default=False),
     ),
     'sensor_driver': (
         ParamSpec('ports', 'str[]', '', 'serial device of each laser, in the order of sensors.positions_m',
@@ -459,6 +471,10 @@ def check_value(spec: ParamSpec, value: Any) -> Any:
         _check_number(spec, value, spec.name)
         return value
     if spec.type is str:
+        if isinstance(value, bool):
+            raise ConfigError(f'{spec.name} = {value!r}: a boolean, where a string is expected; ROS 2 reads '
+                              'parameters as YAML 1.1, where off/on/yes/no are booleans'
+                              + (f' (expected one of {", ".join(spec.choices)})' if spec.choices else ' (quote it)'))
         if not isinstance(value, str):
             raise _type_error(spec, value, 'a string')
         if spec.choices and value not in spec.choices:

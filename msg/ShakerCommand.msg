@@ -4,7 +4,7 @@ std_msgs/Header header        # stamp: stamp of the modal state (sample time) th
 uint64 tick                   # tick of that modal state
 float64 voltage               # V, commanded amplifier input after saturation to +-u_max
 float64 voltage_unsaturated   # V, the control law's value before saturation: u = -k x
-uint8 MODE_OFF = 0            # no control: 0 V
+uint8 MODE_NONE = 0           # no control: 0 V
 uint8 MODE_TI = 1             # time-invariant LQR (paper eq. 16)
 uint8 MODE_TV = 2             # time-varying finite-horizon LQR from the gain schedule (paper eq. 11-12)
 uint8 MODE_PREVIEW = 3        # preview LQ of the announced load with its Kalman filter (core/preview.py)

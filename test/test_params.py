@@ -76,7 +76,7 @@ def test_overrides_and_digest():
     assert changed.controller.r_weight == 2e-4 and changed.digest() != cfg.digest()
     assert params.load().digest() == cfg.digest()
     assert changed.schedule_digest() != cfg.schedule_digest()
-    runtime = cfg.updated({'controller.mode': 'off', 'controller.post_passage': 'off', 'simulation.seed': 3})
+    runtime = cfg.updated({'controller.mode': 'none', 'controller.post_passage': 'none', 'simulation.seed': 3})
     assert runtime.schedule_digest() == cfg.schedule_digest() and runtime.digest() != cfg.digest()
     with pytest.raises(ConfigError, match='unknown parameter'):
         params.parse_override('controller.rweight=1')
@@ -88,3 +88,17 @@ def test_state_names_map_onto_the_state_vector():
     assert params.parse_state_names(['q1', 'q2', 'q1dot'], 3) == (0, 1, 3)  # k1, k2, k4 of the paper
     assert params.parse_state_names(['all'], 3) == tuple(range(7))
     assert params.state_names(3) == ('q1', 'q2', 'q3', 'q1dot', 'q2dot', 'q3dot', 'z')
+
+
+def test_no_choice_is_a_yaml_1_1_boolean():
+    """ROS 2 reads parameter values as YAML 1.1 (as PyYAML does): off/on/yes/no would arrive as booleans."""
+    specs = [*params.SPECS, *(s for group in params.NODE_SPECS.values() for s in group)]
+    choices = {c for spec in specs for c in spec.choices or ()}
+    assert 'none' in choices and all(isinstance(yaml.safe_load(c), str) for c in choices), choices
+
+
+@pytest.mark.parametrize('text', ['off', 'Off', 'no', 'on'])
+def test_a_boolean_where_a_mode_is_expected_names_yaml(text):
+    expected = r'controller.mode = (False|True): a boolean.*YAML 1.1.*none, ti, tv, preview'
+    with pytest.raises(ConfigError, match=expected):
+        params.load(overrides={'controller.mode': yaml.safe_load(text)})

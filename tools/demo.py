@@ -18,10 +18,9 @@ from movingmass_ros import params
 from movingmass_ros.analysis.report import build_report
 from movingmass_ros.analysis.tables import format_table
 from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
-
-CONTROLS = {'none': 'off', 'ti': 'ti', 'tv': 'tv', 'preview': 'preview'}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,8 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     progress = Progress('demo')
     failed = []
     for i, (v, m) in enumerate(cases):
-        for j, (control, mode) in enumerate(CONTROLS.items(), start=1):
-            run = run_graph(cfg.updated({'controller.mode': mode}), Scenario.single(cfg, m, v), record_root=root)
+        for j, control in enumerate(CONTROLS, start=1):
+            run = run_graph(cfg.updated({'controller.mode': control}), Scenario.single(cfg, m, v), record_root=root)
             if run['recorder_error'] or not run['bag']:
                 failed.append(f'{m} kg, {v} m/s, {control}: {run["recorder_error"] or "no bag"}')
             progress(len(CONTROLS) * i + j, len(CONTROLS) * len(cases), f'({m} kg, {v} m/s, {control}: '

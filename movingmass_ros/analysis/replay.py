@@ -33,7 +33,7 @@ from movingmass_ros.io.bag import read_bag, run_metadata
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
-_MODE = {0: 'off', 1: 'ti', 2: 'tv', 3: 'preview'}
+_MODE = {0: 'none', 1: 'ti', 2: 'tv', 3: 'preview'}
 
 
 def _s(stamp: Any) -> float:
@@ -92,7 +92,11 @@ def config_of(metadata: Mapping[str, str], path: Path) -> RigConfig:
     """
     try:
         doc = yaml.safe_load(metadata['parameters_yaml'])
-        return params.validate(params.flatten(doc['/**']['ros__parameters']), source=f'{path} (recorded)')
+        values = params.flatten(doc['/**']['ros__parameters'])
+        for key in ('controller.mode', 'controller.post_passage'):   # bags recorded before 'none' replaced 'off'
+            if values.get(key) == 'off':
+                values[key] = 'none'
+        return params.validate(values, source=f'{path} (recorded)')
     except (KeyError, TypeError, yaml.YAMLError) as err:
         raise BagError(f'{path}: the recorded parameters are unreadable: {err}') from None
     except params.ConfigError as err:
@@ -191,7 +195,7 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
     estimator = ModalEstimator.from_config(cfg)
     preview = PreviewLaw(cfg) if run.requested_mode == 'preview' else None   # runs on the samples, as the node
     law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
-    law.set_mode(run.requested_mode if preview is None else 'off')
+    law.set_mode(run.requested_mode if preview is None else 'none')
     n = cfg.controller.n_modes
     K = run.ticks.size
     q, qdot, u, compute = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K), np.zeros(K)

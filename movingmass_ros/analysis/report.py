@@ -35,7 +35,6 @@ from movingmass_ros.params import state_names
 Array = NDArray[np.float64]
 Progress = Callable[[int, int, str], None]
 MODES = ('none', 'ti', 'tv', 'preview')
-_MODE_OF = {'off': 'none', 'ti': 'ti', 'tv': 'tv', 'preview': 'preview'}
 REPLAY_TOLERANCE_V = 1e-9
 
 
@@ -111,7 +110,7 @@ def group(runs: Sequence[RecordedRun]) -> tuple[list[LoadCase], list[str]]:
             notes.append(f'{run.path.name}: no load with a known mass and speed; left out')
             continue
         case = cases.setdefault((mass, speed), LoadCase(mass, speed))
-        mode = _MODE_OF.get(run.requested_mode, run.requested_mode)
+        mode = run.requested_mode
         if mode in case.runs:
             notes.append(f'{case.runs[mode].path.name} and {run.path.name} are both {mode} runs of '
                          f'{mass:g} kg at {speed:g} m/s; the report uses {run.path.name}')

@@ -16,13 +16,12 @@ from movingmass_ros.commands.common import (
     scenario_of,
     to_json,
 )
+from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.graph import CONTROL_PATH, SIM
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.scenario import scenario_to_dict
-
-_MODE = {'none': 'off', 'ti': 'ti', 'tv': 'tv', 'preview': 'preview'}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -32,7 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    'load(s), shut everything down and report metrics computed from the exchanged '
                                    'messages. DDS stays on loopback in a domain of its own.')
     add_load_arguments(p)
-    p.add_argument('--control', choices=tuple(_MODE), default='tv', help='controller mode (default: tv)')
+    p.add_argument('--control', choices=CONTROLS, default='tv', help='controller mode (default: tv)')
     p.add_argument('--clock', choices=('lockstep', 'realtime'), default='lockstep',
                    help='lockstep: deterministic, as fast as the graph answers (default); realtime: 66.7 Hz wall clock')
     mode = p.add_mutually_exclusive_group()
@@ -60,7 +59,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(args)
-    cfg = cfg.updated({'controller.mode': _MODE[args.control]})
+    cfg = cfg.updated({'controller.mode': args.control})
     scenario = scenario_of(args, cfg)
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')

@@ -37,7 +37,7 @@ from movingmass_ros.params import LightGateParams, RigConfig
 
 Array = NDArray[np.float64]
 
-MODES = ('off', 'ti', 'tv')
+MODES = ('none', 'ti', 'tv')
 
 
 class Guard(Protocol):
@@ -195,11 +195,11 @@ class ControlLaw:
         this too, so it analyses exactly the gains the loop runs with.
         """
         requested = self.mode
-        if requested == 'off':
-            return 'off', '', self._zero, None, np.nan
+        if requested == 'none':
+            return 'none', '', self._zero, None, np.nan
         if requested == 'ti':
             if self.ti_refused:
-                return 'off', self.ti_refused, self._zero, None, np.nan
+                return 'none', self.ti_refused, self._zero, None, np.nan
             return 'ti', '', self.schedule.ti_gain, None, np.nan
         passage = self._active(t_s, passages)
         reason = 'no load on the beam' if passage is None else self.refusal(passage)
@@ -210,7 +210,7 @@ class ControlLaw:
             return 'tv', '', self.schedule.gain(passage.mass_kg, passage.speed_m_s, tau), passage, tau
         fallback = self.post_passage
         if fallback == 'ti' and self.ti_refused:
-            return 'off', f'{reason}; {self.ti_refused}', self._zero, passage, np.nan
+            return 'none', f'{reason}; {self.ti_refused}', self._zero, passage, np.nan
         gain = self.schedule.ti_gain if fallback == 'ti' else self._zero
         return fallback, reason, gain, passage, np.nan
 
@@ -237,7 +237,7 @@ class ControlLaw:
     def fail(self, reason: str) -> Command:
         """The command of a tick that could not be computed (``reason``): 0 V, the actuator model restarted."""
         self.reset()
-        return Command(voltage=0.0, voltage_unsaturated=0.0, requested_mode=self.mode, mode='off', reason=reason,
+        return Command(voltage=0.0, voltage_unsaturated=0.0, requested_mode=self.mode, mode='none', reason=reason,
                        passage_id=0, schedule_mass_kg=np.nan, schedule_speed_m_s=np.nan, load_position_m=np.nan,
                        gain=self._zero.copy(), state_ok=False)
 
@@ -247,16 +247,16 @@ class ControlLaw:
         x = np.concatenate([estimate.q, estimate.qdot, [self.z]]) if estimate is not None else None
         used = np.nonzero(gain)[0]
         state_ok = True
-        if mode != 'off':
+        if mode != 'none':
             if x is None or not estimate.valid:
                 status = estimate.status if estimate is not None else 'no estimate'
-                mode, reason, gain, state_ok = 'off', f'state invalid: {status}', self._zero, False
+                mode, reason, gain, state_ok = 'none', f'state invalid: {status}', self._zero, False
             elif not np.all(np.isfinite(x[used])):
                 status = estimate.status or 'needed state is NaN'
-                mode, reason, gain, state_ok = 'off', f'state invalid: {status}', self._zero, False
-        u_raw = -float(gain[used] @ x[used]) if mode != 'off' else 0.0
+                mode, reason, gain, state_ok = 'none', f'state invalid: {status}', self._zero, False
+        u_raw = -float(gain[used] @ x[used]) if mode != 'none' else 0.0
         if not np.isfinite(u_raw):
-            mode, reason, gain, u_raw, state_ok = 'off', 'non-finite control value', self._zero, 0.0, False
+            mode, reason, gain, u_raw, state_ok = 'none', 'non-finite control value', self._zero, 0.0, False
         u = float(np.clip(u_raw, -self.u_max, self.u_max))
         self.z = self._z_decay * self.z + self._z_gain * u
         p = passage

@@ -120,9 +120,9 @@ class PreviewLaw:
         mode, state_ok = 'preview', True
         u_raw = -float(K @ xi)
         if not estimate.valid:
-            mode, reason, u_raw, state_ok = 'off', f'state invalid: {estimate.status}', 0.0, False
+            mode, reason, u_raw, state_ok = 'none', f'state invalid: {estimate.status}', 0.0, False
         elif not np.isfinite(u_raw):
-            mode, reason, u_raw, state_ok = 'off', 'non-finite control value', 0.0, False
+            mode, reason, u_raw, state_ok = 'none', 'non-finite control value', 0.0, False
         u = float(np.clip(u_raw, -self.u_max, self.u_max))
         self.u_prev2, self.u_prev, self.t_last = self.u_prev, u, t_s
         on = [(pid, ld) for pid, ld in zip(self.plan_ids, self.plan.loads, strict=True)

@@ -34,12 +34,10 @@ from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
-from movingmass_ros.params import RigConfig
+from movingmass_ros.params import CONTROLS, RigConfig
 
 Array = NDArray[np.float64]
 
-CONTROLS = ('none', 'ti', 'tv', 'preview')
-_MODE_OF = {'none': 'off', 'ti': 'ti', 'tv': 'tv'}
 _BEAM_POINTS = 61  # positions (every 1 cm) at which the deflection over the whole beam is evaluated
 
 
@@ -64,7 +62,7 @@ class SimResult:
         x: (K, N) truth state at the ticks.
         u, u_unsat: (K,) voltage applied and before saturation, V.
         q_hat, qdot_hat: (K, n) estimated modal state (NaN where not estimated).
-        mode: (K,) law applied per tick ('off', 'ti', 'tv').
+        mode: (K,) law applied per tick ('none', 'ti', 'tv').
         gain: (K, 2n+1) gain applied per tick.
         on_beam: (K,) whether a load was on the beam during the tick's sample.
     """
@@ -162,7 +160,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         schedule = schedule if schedule is not None else gains_for(
             cfg, [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)], 'exact')
         law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
-        law.set_mode(_MODE_OF[control])
+        law.set_mode(control)
     estimator = ModalEstimator.from_config(cfg)
     sensors = SimulatedSensors.from_config(cfg, noise_m, seed)
     announced = passages_of(cfg, scenario.loads, belief)

@@ -25,11 +25,13 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 
 from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
+from movingmass_ros.nodes.signals import StopRequest
 from movingmass_ros.params import RigConfig
 
 # Topics of the graph (README has the table).
@@ -178,16 +180,18 @@ def make_executor(context: rclpy.Context | None = None) -> rclpy.executors.Execu
     return rclpy.experimental.EventsExecutor(context=context)
 
 
-def spin(executor: rclpy.executors.Executor, context: rclpy.Context | None = None) -> None:
-    """Run callbacks until the context shuts down (Ctrl-C, SIGTERM, rclpy.shutdown).
+def spin(executor: rclpy.executors.Executor, context: rclpy.Context | None = None,
+         stop: StopRequest | None = None, finished: Callable[[], bool] | None = None) -> None:
+    """Run callbacks until the context shuts down, ``stop`` is requested (SIGINT, SIGTERM) or
+    ``finished()`` says the work is done.
 
     The EventsExecutor (rclpy 7.1.x) can raise a pybind11 RuntimeError ("Unable to convert call
-    argument") from the turn that a SIGINT's shutdown of the context interrupts (found in 3 node logs
-    of about 650 runs here; the one examined came at the stop of a completed run): once the context
-    is down that is the end of spinning, not a failure; while it is up, the error is raised.
+    argument") from the turn that a shutdown of the context interrupts (found in 3 node logs of about
+    650 runs here, at the stop of a completed run): once the context is down that is the end of
+    spinning, not a failure; while it is up, the error is raised.
     """
     context = context if context is not None else rclpy.get_default_context()
-    while context.ok():
+    while context.ok() and not (stop is not None and stop.requested) and not (finished is not None and finished()):
         try:
             executor.spin_once(timeout_sec=0.1)
         except RuntimeError:
@@ -227,14 +231,16 @@ def run(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
 def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | None = None, doc: str = '',
               program: str = '') -> int:
     """main() of a node process (one node, or several on one executor): init, build (a bad
-    configuration is one line and exit 2), spin, clean shutdown; ``-h``/``--help`` prints ``doc``,
-    the usage of ``program`` and the nodes' settings."""
+    configuration is one line and exit 2), spin until SIGINT/SIGTERM (any number of them) or a node
+    sets its ``finished``, close every node, shut down; ``-h``/``--help`` prints ``doc``, the usage of
+    ``program`` and the nodes' settings."""
     argv = list(args if args is not None else sys.argv)
     if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)):
         print(usage(program, [getattr(f, 'NODE_NAME', 'node') for f in factories], doc))  # noqa: T201 (--help)
         return 0
     use_profile(os.environ)
-    rclpy.init(args=argv)
+    stop = StopRequest().install()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     building: Callable[[], Node] | None = None
     try:
@@ -242,7 +248,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         for building in factories:
             nodes.append(building())
             executor.add_node(nodes[-1])
-        spin(executor)
+        spin(executor, stop=stop, finished=lambda: any(getattr(node, 'finished', False) for node in nodes))
     except MovingMassError as err:
         name = getattr(building, 'NODE_NAME', 'node')
         rclpy.logging.get_logger(name).fatal(f'refusing to start: {err}')
@@ -250,6 +256,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        stop.ignore_from_now()
         for node in nodes:
             stop_node(node)
         rclpy.try_shutdown()

@@ -68,7 +68,7 @@ from movingmass_ros.nodes.estimator import SAMPLE_SOURCES
 from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
 
-MODE_CODES = {'off': ShakerCommand.MODE_OFF, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV,
+MODE_CODES = {'none': ShakerCommand.MODE_NONE, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV,
               'preview': ShakerCommand.MODE_PREVIEW}
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
 _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
@@ -89,7 +89,7 @@ class ControllerNode(Node):
             f'{len(schedule.masses)} masses x {len(schedule.speeds)} speeds ({time.monotonic() - started:.2f} s), '
             f'mode {cfg.controller.mode}')
         self.mode = cfg.controller.mode
-        self.law = ControlLaw(cfg.updated({'controller.mode': 'off'}) if self.mode == 'preview' else cfg, schedule,
+        self.law = ControlLaw(cfg.updated({'controller.mode': 'none'}) if self.mode == 'preview' else cfg, schedule,
                               StabilityGuard(cfg, schedule))
         self.cfg = cfg
         self.preview = PreviewLaw(cfg)
@@ -136,7 +136,7 @@ class ControllerNode(Node):
             if value == 'preview' and self.mode != 'preview':
                 self.preview = PreviewLaw(self.cfg, self.preview.design)   # its filter starts from the next sample
             else:
-                self.law.set_mode(value if value != 'preview' else 'off')
+                self.law.set_mode(value if value != 'preview' else 'none')
             self.mode = value
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':

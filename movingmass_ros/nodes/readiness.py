@@ -10,7 +10,7 @@ Operators see what a node still waits for with ``ros2 topic echo /graph/ready``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 from movingmass_interfaces.msg import NodeReady
 from rclpy.clock import Clock, ClockType
@@ -51,3 +51,23 @@ class InputWatch:
         msg = NodeReady(node=self.node.get_name(), ready=not waiting, waiting_for=waiting)
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub.publish(msg)
+
+
+class ReadinessBoard:
+    """The latest NodeReady of every node, as /graph/ready delivers them (for whoever starts the graph)."""
+
+    def __init__(self, node: Node) -> None:
+        self.latest: dict[str, NodeReady] = {}
+        node.create_subscription(NodeReady, GRAPH_READY, self._on_ready, READY_LISTEN_QOS)
+
+    def _on_ready(self, msg: NodeReady) -> None:
+        self.latest[msg.node] = msg
+
+    def not_ready(self, names: Sequence[str]) -> list[str]:
+        """Of these nodes, those that have not reported every input matched ('node (waiting for ...)')."""
+        out = []
+        for name in names:
+            msg = self.latest.get(name)
+            if msg is None or not msg.ready:
+                out.append(name + (f' (waiting for {", ".join(msg.waiting_for)})' if msg is not None else ''))
+        return out

@@ -198,7 +198,7 @@ class RecorderNode(Node):
         self.cfg = declare_rig(self)
         self.settings = declare_settings(self)
         self.root = Path(self.settings['root'])
-        self.mode = {'off': 'none'}.get(self.cfg.controller.mode, self.cfg.controller.mode)
+        self.mode = self.cfg.controller.mode
         self.scenario_yaml = Path(self.settings['scenario_file']).read_text() if self.settings['scenario_file'] else ''
         self.revision = git_revision()
         self.writer = _Writer(self.settings['queue_limit'], self.settings['flush_period_s'], typestore())

@@ -28,11 +28,13 @@ samples and gate pulses reach them, and, with ``wait_for_start``, once /sim/star
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
 import numpy as np
 from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, ShakerStatus
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Empty
@@ -56,10 +58,17 @@ from movingmass_ros.nodes.common import (
     to_time,
 )
 from movingmass_ros.nodes.intake import Intake
+from movingmass_ros.nodes.readiness import ReadinessBoard
 from movingmass_ros.params import RigConfig
 from movingmass_ros.scenario import load_scenario
 
 _WATCH_S = 0.01  # wall period of the lockstep watchdog and of the start check
+_DELIVER_S = 5.0  # s a finished plant waits for its subscribers to acknowledge the last samples
+
+
+def _or(value: float, default: float) -> float:
+    """``value`` unless it is NaN (a setting left at its default)."""
+    return default if math.isnan(value) else value
 
 
 def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str, int, float]]:
@@ -86,7 +95,8 @@ class SimPlantNode(Node):
         if self.get_parameter('use_sim_time').value:
             raise ConfigError('use_sim_time: sim_plant drives the clock and must run on the system clock')
         scenario = (load_scenario(settings['scenario_file'], cfg) if settings['scenario_file'] else
-                    Scenario.single(cfg, cfg.loads.masses_kg[0], cfg.loads.speeds_m_s[0]))
+                    Scenario.single(cfg, _or(settings['mass_kg'], cfg.loads.masses_kg[0]),
+                                    _or(settings['speed_m_s'], cfg.loads.speeds_m_s[0])))
         started = time.monotonic()
         self.plant = SampledPlant(cfg, scenario)
         self.sensors = SimulatedSensors.from_config(cfg)
@@ -114,6 +124,10 @@ class SimPlantNode(Node):
         self.start_signal = not settings['wait_for_start']
         if settings['wait_for_start']:
             self.create_subscription(Empty, START, self.on_start, EVENT_QOS)
+        self.wait_for_nodes = [name.strip() for name in settings['wait_for_nodes'].split(',') if name.strip()]
+        self.readiness = ReadinessBoard(self)
+        self.exit_when_done = settings['exit_when_done']
+        self.finished = False            # done and delivered, with exit_when_done: the process ends (common.run)
 
         self.k = 0                       # the tick being answered
         self.x = np.zeros(self.plant.model.n_states)
@@ -159,6 +173,7 @@ class SimPlantNode(Node):
             missing.append(f'{STATUS} publisher')
         if not self.start_signal:
             missing.append(f'a message on {START}')
+        missing += [f'node {name} ready' for name in self.readiness.not_ready(self.wait_for_nodes)]
         return missing
 
     def on_start(self, _msg: Empty) -> None:
@@ -223,9 +238,22 @@ class SimPlantNode(Node):
         if self.k >= self.plant.n_ticks:
             self.state = 'done'
             self.get_logger().info(f'scenario done: {self.plant.n_ticks} ticks, {self.missed} missed, '
-                                   f'{self.late} late')
+                                   f'{self.late} late' + ('; exiting once the samples are delivered'
+                                                          if self.exit_when_done else ''))
+            if self.exit_when_done:
+                self.deliver_deadline = time.monotonic() + _DELIVER_S
+                self.create_timer(_WATCH_S, self.finish_when_delivered)
             return
         self.publish_tick()
+
+    def finish_when_delivered(self) -> None:
+        """Done: finish once every subscriber has acknowledged every sample (or after _DELIVER_S)."""
+        pubs = [self.pub_w, self.pub_truth, self.pub_gate, self.pub_mass]
+        if all(pub.wait_for_all_acked(Duration(seconds=0)) for pub in pubs):
+            self.finished = True
+        elif time.monotonic() > self.deliver_deadline:
+            self.get_logger().warning(f'exiting with samples not acknowledged after {_DELIVER_S:g} s')
+            self.finished = True
 
     def publish_tick(self) -> None:
         t = self.plant.t[self.k]

@@ -38,7 +38,7 @@ from movingmass_ros.scenario import scenario_from_dict
 T = 0.015                        # s, the control period of config/rig.yaml (checked in Context)
 MASS, SPEED, ENTRY = 0.509, 0.55, 0.6
 FAULT_AT = 0.9                   # s: 0.3 s after the load entered, mid-passage
-_MODES = {0: 'off', 1: 'ti', 2: 'tv', 3: 'preview'}
+_MODES = {0: 'none', 1: 'ti', 2: 'tv', 3: 'preview'}
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ class Context:
             single_process: bool = True, overrides: Mapping[str, Any] | None = None,
             settings: Mapping[str, Mapping[str, Any]] | None = None,
             hook: Callable[[Any, Any], None] | None = None, record_root: Path | None = None) -> Recorded:
-        cfg = self.cfg.updated({'controller.mode': {'none': 'off'}.get(control, control), **(overrides or {})})
+        cfg = self.cfg.updated({'controller.mode': control, **(overrides or {})})
         scenario = scenario_from_dict(doc, cfg, name)
         d = self.next_dir(name)
         root = record_root if record_root is not None else d / 'runs'
@@ -195,7 +195,7 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
             return Outcome(measured, ok and back is not None,
                            {'zero_ticks': len(zero), 'back_after_ticks': None if back is None else back - k1,
                             'trace': _trace(rec, False, (k0 * T, k1 * T))})
-        first_zero = next((k for k in during if rec.command[k].voltage == 0.0 and rec.mode(k) == 'off'), None)
+        first_zero = next((k for k in during if rec.command[k].voltage == 0.0 and rec.mode(k) == 'none'), None)
         to_zero = None if first_zero is None else first_zero - k0
         all_zero = len(zero) == len(during)
         resumed = (next((k for k in sorted(rec.command) if k >= k1 and rec.mode(k) == 'tv'

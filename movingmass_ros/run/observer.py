@@ -12,7 +12,6 @@ from movingmass_interfaces.msg import (
     BeamDeflection,
     ControllerDiagnostics,
     LoadPassage,
-    NodeReady,
     RecorderStatus,
     ShakerCommand,
     ShakerStatus,
@@ -36,7 +35,7 @@ from movingmass_ros.nodes.common import (
     TRUTH,
     seconds,
 )
-from movingmass_ros.nodes.readiness import GRAPH_READY, READY_LISTEN_QOS
+from movingmass_ros.nodes.readiness import ReadinessBoard
 from movingmass_ros.params import RigConfig
 
 
@@ -67,9 +66,7 @@ class Observer(Node):
         self.create_subscription(BeamDeflection, TRUTH, self.on_truth, STREAM_QOS)
         self.recorder: RecorderStatus | None = None
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
-        self.readiness: dict[str, NodeReady] = {}
-        self.create_subscription(NodeReady, GRAPH_READY, lambda m: self.readiness.__setitem__(m.node, m),
-                                 READY_LISTEN_QOS)
+        self.readiness = ReadinessBoard(self)
         self.start_pub = self.create_publisher(Empty, START, EVENT_QOS)
 
     def matched(self) -> bool:
@@ -78,12 +75,7 @@ class Observer(Node):
 
     def not_ready(self, names: list[str]) -> list[str]:
         """Of these nodes, those that have not reported every input matched ('node (waiting for ...)')."""
-        out = []
-        for name in names:
-            msg = self.readiness.get(name)
-            if msg is None or not msg.ready:
-                out.append(name + (f' (waiting for {", ".join(msg.waiting_for)})' if msg is not None else ''))
-        return out
+        return self.readiness.not_ready(names)
 
     def start(self) -> None:
         """Release the plant (latched, so the plant gets it whenever it matches)."""
@@ -169,7 +161,7 @@ class Observer(Node):
     def trace(self) -> dict[str, list[Any]]:
         """Per tick: stamp (s), deflections (m), applied voltage (V), law, load position (m), gain row."""
         ticks = sorted(set(self.deflection) & set(self.command))
-        modes = {ShakerCommand.MODE_OFF: 'off', ShakerCommand.MODE_TI: 'ti', ShakerCommand.MODE_TV: 'tv'}
+        modes = {ShakerCommand.MODE_NONE: 'none', ShakerCommand.MODE_TI: 'ti', ShakerCommand.MODE_TV: 'tv'}
         return {'tick': ticks, 't': [seconds(self.deflection[k].header.stamp) for k in ticks],
                 'w': [list(self.deflection[k].deflection) for k in ticks],
                 'u': [self.applied.get(k, 0.0) for k in ticks], 'mode': [modes[self.command[k].mode] for k in ticks],

@@ -24,7 +24,7 @@ def _est(q1=-1e-3, valid=True, nan_mode=None):
 def test_modes_and_the_law_they_apply(cfg, schedule):
     law = ControlLaw(cfg, schedule)
     p = Passage(1, 1.0, 0.55, 0.509, 0.6)
-    law.set_mode('off')
+    law.set_mode('none')
     assert law.step(1.2, _est(), [p]).voltage == 0.0
     law.set_mode('ti')
     cmd = law.step(1.2, _est(), [p])
@@ -59,7 +59,7 @@ def test_invalid_state_commands_zero_volts(cfg, schedule, estimate):
     law = ControlLaw(cfg, schedule)
     law.set_mode('ti')
     cmd = law.step(0.0, estimate, [])
-    assert cmd.voltage == 0.0 and cmd.mode == 'off' and cmd.reason.startswith('state invalid')
+    assert cmd.voltage == 0.0 and cmd.mode == 'none' and cmd.reason.startswith('state invalid')
 
 
 def test_unused_nan_states_do_not_stop_the_loop(cfg, schedule):

@@ -61,7 +61,7 @@ def test_an_unstable_time_invariant_law_becomes_zero_volts(cfg):
     full = cfg.updated({'controller.design': 'continuous', 'controller.states': ['all'], 'controller.mode': 'ti'})
     schedule, guard = _guard(full)
     cmd = ControlLaw(full, schedule, guard).step(0.0, ModalEstimate(np.full(3, 1e-4), np.zeros(3), True, (0, 1, 2), ''))
-    assert cmd.mode == 'off' and cmd.voltage == 0.0 and 'predicted unstable' in cmd.reason
+    assert cmd.mode == 'none' and cmd.voltage == 0.0 and 'predicted unstable' in cmd.reason
 
 
 @pytest.mark.parametrize('speed', [0.3, 0.55])

@@ -1,5 +1,6 @@
 """The numerics import no ROS: core/ needs numpy and scipy only."""
 
+import json
 import subprocess
 import sys
 
@@ -13,9 +14,10 @@ def test_core_imports_without_rclpy():
 
 
 def _imported(code: str, prefixes: tuple[str, ...]) -> list[str]:
-    probe = (f'{code}; import sys; print(sorted({{m for m in sys.modules if m.startswith({prefixes!r})}}))')
+    probe = (f'{code}; import json, sys; '
+             f'print(json.dumps(sorted({{m for m in sys.modules if m.startswith({prefixes!r})}})))')
     res = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True, check=True)
-    return eval(res.stdout.strip().splitlines()[-1])  # noqa: S307 - our own probe's printed list
+    return json.loads(res.stdout.strip().splitlines()[-1])
 
 
 HEAVY = ('scipy.signal', 'scipy.stats', 'scipy.interpolate', 'matplotlib', 'mcap', 'rosbags')

@@ -68,5 +68,5 @@ def test_cache_round_trip_and_key(cfg, schedule, tmp_path):
     np.testing.assert_array_equal(first.gains, schedule.gains)
     other = cfg.updated({'controller.r_weight': 2e-4})
     assert GainSchedule.cached(other, tmp_path).digest == other.schedule_digest() != cfg.schedule_digest()
-    GainSchedule.cached(cfg.updated({'controller.mode': 'off', 'simulation.seed': 7}), tmp_path)
+    GainSchedule.cached(cfg.updated({'controller.mode': 'none', 'simulation.seed': 7}), tmp_path)
     assert len(list(tmp_path.glob('schedule-*.npz'))) == 2

@@ -118,9 +118,9 @@ def test_controller_follows_passages_modes_and_refuses_bad_parameters(context, s
     assert cmd.mode == ShakerCommand.MODE_TV and cmd.passage_id == 1
     assert cmd.load_position == pytest.approx(0.15 * 0.55)
     np.testing.assert_allclose(cmd.gain, node.law.schedule.gain(0.509, 0.55, 0.15 / (0.6 / 0.55)))
-    assert node.set_parameters([Parameter('controller.mode', value='off')])[0].successful
+    assert node.set_parameters([Parameter('controller.mode', value='none')])[0].successful
     node.on_state(sign(MODAL_STATE, _state(11)))
-    assert node.last.voltage == 0.0 and node.last.mode == ShakerCommand.MODE_OFF
+    assert node.last.voltage == 0.0 and node.last.mode == ShakerCommand.MODE_NONE
     bad = node.set_parameters([Parameter('controller.mode', value='fast')])[0]
     assert not bad.successful and "controller.mode = 'fast'" in bad.reason
     frozen = node.set_parameters([Parameter('controller.r_weight', value=1.0)])[0]
