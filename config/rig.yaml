@@ -120,3 +120,11 @@
                                         # command the shaker. Created (mode 0600) by the first node that starts; every
                                         # node of the rig reads the same file. sim-run writes a fresh key per run.
                                         # '' turns authentication off.
+
+    scheduling:
+      fifo_priority: 50                 # SCHED_FIFO priority of the control-path processes (plant or lasers,
+                                        # estimator, controller, shaker driver). Not in the paper: on a shared machine a
+                                        # burst of other work (here: ten `ros2 param set` processes) delayed commands past
+                                        # the shaker's 50 ms watchdog. 50 is ros2_control's controller_manager default;
+                                        # needs CAP_SYS_NICE or an rtprio limit (limits.conf), else a warning and the
+                                        # normal scheduler. 0 turns it off; lockstep runs do not use it.

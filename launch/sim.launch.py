@@ -39,7 +39,7 @@ def nodes(context):
     value = {name: LaunchConfiguration(name).perform(context) for name in
              ('scenario', 'control', 'clock_mode', 'runs_root', 'params_file')}
     lockstep = value['clock_mode'] == 'lockstep'
-    common = {'controller.mode': value['control']}
+    common = {'controller.mode': value['control'], **({'scheduling.fifo_priority': 0} if lockstep else {})}
     own = {
         'sim_plant': {'clock_mode': value['clock_mode'], 'scenario_file': value['scenario'],
                       'mass_kg': positive_or_nan(context, 'mass'), 'speed_m_s': positive_or_nan(context, 'speed'),

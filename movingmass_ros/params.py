@@ -112,7 +112,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('controller.states', 'str[]', '', f'fed-back states: {STATE_NAMES_HELP}'),
     ParamSpec('controller.design', str, '', 'discrete: exact ZOH model at the period; continuous: '
               'Riccati ODE, gains sampled', choices=('discrete', 'continuous')),
-    ParamSpec('controller.mode', str, '', 'control mode: off, ti (time-invariant), tv (time-varying), preview '
+    ParamSpec('controller.mode', str, '', 'control mode: none, ti (time-invariant), tv (time-varying), preview '
               '(preview LQ of the announced load with a Kalman filter)',
               choices=CONTROLS, read_only=False),
     ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'none'),
@@ -171,6 +171,10 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('security.key_file', str, '', 'key of the control path: every sample, modal state, passage, gate '
               'pulse and shaker command is authenticated with it (created with mode 0600 if missing; empty: no '
               'authentication)', default=''),
+    # scheduling (movingmass_ros/nodes/realtime.py)
+    ParamSpec('scheduling.fifo_priority', int, '', 'SCHED_FIFO priority of the control-path processes (plant or '
+              'lasers, estimator, controller, shaker driver), so other work on the machine cannot delay a tick; '
+              '0: the normal scheduler', default=0, bounds=(0, 98)),
 )
 
 SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
@@ -363,6 +367,11 @@ class SecurityParams:
 
 
 @dataclass(frozen=True)
+class SchedulingParams:
+    fifo_priority: int
+
+
+@dataclass(frozen=True)
 class RigConfig:
     """Every parameter of the rig, validated. Build it with :func:`validate` or :func:`load`."""
 
@@ -375,6 +384,7 @@ class RigConfig:
     light_gates: LightGateParams
     simulation: SimulationParams
     security: SecurityParams
+    scheduling: SchedulingParams
     source: str = field(default='', compare=False)
 
     def flat(self) -> dict[str, Any]:
@@ -419,7 +429,7 @@ _RUNTIME_KEYS = ('controller.mode', 'controller.post_passage')
 _GROUPS: dict[str, type] = {
     'beam': BeamParams, 'sensors': SensorParams, 'shaker': ShakerParams, 'controller': ControllerParams,
     'estimator': EstimatorParams, 'loads': LoadParams, 'light_gates': LightGateParams,
-    'simulation': SimulationParams, 'security': SecurityParams,
+    'simulation': SimulationParams, 'security': SecurityParams, 'scheduling': SchedulingParams,
 }
 
 

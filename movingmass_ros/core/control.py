@@ -175,7 +175,7 @@ class ControlLaw:
         self.z = 0.0
 
     def set_mode(self, mode: str) -> None:
-        """Switch the requested mode (off, ti, tv) at run time.
+        """Switch the requested mode (none, ti, tv) at run time.
 
         Raises:
             ValueError: an unknown mode.

@@ -31,8 +31,10 @@ from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
+from movingmass_ros.nodes.realtime import use_fifo
 from movingmass_ros.nodes.signals import StopRequest
 from movingmass_ros.params import RigConfig
+from movingmass_ros.paths import default_config
 
 # Topics of the graph (README has the table).
 DEFLECTION = '/beam/deflection'
@@ -61,9 +63,12 @@ _ROS_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: P
 
 
 def _descriptor(spec: params.ParamSpec) -> ParameterDescriptor:
+    """The parameter's description, unit and limits. Strings are dynamically typed: ROS 2 reads values
+    as YAML 1.1, so `mode: off` arrives as a boolean, and the table's check (params.check_value) then
+    says so in words instead of rclpy's bare type mismatch."""
     unit = f' [{spec.unit}]' if spec.unit else ''
     return ParameterDescriptor(description=spec.description + unit, read_only=spec.read_only,
-                               additional_constraints=spec.limits_text())
+                               additional_constraints=spec.limits_text(), dynamic_typing=spec.type is str)
 
 
 def _plain(value: Any) -> Any:
@@ -73,7 +78,9 @@ def _plain(value: Any) -> Any:
 def _declare(node: Node, name: str, spec: params.ParamSpec, default: Any) -> Any:
     """Declare one parameter and return its value (None when required and not given)."""
     try:
-        if default is params.REQUIRED:
+        if spec.type is str:
+            node.declare_parameter(name, None if default is params.REQUIRED else default, _descriptor(spec))
+        elif default is params.REQUIRED:
             node.declare_parameter(name, _ROS_TYPES[spec.type], _descriptor(spec))
         else:
             node.declare_parameter(name, _plain(default), _descriptor(spec))
@@ -207,9 +214,28 @@ def stop_node(node: Node) -> None:
     node.destroy_node()
 
 
+def schedule_control_path(nodes: Sequence[Node]) -> None:
+    """SCHED_FIFO for a process that runs a control-path node (class attribute ``CONTROL_PATH``), at
+    its ``scheduling.fifo_priority`` (0: nothing); a machine that does not allow it gets a warning."""
+    path = [node for node in nodes if getattr(node, 'CONTROL_PATH', False)]
+    priority = max((node.get_parameter('scheduling.fifo_priority').value for node in path), default=0)
+    if priority <= 0:
+        return
+    logger = path[0].get_logger()
+    try:
+        logger.info(use_fifo(priority))
+    except PermissionError as err:
+        logger.warning(f'scheduling.fifo_priority {priority}: not allowed here ({err}); the normal scheduler '
+                       'is used (grant CAP_SYS_NICE or an rtprio limit, or set it to 0)')
+
+
 def usage(program: str, names: Sequence[str], doc: str) -> str:
     """--help of a node process: what it does (``doc``), how to start it, the settings of its nodes."""
-    lines = [doc.strip(), '', f'usage: ros2 run movingmass_ros {program} --ros-args --params-file config/rig.yaml '
+    try:
+        rig = str(default_config())
+    except MovingMassError:
+        rig = 'RIG.yaml'
+    lines = [doc.strip(), '', f'usage: ros2 run movingmass_ros {program} --ros-args --params-file {rig} '
              '[-p NAME:=VALUE ...]', '',
              'The rig parameters (beam, sensors, shaker, controller, ...) come from the parameter file:',
              '`movingmass params` prints them, README "Parameters" has the tables.']
@@ -248,6 +274,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
         for building in factories:
             nodes.append(building())
             executor.add_node(nodes[-1])
+        schedule_control_path(nodes)
         spin(executor, stop=stop, finished=lambda: any(getattr(node, 'finished', False) for node in nodes))
     except MovingMassError as err:
         name = getattr(building, 'NODE_NAME', 'node')

@@ -1,6 +1,6 @@
 """controller: modal state + announced passages -> shaker command, every tick (paper 5.2-5.3).
 
-Modes off / ti / tv / preview (parameter ``controller.mode``, changeable at run time). In preview the
+Modes none / ti / tv / preview (parameter ``controller.mode``, changeable at run time). In preview the
 node runs ``core.preview_law`` on the deflection samples themselves (its Kalman filter replaces the
 estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's status) and designs
 the plan of each load when the light gates announce it. The time-varying gain
@@ -76,6 +76,7 @@ _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is r
 
 class ControllerNode(Node):
     NODE_NAME = 'controller'
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)

@@ -23,6 +23,7 @@ from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, authenticator, d
 
 class SensorDriverNode(Node):
     NODE_NAME = 'sensor_driver'
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)

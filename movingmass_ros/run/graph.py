@@ -47,6 +47,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
     if cfg.security.key_file:              # authenticated: a fresh key of this run's own (auth.load_key makes it)
         cfg = cfg.updated({'security.key_file': str(files.key_file)})
+    if lockstep:                           # no deadlines to meet; busy the whole run, FIFO would starve the rest
+        cfg = cfg.updated({'scheduling.fifo_priority': 0})
     n_ticks = SampledPlant.tick_count(cfg, scenario)
     recording = record_root is not None
     graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')

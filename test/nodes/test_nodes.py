@@ -123,6 +123,8 @@ def test_controller_follows_passages_modes_and_refuses_bad_parameters(context, s
     assert node.last.voltage == 0.0 and node.last.mode == ShakerCommand.MODE_NONE
     bad = node.set_parameters([Parameter('controller.mode', value='fast')])[0]
     assert not bad.successful and "controller.mode = 'fast'" in bad.reason
+    yaml_off = node.set_parameters([Parameter('controller.mode', value=False)])[0]   # `ros2 param set ... off`
+    assert not yaml_off.successful and 'YAML 1.1' in yaml_off.reason and node.mode == 'none'
     frozen = node.set_parameters([Parameter('controller.r_weight', value=1.0)])[0]
     assert not frozen.successful  # read-only: the schedule was built with it
     node.set_parameters([Parameter('controller.mode', value='ti')])
@@ -394,3 +396,14 @@ def test_shaker_driver_follows_the_real_stream_after_a_late_command_and_a_stale_
     node.on_command(command(146, 0.7, now + 0.146))                    # the real stream, 9 ticks on
     assert [s.voltage for s in sent] == [0.4, 0.0, 0.0, 0.7] and node.intake.refused == 0   # (watchdog: 0 V by then)
     node.destroy_node()
+
+
+def test_a_mode_that_yaml_made_a_boolean_is_refused_at_start_with_the_reason(ros_domain, key_file):
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=ros_domain, args=['--ros-args', '--params-file', str(RIG), '-p',
+                                                        f'security.key_file:={key_file}', '-p', 'controller.mode:=off'])
+    try:
+        with pytest.raises(params.ConfigError, match='controller.mode = False: a boolean.*YAML 1.1'):
+            ControllerNode(context=ctx)
+    finally:
+        rclpy.try_shutdown(context=ctx)

@@ -1,0 +1,27 @@
+"""Real-time scheduling of a control-path process (``scheduling.fifo_priority``).
+
+A tick has 15 ms; the shaker driver refuses commands older than its 50 ms watchdog. On a machine that
+does other work too (an operator's `ros2 param set`, a compiler, a browser) the normal scheduler
+shares the cores out fairly, and a burst of such work delayed a whole second of commands. SCHED_FIFO,
+as ros2_control's controller manager uses for its loop, lets the control path run whenever it has
+work; it blocks in the executor the rest of the time, and the kernel's real-time throttling
+(sched_rt_runtime_us, 95 % by default) keeps a runaway process from taking a core for good.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def use_fifo(priority: int) -> str:
+    """Put every thread of this process (the middleware's too; threads started later inherit it) on
+    SCHED_FIFO at ``priority``; what was done, in words.
+
+    Raises:
+        PermissionError: the process may not (no CAP_SYS_NICE, rtprio limit below ``priority``).
+    """
+    threads = [int(tid) for tid in os.listdir('/proc/self/task')] if Path('/proc/self/task').is_dir() else [0]
+    for tid in threads:
+        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+    return f'SCHED_FIFO priority {priority} ({len(threads)} threads)'

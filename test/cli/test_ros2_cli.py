@@ -1,0 +1,141 @@
+"""The package as a ROS 2 user runs it: the real `ros2 launch`, `ros2 param`, `ros2 run` and Ctrl-C.
+
+Needs the ROS 2 command-line tools and a colcon install of this package in the environment (README,
+"On a ROS 2 install"; docs/roscli.md builds both here from public sources). Without them every test
+here is skipped with the reason, so `make test` stays green on a bare machine.
+"""
+
+import importlib.util
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from movingmass_ros.io.bag import read_bag
+
+pytestmark = pytest.mark.roscli
+
+
+def _missing() -> str:
+    for module in ('ros2cli', 'launch_ros', 'ament_index_python'):
+        if importlib.util.find_spec(module) is None:
+            return f'{module} cannot be imported (the ROS 2 command-line tools are not installed)'
+    if shutil.which('ros2') is None:
+        return 'no ros2 executable on PATH'
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        get_package_share_directory('movingmass_ros')
+    except PackageNotFoundError:
+        return 'movingmass_ros is not in the ament index (colcon build, then source install/setup.bash)'
+    return ''
+
+
+if _missing():
+    pytest.skip(_missing(), allow_module_level=True)
+
+BAD_OUTPUT = ('Traceback', 'terminate called', 'error_already_set', '[FATAL]', 'Failed to publish log message')
+FAULT_LATE_COMMAND = 16
+
+
+def _ros2(env, *args, timeout=120):
+    return subprocess.run(['ros2', *args], env=env, capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def _launch(env, tmp_path, *args):
+    """`ros2 launch movingmass_ros sim.launch.py ARGS` in its own process group, output to a file."""
+    log = tmp_path / 'launch.log'
+    with log.open('w') as out:
+        proc = subprocess.Popen(['ros2', 'launch', 'movingmass_ros', 'sim.launch.py', *args], env=env, stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    return proc, log
+
+
+def _wait_for(log: Path, text: str, proc, timeout_s=120.0):
+    """Until the launch's output has ``text`` (a node's own report, e.g. the passage it decided)."""
+    deadline = time.monotonic() + timeout_s
+    while text not in log.read_text(errors='replace'):
+        assert proc.poll() is None, log.read_text(errors='replace')[-3000:]
+        assert time.monotonic() < deadline, f'no {text!r} in {timeout_s} s'
+        time.sleep(0.1)                 # polling a file the launch writes, not waiting for discovery
+
+
+def _bag(root: Path) -> Path:
+    (bag,) = [p for p in root.iterdir() if p.is_dir()]
+    return bag
+
+
+def test_a_lockstep_launch_runs_its_passage_and_ends_by_itself(ros_env, tmp_path):
+    proc, log = _launch(ros_env, tmp_path, 'mass:=0.509', 'speed:=0.55', 'control:=tv',
+                        f'runs_root:={tmp_path / "runs"}')
+    assert proc.wait(timeout=300) == 0, log.read_text()[-3000:]
+    text = log.read_text()
+    assert not [bad for bad in BAD_OUTPUT if bad in text], text[-3000:]
+    commands = {m.msg.tick: m.msg for m in read_bag(_bag(tmp_path / 'runs'), ['/shaker/command'])}
+    ticks = max(m.msg.tick for m in read_bag(_bag(tmp_path / 'runs'), ['/beam/deflection'])) + 1
+    assert sorted(commands) == list(range(ticks))            # every tick answered, none missed
+    assert any(c.mode == 2 for c in commands.values())       # tv while the load was on the beam
+
+
+@pytest.mark.parametrize('interrupts', [1, 2], ids=['ctrl-c', 'ctrl-c-twice'])
+def test_ten_param_sets_mid_run_leave_no_late_command_and_ctrl_c_stops_everything(ros_env, tmp_path, interrupts):
+    scenario = tmp_path / 'four.yaml'
+    scenario.write_text('loads:\n' + ''.join(f'  - {{mass_kg: {m}, speed_m_s: 0.2, entry_s: {e}}}\n' for m, e in
+                                             [(0.509, 1.0), (0.261, 4.5), (0.509, 8.0), (0.261, 11.5)]))
+    proc, log = _launch(ros_env, tmp_path, f'scenario:={scenario}', 'control:=tv', 'clock_mode:=realtime',
+                        'stay_up:=true', f'runs_root:={tmp_path / "runs"}')
+    try:
+        _wait_for(log, 'passage 1:', proc)
+        setters = [subprocess.Popen(['ros2', 'param', 'set', '/controller', 'controller.mode', mode], env=ros_env,
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                   for mode in ['ti', 'tv'] * 5]
+        results = [(s.wait(timeout=120), s.stdout.read()) for s in setters]
+        assert all(rc == 0 and 'successful' in out for rc, out in results), results
+        refused = _ros2(ros_env, 'param', 'set', '/controller', 'controller.mode', 'off')   # YAML 1.1: a boolean
+        assert 'YAML 1.1' in refused.stdout + refused.stderr, refused
+        assert proc.poll() is None, log.read_text()[-3000:]
+        for _ in range(interrupts):                             # Ctrl-C in the terminal: the whole group
+            os.killpg(proc.pid, signal.SIGINT)
+            time.sleep(0.05)
+        assert proc.wait(timeout=30) == 0, log.read_text()[-3000:]
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    text = log.read_text()
+    assert not [bad for bad in BAD_OUTPUT if bad in text], text[-3000:]
+    assert text.count('process has finished cleanly') == 6, text[-3000:]
+    assert text.count('mode -> ') == 10
+    statuses = [m.msg for m in read_bag(_bag(tmp_path / 'runs'), ['/shaker/status'])]
+    assert statuses and not [s.tick for s in statuses if s.faults & FAULT_LATE_COMMAND]
+
+
+def test_a_node_that_refuses_to_start_ends_the_launch_with_an_error(ros_env, tmp_path):
+    scenario = tmp_path / 'bad.yaml'
+    scenario.write_text('loads:\n  - {mass_kg: 0.3, speed_m_s: -1.0, entry_s: 1.0}\n')
+    proc, log = _launch(ros_env, tmp_path, f'scenario:={scenario}', f'runs_root:={tmp_path / "runs"}')
+    assert proc.wait(timeout=120) == 1, log.read_text()[-3000:]
+    text = log.read_text()
+    assert 'loads[0].speed_m_s = -1.0: expected > 0' in text
+    assert 'required node sim_plant exited with code 2' in text
+    assert text.count('process has finished cleanly') == 5        # the others stopped, not left running
+
+
+def test_launch_arguments_describe_themselves_and_are_checked(ros_env, tmp_path):
+    shown = _ros2(ros_env, 'launch', 'movingmass_ros', 'sim.launch.py', '--show-args').stdout
+    for name in ('mass', 'speed', 'scenario', 'control', 'clock_mode', 'runs_root', 'params_file', 'stay_up'):
+        assert f"'{name}':" in shown
+    assert 'no description given' not in shown
+    bad = _ros2(ros_env, 'launch', 'movingmass_ros', 'sim.launch.py', 'clock_mode:=fast')
+    assert bad.returncode != 0 and 'fast' in bad.stdout + bad.stderr
+
+
+def test_ros2_run_help_names_the_installed_parameter_file(ros_env):
+    from ament_index_python.packages import get_package_share_directory
+
+    out = _ros2(ros_env, 'run', 'movingmass_ros', 'controller', '--help').stdout
+    installed = Path(get_package_share_directory('movingmass_ros')) / 'config' / 'rig.yaml'
+    assert f'--params-file {installed}' in out
