@@ -21,7 +21,8 @@ def use_fifo(priority: int) -> str:
     Raises:
         PermissionError: the process may not (no CAP_SYS_NICE, rtprio limit below ``priority``).
     """
-    threads = [int(tid) for tid in os.listdir('/proc/self/task')] if Path('/proc/self/task').is_dir() else [0]
+    tasks = Path('/proc/self/task')
+    threads = [int(tid.name) for tid in tasks.iterdir()] if tasks.is_dir() else [0]
     for tid in threads:
         os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
     return f'SCHED_FIFO priority {priority} ({len(threads)} threads)'

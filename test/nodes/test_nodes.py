@@ -403,7 +403,7 @@ def test_a_mode_that_yaml_made_a_boolean_is_refused_at_start_with_the_reason(ros
     rclpy.init(context=ctx, domain_id=ros_domain, args=['--ros-args', '--params-file', str(RIG), '-p',
                                                         f'security.key_file:={key_file}', '-p', 'controller.mode:=off'])
     try:
-        with pytest.raises(params.ConfigError, match='controller.mode = False: a boolean.*YAML 1.1'):
+        with pytest.raises(params.ConfigError, match=r'controller.mode = False: a boolean.*YAML 1\.1'):
             ControllerNode(context=ctx)
     finally:
         rclpy.try_shutdown(context=ctx)
