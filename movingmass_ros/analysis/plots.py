@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 
 _STYLE = {'none': ('no control', 'tab:gray', '-'), 'ti': ('time-invariant', 'tab:blue', '-'),
-          'tv': ('time-varying', 'tab:red', '-')}
+          'tv': ('time-varying', 'tab:red', '-'), 'preview': ('preview', 'tab:green', '-')}
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
@@ -253,3 +253,47 @@ def plot_simulation(result: object, path: str | Path) -> Path:
     ax1.set_title(f'{r.control}: ' + ', '.join(f'{ld.mass_kg:g} kg at {ld.speed_m_s:g} m/s' for ld in r.scenario.loads)
                   + ' (grey: load on the beam)')
     return _save(fig, path)
+
+
+def plot_sweep(rows: Sequence[Mapping[str, object]], directory: str | Path) -> dict[str, Path]:
+    """A sweep's figures: peak reduction against peak voltage per controller (every passage a dot), and
+    with belief errors the robustness corners (the worst peak over the beam of each mass and speed
+    error, over loads, settings and seeds)."""
+    directory = Path(directory)
+    controls = list(dict.fromkeys(str(r['control']) for r in rows))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for control in controls:
+        mine = [r for r in rows if r['control'] == control]
+        name, color, _ls = _STYLE.get(control, (control, None, '-'))
+        ax.scatter([float(r['peak_voltage_v']) for r in mine], [float(r['peak_beam_pct']) for r in mine],
+                   s=18, color=color, label=f'{name} ({len(mine)})', alpha=0.8)
+    ax.set_xlabel('peak voltage (V)')
+    ax.set_ylabel('peak deflection over the beam (% of no control)')
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title('every passage of the sweep')
+    out = {'reduction_vs_voltage': _save(fig, directory / 'reduction_vs_voltage.png')}
+    controlled = [c for c in controls if c != 'none']
+    mass_errors = sorted({float(r['belief_mass_error']) for r in rows if r['control'] != 'none'})
+    speed_errors = sorted({float(r['belief_speed_error']) for r in rows if r['control'] != 'none'})
+    if controlled and (len(mass_errors) > 1 or len(speed_errors) > 1):
+        fig, axes = plt.subplots(1, len(controlled), figsize=(4.2 * len(controlled), 3.6), squeeze=False)
+        for ax, control in zip(axes[0], controlled, strict=True):
+            worst = np.full((len(speed_errors), len(mass_errors)), np.nan)
+            for r in rows:
+                if r['control'] == control:
+                    i, j = speed_errors.index(float(r['belief_speed_error'])), mass_errors.index(
+                        float(r['belief_mass_error']))
+                    worst[i, j] = np.nanmax([worst[i, j], float(r['peak_beam_pct'])])
+            image = ax.imshow(worst, origin='lower', cmap='viridis_r', aspect='auto')
+            for (i, j), value in np.ndenumerate(worst):
+                ax.text(j, i, f'{value:.1f} %', ha='center', va='center', color='w', fontsize=9)
+            ax.set_xticks(range(len(mass_errors)), [f'{e * 100:+g} %' for e in mass_errors])
+            ax.set_yticks(range(len(speed_errors)), [f'{e * 100:+g} %' for e in speed_errors])
+            ax.set_xlabel('belief: mass error')
+            ax.set_ylabel('belief: speed error')
+            ax.set_title(f'{_STYLE.get(control, (control,))[0]}: worst peak')
+            fig.colorbar(image, ax=ax, label='% of no control')
+        out['robustness'] = _save(fig, directory / 'robustness.png')
+    return out

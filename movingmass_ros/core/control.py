@@ -146,12 +146,13 @@ class ControlLaw:
 
     Args:
         cfg: the configuration (period, saturation, actuator, post-passage law, final-tick rule).
-        schedule: the gain schedule (its ``ti_gain`` is the time-invariant law).
+        schedule: the gain schedule (its ``ti_gain`` is the time-invariant law); None for a law that
+            stays in mode none (the no-control reference of a simulation).
         guard: refuses loads (and a time-invariant law) predicted unstable; None: no check (the
             stability analysis itself studies the unguarded law).
     """
 
-    def __init__(self, cfg: RigConfig, schedule: GainSchedule, guard: Guard | None = None) -> None:
+    def __init__(self, cfg: RigConfig, schedule: GainSchedule | None, guard: Guard | None = None) -> None:
         ctl, shaker = cfg.controller, cfg.shaker
         self.schedule = schedule
         self.guard = guard
@@ -161,7 +162,7 @@ class ControlLaw:
         self.u_max = shaker.voltage_limit_v
         self.post_passage = ctl.post_passage
         self.final_tick_post = ctl.design == 'continuous' and ctl.final_tick == 'post_passage'
-        self.mode = ctl.mode
+        self.mode = ctl.mode if schedule is not None else 'none'
         self.length = cfg.beam.length_m
         # Exact update of the actuator model over one held period.
         decay = np.exp(-shaker.pole_rad_s * self.period)
@@ -182,6 +183,8 @@ class ControlLaw:
         """
         if mode not in MODES:
             raise ValueError(f'mode {mode!r}: expected one of {", ".join(MODES)}')
+        if mode != 'none' and self.schedule is None:
+            raise ValueError(f'mode {mode!r}: this law has no gain schedule (mode none only)')
         self.mode = mode
 
     def _active(self, t_s: float, passages: Sequence[Passage]) -> Passage | None:

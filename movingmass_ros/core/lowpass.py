@@ -77,12 +77,12 @@ class LowPass:
         """Samples after which the impulse response has fallen below ``tolerance`` of its total
         absolute sum: how long a restarted channel must run before its output is trusted."""
         n = 4096
-        h = np.empty(n)
-        z = self.B.copy()                       # the state after a unit impulse at sample 0
-        h[0] = self.D
-        for k in range(1, n):
-            h[k] = self.C @ z
-            z = self.A @ z
+        states = self.B[:, None]                 # columns A^j B, j = 0.., by doubling: h_k = C A^(k-1) B
+        power = self.A
+        while states.shape[1] < n - 1:
+            states = np.hstack([states, power @ states])
+            power = power @ power
+        h = np.concatenate([[self.D], (self.C @ states)[:n - 1]])
         tail = np.cumsum(np.abs(h)[::-1])[::-1]
         return int(np.argmax(tail < tolerance * tail[0]))
 

@@ -156,6 +156,9 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     plant = plant if plant is not None else SampledPlant(cfg, scenario)
     if control == 'preview':
         law: ControlLaw | PreviewLaw = PreviewLaw(cfg, preview)
+    elif control == 'none':                # 0 V throughout: no gains to design, no loads to check
+        law = ControlLaw(cfg, schedule)
+        law.set_mode('none')
     else:
         schedule = schedule if schedule is not None else gains_for(
             cfg, [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)], 'exact')

@@ -26,7 +26,7 @@ def test_help_lists_every_subcommand_and_each_has_help():
     (sub,) = [a for a in build_parser()._actions if a.dest == 'command']
     out = _cli('--help').stdout
     assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
-                                'bag', 'faults', 'params'}
+                                'bag', 'faults', 'params', 'sweep'}
     for cmd in sub.choices:
         assert cmd in out
         text = _cli(cmd, '--help').stdout
@@ -81,3 +81,20 @@ def test_gains_and_stability_plots(tmp_path):
     grid = json.loads(_cli('stability', '--map', '--masses', '0.5', '6.5', '--speeds', '0.55', '5.6',
                            '--no-sampled', '--design', 'continuous', '--json').stdout)
     assert grid['max_real_1_s'][0][0] < 0 < grid['max_real_1_s'][0][1]
+
+
+def test_sweep_writes_a_row_per_passage_its_totals_and_figures(tmp_path):
+    out = tmp_path / 'sweep'
+    res = _cli('sweep', '--mass', '0.261', '--speed', '0.55', '--control', 'none', 'preview', '--belief-mass-error',
+               '-0.2', '0.2', '--seeds', '2', '--noise', '1e-6', '--jobs', '2', '--out', str(out))
+    assert 'passages' in res.stdout and 'rtf' in res.stdout
+    header, *rows = (out / 'sweep.csv').read_text().splitlines()
+    assert header.split(',')[:8] == ['mass_kg', 'speed_m_s', 'control', 'belief_mass_error', 'belief_speed_error',
+                                     'seed', 'noise_m', 'peak_0.15_m']
+    assert 'peak_beam_pct' in header and 'stable' in header and len(rows) == 2 * (1 + 2)
+    summary = json.loads((out / 'sweep.json').read_text())
+    assert summary['passages'] == 6 and summary['rtf'] == pytest.approx(summary['simulated_s'] / summary['wall_s'])
+    assert all((out / f).stat().st_size > 10_000 for f in ('reduction_vs_voltage.png', 'robustness.png'))
+    bad = _cli('sweep', '--mass', '0.3', '--speed', '0.5', '--control', 'tv', '--set', 'controller.nope=1,2',
+               '--out', str(tmp_path / 'bad'), check=False)
+    assert bad.returncode == 2 and 'controller.nope' in bad.stderr and 'Traceback' not in bad.stderr

@@ -1,0 +1,65 @@
+"""The sweep: each row is the passage `simulate` gives alone, however the work is shared or split."""
+
+import math
+
+import pytest
+
+from movingmass_ros import params
+from movingmass_ros.analysis.sweep import Grid, sweep
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.simulate import Belief, simulate
+from movingmass_ros.errors import ConfigError
+
+GRID = Grid(masses_kg=(0.371,), speeds_m_s=(0.55,), controls=('tv', 'preview'), mass_errors=(0.0, 0.2),
+            speed_errors=(-0.05,), sets=(('controller.preview_r_weight', (0.2, 0.4)),), seeds=1, noise_m=1e-6)
+
+
+@pytest.fixture(scope='module')
+def cfg():
+    return params.load()
+
+
+@pytest.fixture(scope='module')
+def result(cfg):
+    return sweep(cfg, GRID, jobs=1)
+
+
+def test_every_row_is_the_passage_simulated_alone(cfg, result):
+    assert result.meta['passages'] == 2 * (1 + 2 * 2) and len(result.rows) == 2 * 2 * 2
+    for row in result.rows:
+        run_cfg = cfg.updated({'controller.preview_r_weight': row['controller.preview_r_weight']})
+        scenario = Scenario.single(run_cfg, row['mass_kg'], row['speed_m_s'])
+        belief = Belief(1.0 + row['belief_mass_error'], 1.0 + row['belief_speed_error'])
+        alone = simulate(run_cfg, scenario, row['control'], noise_m=1e-6, seed=row['seed'], belief=belief)
+        none = simulate(run_cfg, scenario, 'none', noise_m=1e-6, seed=row['seed'])
+        metrics, reference = alone.metrics(), none.metrics()
+        assert row['peak_m'] == list(metrics['peak_deflection_truth_on_beam'].values())
+        assert row['peak_beam_m'] == metrics['peak_deflection_beam']
+        assert row['peak_beam_pct'] == pytest.approx(100 * metrics['peak_deflection_beam']
+                                                     / reference['peak_deflection_beam'], rel=1e-12)
+        assert row['peak_voltage_v'] == metrics['peak_voltage'] and row['stable']
+
+
+def test_two_processes_give_the_same_rows(cfg, result):
+    assert sweep(cfg, GRID, jobs=2).rows == result.rows
+
+
+def test_the_totals_add_up(cfg, result):
+    ticks = {}
+    for r in result.rows:
+        ticks[r['mass_kg'], r['speed_m_s']] = Scenario.single(cfg, r['mass_kg'], r['speed_m_s'])
+    per_passage = math.ceil(ticks[0.371, 0.55].duration_s / 0.015 - 1e-9) * 0.015
+    assert result.simulated_s == pytest.approx(result.meta['passages'] * per_passage)
+    assert result.rtf == pytest.approx(result.simulated_s / result.wall_s)
+
+
+@pytest.mark.parametrize(('change', 'message'), [
+    ({'controls': ('fast',)}, "control 'fast'"),
+    ({'mass_errors': (-1.5,)}, '--belief-mass-error -1.5'),
+    ({'seeds': 0}, '--seeds 0'),
+    ({'masses_kg': ()}, '--mass'),
+])
+def test_a_bad_grid_is_refused_naming_the_value(change, message):
+    values = {'masses_kg': (0.3,), 'speeds_m_s': (0.5,), 'controls': ('tv',), **change}
+    with pytest.raises(ConfigError, match=message):
+        Grid(**values)
