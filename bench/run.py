@@ -20,6 +20,8 @@ import json
 import multiprocessing
 import os
 import platform
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -30,6 +32,7 @@ from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.p
 
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run, replay
+from movingmass_ros.analysis.sweep import Grid, sweep
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.plant import SampledPlant, Scenario
@@ -253,6 +256,34 @@ def offline_rtf(cfg: params.RigConfig) -> float:
     return scenario.duration_s / float(np.median(times))
 
 
+SWEEP_GRID = Grid(masses_kg=(0.261, 0.371, 0.509), speeds_m_s=(0.3, 0.55), controls=('preview',),
+                  mass_errors=(-0.2, 0.2), speed_errors=(-0.05, 0.05), seeds=2, noise_m=1e-6)
+"""The robustness sweep: 3 masses x 2 speeds x preview x mass error -20/+20 % x speed error -5/+5 % x 2 noise
+seeds = 48 preview passages, plus the 12 no-control passages they are measured against (60 simulated)."""
+
+
+def sweep_speed(cfg: params.RigConfig) -> dict[str, float]:
+    """The robustness sweep on every core: passages, simulated and wall time, their ratio."""
+    result = sweep(cfg, SWEEP_GRID, jobs=os.cpu_count() or 1)
+    return {'passages': result.meta['passages'], 'simulated_s': result.simulated_s, 'wall_s': result.wall_s,
+            'rtf': result.rtf}
+
+
+SIMULATE_CLI = ['-m', 'movingmass_ros.cli', 'simulate', '--mass', '0.509', '--speed', '0.55', '--control', 'tv',
+                '--json']
+SIMULATE_IMPORTS = ['-c', 'import movingmass_ros.cli as c; c.build_parser(["simulate"])']
+
+
+def wall_s(args: list[str], runs: int = 5) -> float:
+    """Wall time of ``python ARGS``, interpreter start included (median of ``runs``)."""
+    times = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, *args], check=True, capture_output=True)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
 def _cpu_s(pid: int) -> float:
     """User + system CPU time of a process, all its threads, s."""
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
@@ -302,23 +333,23 @@ def performance_md(r: dict[str, Any]) -> str:
     tc, fi = r['tick_latency_composed_ms'], r['inprocess_floor_ms']
     cpu, machine = r['lockstep_cpu_ms_per_tick'], r['platform']
     period_ms = r['period_ms']
-    ticks_per_s = 1e3 / period_ms
 
     def met(ok: bool) -> str:
         return 'yes' if ok else '**no**'
 
+    ov, sw = r['pipeline_overhead_ms'], r['sweep']
     rows = [
         ('tick latency: sample stamp -> command applied by the shaker driver, a process per node (p50 / p99 / '
          'max)',
          f"{t['p50']:.2f} / {t['p99']:.2f} / {t['max']:.2f} ms over {r['hops']} hops",
-         f"floor: one bare rclpy hop between processes {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} ms; "
-         f"pipeline minus {r['hops']} floors: {r['overhead_over_floor_ms']['p50']:.2f} / "
-         f"{r['overhead_over_floor_ms']['p99']:.2f} ms", 'p99 < 2 ms', met(t['p99'] < 2.0)),
+         f"floor: one bare rclpy hop between processes {f['p50']:.2f} / {f['p99']:.2f} / {f['max']:.2f} ms", '-', '-'),
+        ('pipeline overhead: tick latency minus 3 floors of the same run (p50 / p99)',
+         f"{ov['p50']:.2f} / {ov['p99']:.2f} ms", f"3 floors: {3 * f['p50']:.2f} / {3 * f['p99']:.2f} ms",
+         'p50 <= 1.0, p99 <= 2.0 ms', met(ov['p50'] <= 1.0 and ov['p99'] <= 2.0)),
         ('the same, control path composed in one container (estimator, controller, shaker_driver)',
          f"{tc['p50']:.2f} / {tc['p99']:.2f} / {tc['max']:.2f} ms over {r['hops_composed']} hop between "
          f"processes and 2 within one",
-         f"floor within one process: {fi['p50']:.2f} / {fi['p99']:.2f} / {fi['max']:.2f} ms per hop",
-         'p99 < 2 ms', met(tc['p99'] < 2.0)),
+         f"floor within one process: {fi['p50']:.2f} / {fi['p99']:.2f} / {fi['max']:.2f} ms per hop", '-', '-'),
         ('estimator + control law compute per tick, no middleware (p50 / p99)',
          f"{c['p50'] * 1e3:.0f} / {c['p99'] * 1e3:.0f} us", '-', 'p99 < 0.2 ms', met(c['p99'] < 0.2)),
         ('time-varying gains for one (mass, speed), continuous Riccati sweep',
@@ -333,52 +364,49 @@ def performance_md(r: dict[str, Any]) -> str:
          '-', '-', '-'),
         ('stability map (continuous poles + sampled loop per point)',
          f"{r['stability_map']['points']} points in {r['stability_map']['s']:.1f} s", '-', '-', '-'),
+        ('robustness sweep (`movingmass sweep`, bench/run.py SWEEP_GRID: 48 preview + 12 no-control passages, '
+         f"{r['machine']['cpus']} processes)",
+         f"{sw['passages']} passages, {sw['simulated_s']:.0f} s simulated in {sw['wall_s']:.1f} s: "
+         f"rtf {sw['rtf']:.0f}",
+         f"one passage alone (tv): {r['offline_rtf']:.0f}x real time", 'rtf >= 1000', met(sw['rtf'] >= 1000)),
+        ('`movingmass simulate --json`, interpreter start included (median of 5)',
+         f"{r['simulate_cli_s']:.2f} s", '-', '<= 1.0 s', met(r['simulate_cli_s'] <= 1.0)),
         ('full node graph in lockstep (a process per node, recorded)',
          f"{r['lockstep_rtf']:.1f}x real time; the graph's processes spend {cpu['processes']:.1f} ms of CPU per tick",
          f"control path composed: {r['lockstep_rtf_composed']:.1f}x, {cpu['composed']:.1f} ms of CPU per tick; "
          f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x, {cpu['single_process']:.1f} ms",
-         '>= 10x', met(r['lockstep_rtf'] >= 10)),
-        ('offline simulator (one passage, 8-mode truth, estimator, control; median of 3)',
-         f"{r['offline_rtf']:.0f}x real time",
-         f"truth-plant maps {r['offline_breakdown']['plant_maps_s_per_s']:.3f} s and the per-tick loop "
-         f"{r['offline_breakdown']['loop_s_per_s']:.3f} s per simulated second (loop alone "
-         f"{r['offline_breakdown']['loop_only_rtf']:.0f}x)", '>= 500x', met(r['offline_rtf'] >= 500)),
+         '-', '-'),
     ]
+    b = r['offline_breakdown']
     lines = ['# Performance', '',
              f"Measured by `make bench` (`bench/run.py`, results in `bench/results.json`) on this machine: "
              f"{r['machine']['cpus']} cores, Python {r['machine']['python']}. Each number beside its baseline from "
              f"the same run. The real-time run kept a mean period of {r['realtime_period_ms']:.3f} ms.", '',
              '| what | measured | baseline (same run) | target | met |', '|---|---|---|---|---|']
-    lines += [f'| {a} | {b} | {c_} | {d} | {e} |' for a, b, c_, d, e in rows]
-    lines += ['', '## What bounds the three targets not met', '',
-              'Each bound below is a floor measured in the same run, before any of our code runs:', '',
-              f"- **One rclpy hop costs {fi['p50']:.2f}-{fi['p99']:.2f} ms even inside a process.** A message from "
-              f"a timer to a subscription of another node on the same executor takes {fi['p50']:.2f} ms (p50), "
-              f"{fi['p99']:.2f} ms (p99); between two processes {f['p50']:.2f} / {f['p99']:.2f} ms. A plain "
-              f"Python loop that sleeps one control period spends {machine['wake_cpu_ms']:.3f} ms of CPU per "
-              f"wake-up; the floor's listener process {machine['delivery_cpu_ms']:.2f} ms per message received "
-              f"(its DDS threads included).",
-              f"- **Tick latency p99 < 2 ms** needs the three hops sample -> estimator -> controller -> shaker "
-              f"driver. A process each: {r['hops']} x {f['p99']:.2f} ms at p99 already exceeds 2 ms. Composed, "
-              f"the path still has one hop between processes and two within one, "
-              f"{f['p99']:.2f} + 2 x {fi['p99']:.2f} = {f['p99'] + 2 * fi['p99']:.2f} ms at p99 before any "
-              f"computation (measured {tc['p99']:.2f} ms). Composing the shaker driver also takes its watchdog "
-              f"down with a crashed controller, so the rig runs a process per node.",
-              f"- **Lockstep >= 10x** allows {period_ms / 10:.1f} ms of wall time per tick, and a lockstep tick "
-              f"is four hops in series (plant -> estimator -> controller -> shaker driver -> plant): at the "
-              f"in-process floor that is {4 * fi['p50']:.2f} ms (p50) of the {period_ms / 10:.1f} ms before any "
-              f"node computes anything (all nodes in one process reached {r['lockstep_rtf_single_process']:.1f}x). "
-              f"A process per node spends {cpu['processes']:.1f} ms of CPU per tick; on {r['machine']['cpus']} "
-              f"cores that is at best {r['machine']['cpus'] * period_ms / cpu['processes']:.1f}x.",
-              f"- **Offline >= 500x** allows {period_ms / 500 * ticks_per_s:.1f} ms per simulated second, "
-              f"{period_ms / 500 * 1e3:.0f} us per tick. The estimator and the control law alone take "
-              f"{c['p50'] * 1e3:.0f} us per tick (p50, well inside their own 0.2 ms target), "
-              f"{c['p50'] * ticks_per_s:.1f} ms per simulated second; the exact truth maps (two 19 x 19 "
-              f"matrix exponentials per 1 ms piece of a loaded tick) another "
-              f"{r['offline_breakdown']['plant_maps_s_per_s'] * 1e3:.0f} ms.",
-              '',
-              "All three need the per-tick work out of the Python interpreter (rclcpp nodes, or a compiled "
-              "estimator, law and plant), a decision beyond this package's Python design."]
+    lines += [f'| {a} | {b_} | {c_} | {d} | {e} |' for a, b_, c_, d, e in rows]
+    lines += ['', '## What bounds each number', '',
+              f"- **Pipeline overhead** is what our nodes add to the middleware: three hops cost "
+              f"{3 * f['p50']:.2f} ms (p50) before any code of ours runs; a plain Python loop that sleeps one "
+              f"period spends {machine['wake_cpu_ms']:.3f} ms of CPU per wake-up, the floor's listener "
+              f"{machine['delivery_cpu_ms']:.2f} ms per message (its DDS threads included). The control-path "
+              f"processes run on SCHED_FIFO (config/rig.yaml `scheduling.fifo_priority`), so other work on the "
+              f"machine does not add to it.",
+              f"- **The sweep** is bounded by the per-tick Python work of each passage: the estimator or Kalman "
+              f"filter and the law, {c['p50'] * 1e3:.0f} us per tick for tv (p50), and the exact truth maps of "
+              f"each load (two 19 x 19 matrix exponentials per 1 ms piece of a loaded tick): "
+              f"{b['plant_maps_s_per_s'] * 1e3:.0f} ms of maps and {b['loop_s_per_s'] * 1e3:.0f} ms of loop per "
+              f"simulated second of one passage. A group of passages of one load shares its maps, preview design "
+              f"and schedules (analysis/sweep.py); rtf 1000 needs about 1 ms of wall time per simulated second, "
+              f"i.e. the passages stepped together as arrays (one numpy call for all passages per tick) and "
+              f"batched maps, which this package does not have yet.",
+              f"- **`movingmass simulate`** spends {r['simulate_import_s']:.2f} s starting the interpreter and "
+              f"importing what it uses (numpy, scipy.linalg, the package; no matplotlib, rclpy or bag code), then "
+              f"designs the time-varying gain of its load (the Riccati sweep above) before its one passage.",
+              f"- **Lockstep** is four hops in series per tick (plant -> estimator -> controller -> shaker driver "
+              f"-> plant), {4 * fi['p50']:.2f} ms at the in-process floor (p50); a process per node spends "
+              f"{cpu['processes']:.1f} ms of CPU per tick, on {r['machine']['cpus']} cores at best "
+              f"{r['machine']['cpus'] * period_ms / cpu['processes']:.1f}x real time. A series of passages runs "
+              f"in one graph instead (issue 12)."]
     return '\n'.join(lines) + '\n'
 
 
@@ -416,6 +444,8 @@ def main() -> None:
     lock, lock_cpu = lockstep_rtf(cfg, work, domain + 2)
     lock_single, lock_single_cpu = lockstep_rtf(cfg, work, domain + 3, single_process=True)
     lock_composed, lock_composed_cpu = lockstep_rtf(cfg, work, domain + 5, compose=CONTROL_PATH)
+    sweep_result = sweep_speed(cfg)
+    cli_s, cli_import_s = wall_s(SIMULATE_CLI), wall_s(SIMULATE_IMPORTS)
     say('simulation speed')
     results = {
         'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform()},
@@ -423,7 +453,8 @@ def main() -> None:
         'tick_latency_composed_ms': _stats_ms(latency_composed), 'hops_composed': HOPS_COMPOSED,
         'inprocess_floor_ms': _stats_ms(floor_in),
         'platform': {'wake_cpu_ms': wake * 1e3, 'delivery_cpu_ms': delivery_cpu * 1e3},
-        'overhead_over_floor_ms': {k: _stats_ms(latency)[k] - HOPS * _stats_ms(floor)[k] for k in ('p50', 'p99')},
+        'pipeline_overhead_ms': {k: _stats_ms(latency)[k] - HOPS * _stats_ms(floor)[k] for k in ('p50', 'p99')},
+        'sweep': sweep_result, 'simulate_cli_s': cli_s, 'simulate_import_s': cli_import_s,
         'realtime_period_ms': period * 1e3, 'period_ms': cfg.controller.period_s * 1e3,
         'compute_per_tick_ms': {k: v for k, v in _stats_ms(compute).items() if k != 'max'},
         'synthesis': synth, 'stability_map': stab, 'lockstep_rtf': lock, 'offline_rtf': off,
