@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from movingmass_ros import params
@@ -729,17 +730,26 @@ def cpu_load(n: int) -> Iterator[None]:
 
 
 def _cpu_loaded(ctx: Context) -> Outcome:
+    """Two spinning processes beside a real-time run. The control path runs on SCHED_FIFO where the machine
+    allows it (scheduling.fifo_priority): then every command reaches the shaker within its watchdog;
+    where it does not, the late ones are counted. Punctuality is read off the shaker driver's own
+    statuses (the age of each command when it arrived), since this process, which observes the run, is
+    one of those the spinners starve."""
     with cpu_load(2):
         rec = ctx.run('cpu_loaded', _FIVE_SECONDS, lockstep=False, single_process=False)
-    missed_ticks = rec.result['missed_ticks']
-    period = rec.result['rates'].get('/beam/deflection', {}).get('mean_period_wall_s', math.nan)
     stamps = sorted(rec.deflection)
     gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
-    diag = rec.result.get('missed_deadlines', None)
-    ok = abs(period - T) < 0.05 * T
-    text = (f'mean period {period * 1e3:.2f} ms; the controller counted {diag} missed deadlines, '
-            f'{missed_ticks} ticks without a command, {gaps} samples lost')
-    return Outcome(text, ok, {'period_s': period, 'missed_deadlines': diag, 'missed_ticks': missed_ticks})
+    ages = np.array([st.command_age for _ns, st in rec.status if math.isfinite(st.command_age)])
+    late = sum(1 for _ns, st in rec.status if st.faults & FAULT_LATE)
+    log = Path(rec.result['run_dir']) / 'shaker_driver.log'
+    fifo = log.is_file() and 'SCHED_FIFO priority' in log.read_text(errors='replace')
+    p99 = float(np.percentile(ages, 99)) if ages.size else math.nan
+    timeout = 0.05                                         # shaker_driver watchdog_timeout_s
+    ok = gaps == 0 and ages.size > 0 and (p99 < timeout if fifo else late == rec.result['late_commands'])
+    text = (f'{"SCHED_FIFO" if fifo else "normal scheduler (SCHED_FIFO not allowed)"}: command age at the shaker '
+            f'p99 {p99 * 1e3:.1f} ms (watchdog {timeout * 1e3:.0f} ms), {late} late commands counted, '
+            f'{rec.result["missed_deadlines"]} missed deadlines, {gaps} samples lost')
+    return Outcome(text, ok, {'age_p99_s': p99, 'late_commands': late, 'fifo': fifo})
 
 
 CASES: tuple[Case, ...] = (
@@ -838,7 +848,8 @@ CASES: tuple[Case, ...] = (
     Case('recorder-unwritable', 'the bag directory cannot be created', 'runs root below a regular file',
          'reported; the loop runs on', _recorder_unwritable),
     Case('cpu-loaded', 'both cores busy with other work', 'two spinning processes during a real-time run',
-         'missed deadlines counted and reported; the mean period stays 15 ms', _cpu_loaded),
+         'SCHED_FIFO control path: every command at the shaker within its 50 ms watchdog, no sample lost '
+         '(where FIFO is not allowed: the late commands counted)', _cpu_loaded),
 )
 
 

@@ -58,7 +58,8 @@ def test_moving_force_matches_fryba(cfg):
 
 
 def test_loaded_maps_converge_to_a_tight_ode_solution(cfg):
-    """Piece exponentials vs Radau on the same time-varying system, input held per tick."""
+    """Piece exponentials vs a tight explicit Runge-Kutta solve of the same time-varying system, input held
+    per tick."""
     model = BeamModel(cfg.beam, cfg.shaker, 3)
     load = Load(0.509, 0.55, 0.0)
     T, K = 0.015, 20
@@ -72,8 +73,8 @@ def test_loaded_maps_converge_to_a_tight_ode_solution(cfg):
 
     x = ref = np.zeros(model.n_states)
     worst = 0.0
-    for k in range(K):
-        ref = solve_ivp(rhs, (t0[k], t0[k] + T), ref, method='Radau', rtol=1e-11, atol=1e-15, args=(k,)).y[:, -1]
+    for k in range(K):   # DOP853 (explicit, 8th order): Radau to 4e-14 on a tick here, in 1/20 of the time
+        ref = solve_ivp(rhs, (t0[k], t0[k] + T), ref, method='DOP853', rtol=1e-11, atol=1e-15, args=(k,)).y[:, -1]
         x = maps.Phi[k] @ x + maps.Gamma[k] * u[k] + maps.g[k]
         worst = max(worst, np.abs(x[:3] - ref[:3]).max())
     assert worst < 1e-4 * np.abs(ref[:3]).max() + 1e-12  # measured 6e-5 at 1 ms pieces (docs/model.md)

@@ -21,9 +21,9 @@ def test_noise_is_seeded_and_deterministic(cfg):
 
 def test_no_control_static_limit_and_sampling(cfg):
     """A very slow load deflects the beam as its static weight does, and samples are the truth at ticks."""
-    sc = Scenario.single(cfg, 0.509, 0.02)
+    sc = Scenario.single(cfg, 0.509, 0.05)        # 12 s on the beam: 2e-4 from static at mid-span (0.02 m/s: 8e-5)
     res = simulate(cfg, sc, 'none')
-    t_mid = sc.loads[0].entry_s + 0.3 / 0.02
+    t_mid = sc.loads[0].entry_s + 0.3 / 0.05
     k = int(np.argmin(np.abs(res.t - t_mid)))
     from movingmass_ros.core.beam import BeamModel
 

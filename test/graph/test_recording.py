@@ -82,7 +82,9 @@ def test_the_bag_carries_the_runs_parameters_versions_and_scenario(runs):
     assert cfg.controller.mode == 'tv'
     key = Path(run['run_dir']) / 'control.key'          # sim-run's key of this run (movingmass_ros/auth.py)
     assert cfg.security.key_file == str(key) and key.stat().st_size == 32
-    assert cfg.digest() == params.load().updated({'controller.mode': 'tv', 'security.key_file': str(key)}).digest()
+    assert cfg.scheduling.fifo_priority == 0            # a lockstep run: no deadlines, the normal scheduler
+    assert cfg.digest() == params.load().updated({'controller.mode': 'tv', 'security.key_file': str(key),
+                                                  'scheduling.fifo_priority': 0}).digest()
     assert meta['schedule_hash'] == cfg.schedule_digest() == params.load().schedule_digest()
     assert len(meta['git_revision']) in (40, 7) or meta['git_revision'] == 'unknown'
     assert yaml.safe_load(meta['scenario_yaml'])['loads'][0] == pytest.approx(
