@@ -14,6 +14,8 @@ from movingmass_ros.dds import use_profile
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 200 + 1))
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='movingmass-roslog-'))
+# sim-runs of the session share their gain schedules (keyed by the configuration's hash): 2 s each else.
+os.environ.setdefault('MOVINGMASS_TEST_SCHEDULE_CACHE', tempfile.mkdtemp(prefix='movingmass-schedules-'))
 use_profile(os.environ)      # as every process of the package: config/fastdds.xml
 
 # Shared helpers of the tests (sample messages, the talker process).

@@ -22,6 +22,9 @@ from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
 
+SCHEDULE_CACHE = 'build/schedule_cache'
+"""Gain schedules keyed by the configuration's hash: the first run designs it, the other 23 read it."""
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog='make demo', description=__doc__.split('\n\n')[1])
@@ -36,7 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     failed = []
     for i, (v, m) in enumerate(cases):
         for j, control in enumerate(CONTROLS, start=1):
-            run = run_graph(cfg.updated({'controller.mode': control}), Scenario.single(cfg, m, v), record_root=root)
+            run = run_graph(cfg.updated({'controller.mode': control}), Scenario.single(cfg, m, v), record_root=root,
+                            settings={'controller': {'schedule_cache': SCHEDULE_CACHE}})
             if run['recorder_error'] or not run['bag']:
                 failed.append(f'{m} kg, {v} m/s, {control}: {run["recorder_error"] or "no bag"}')
             progress(len(CONTROLS) * i + j, len(CONTROLS) * len(cases), f'({m} kg, {v} m/s, {control}: '

@@ -49,6 +49,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--split', choices=('session', 'passage'), default='session',
                    help='session: one bag for the whole run (default); passage: one bag per load passage')
     p.add_argument('--timeout', type=positive, default=600.0, metavar='S', help='give up after this wall time')
+    p.add_argument('--schedule-cache', metavar='DIR',
+                   help='the controller reads its gain schedule from DIR (keyed by the configuration\'s hash) '
+                        'and stores it there when missing: runs after the first skip the 2 s design')
     add_controller_arguments(p)
     add_config_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
@@ -63,11 +66,13 @@ def run(args: argparse.Namespace) -> int:
     scenario = scenario_of(args, cfg)
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')
+    settings = {'controller': {'schedule_cache': args.schedule_cache}} if args.schedule_cache else None
     result = run_graph(cfg, scenario, lockstep=args.clock == 'lockstep', single_process=args.single_process,
                        run_dir=Path(args.run_dir) if args.run_dir else None, domain=args.domain,
                        timeout_s=args.timeout, progress=None if args.json else Progress('sim-run'),
                        trace=args.trace, record_root=None if args.no_record else Path(args.runs_root),
-                       split=args.split, compose=args.compose or ())
+                       split=args.split, compose=args.compose or (),
+                       settings=settings)
     result.update(control=args.control, params=effective_params(cfg), controller=controller_info(cfg, 'schedule'),
                   scenario=scenario_to_dict(scenario, cfg))
     if args.json:

@@ -11,6 +11,7 @@ grid speed, stretched.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -118,7 +119,7 @@ class GainSchedule:
         schedule = cls.build(cfg, progress=progress)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix('.tmp.npz')
+            tmp = path.with_name(f'{path.stem}.{os.getpid()}.tmp.npz')    # controllers starting at once
             schedule.save(tmp)
             tmp.replace(path)
         except OSError as err:

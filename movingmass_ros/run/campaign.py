@@ -108,6 +108,9 @@ class Context:
         scenario = scenario_from_dict(doc, cfg, name)
         d = self.next_dir(name)
         root = record_root if record_root is not None else d / 'runs'
+        # Every case's controller reads the one gain schedule of the configuration (2 s of design each else).
+        settings = {**(settings or {})}
+        settings.setdefault('controller', {'schedule_cache': str(self.work / 'schedule_cache')})
         result = run_graph(cfg, scenario, lockstep=lockstep, single_process=single_process, run_dir=d / 'run',
                            domain=self.domains(), timeout_s=300.0, record_root=root, hook=hook,
                            settings=settings)
@@ -217,19 +220,21 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
 
 
 def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
-    """The deflection stream stops (real time: nothing to answer in lockstep)."""
+    """The deflection stream stops (real time: nothing to answer in lockstep). A process per node, as on
+    the rig: the control path then runs on SCHED_FIFO, and the 2-tick deadline is the nodes', not this
+    observing process's."""
 
     def run(ctx: Context) -> Outcome:
         fault = {'kind': 'stop', 'start_s': FAULT_AT, 'duration_s': ticks * T if math.isfinite(ticks) else math.inf}
-        rec = ctx.run('sensor_stop', _load(faults={'sensors': [fault]}), lockstep=False)
+        rec = ctx.run('sensor_stop', _load(faults={'sensors': [fault]}), lockstep=False, single_process=False)
         k0 = round(FAULT_AT / T)
         last = max((k for k in rec.deflection if k < k0), default=None)
         missing = [k for k in range(k0, k0 + int(ticks) if math.isfinite(ticks) else k0 + 1)
                    if k not in rec.deflection]
         stale = [(ns, c) for ns, c in rec.stale if last is not None and c.tick == last]
         zero_after = None
-        if stale and last is not None:
-            zero_after = (stale[0][0] - rec.deflection_log[last]) / 1e9 - T  # after the first missing sample
+        if stale and last is not None:     # on the nodes' clocks: the 0 V command's send time, the last sample's
+            zero_after = _seconds(stale[0][1].header.stamp) - _seconds(rec.deflection[last].header.stamp) - T
         if ticks <= 2:                      # bridged: the estimator interpolates, the loop goes on
             nxt = min((k for k in rec.command if k >= k0 + ticks), default=None)
             ok = len(missing) == ticks and nxt is not None and rec.command[nxt].voltage != 0.0 \
@@ -322,11 +327,9 @@ def _largest_applied_step(rec: Recorded) -> float:
 def _controller_killed(ctx: Context) -> Outcome:
     """Real time, a process per node: SIGKILL the controller mid-passage, start it again at once."""
     events: dict[str, float] = {}
-    cache = ctx.work / 'schedule_cache'
     speed, entry = _SLOW_SPEED, _SLOW_ENTRY
     rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
-                  single_process=False, settings={'controller': {'schedule_cache': str(cache)}},
-                  hook=_kill_and_restart('controller', events))
+                  single_process=False, hook=_kill_and_restart('controller', events))
     killed_ns = events.get('killed', 0)
     timeout = 0.05 + 0.03                                  # watchdog_timeout_s + ramp_time_s
     last_ok = max((ns for ns, st in rec.status if st.watchdog == 0 and ns < killed_ns), default=None)

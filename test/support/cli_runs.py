@@ -1,6 +1,7 @@
 """`movingmass` commands as the tests run them: child processes, in a given environment."""
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -21,5 +22,7 @@ def sim_run(env, runs_root: Path, *args):
     node logs) beside it, where pytest cleans up; its JSON result."""
     runs_root.parent.mkdir(parents=True, exist_ok=True)
     run_dir = tempfile.mkdtemp(prefix='run-', dir=runs_root.parent)
-    return json.loads(movingmass(env, 'sim-run', '--runs-root', runs_root, '--run-dir', run_dir, *args,
+    cache = ['--schedule-cache', os.environ['MOVINGMASS_TEST_SCHEDULE_CACHE']] \
+        if os.environ.get('MOVINGMASS_TEST_SCHEDULE_CACHE') else []      # the session's schedules (conftest)
+    return json.loads(movingmass(env, 'sim-run', '--runs-root', runs_root, '--run-dir', run_dir, *cache, *args,
                                  '--json').stdout)
