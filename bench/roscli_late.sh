@@ -24,6 +24,7 @@ for i in $(seq 10); do
 done
 wait "${others[@]}" || true
 wait $launch
+ros2 daemon stop > /dev/null 2>&1 || true          # `ros2 param` started one for this domain
 python3 - "$root/runs" <<'PY'
 import sys
 from pathlib import Path

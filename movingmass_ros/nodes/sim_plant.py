@@ -220,7 +220,9 @@ class SimPlantNode(Node):
         the timer came late)."""
         if self.state != 'running':
             return
-        due = round((self.get_clock().now().nanoseconds * 1e-9 - self.t0) / self.period)
+        # The last tick whose time has come (floor: a tick is never published before its stamp; the timer
+        # itself may fire a little early, then its one tick goes out).
+        due = math.floor((self.get_clock().now().nanoseconds * 1e-9 - self.t0) / self.period)
         behind = due - (self.k + 1)
         if behind > 0:
             self.late += behind

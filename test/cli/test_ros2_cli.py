@@ -38,6 +38,13 @@ def _missing() -> str:
 if _missing():
     pytest.skip(_missing(), allow_module_level=True)
 
+@pytest.fixture(autouse=True)
+def _no_daemon_left(ros_env):
+    """`ros2 param` starts a ros2 daemon for the test's domain; it would outlive the test."""
+    yield
+    subprocess.run(['ros2', 'daemon', 'stop'], env=ros_env, capture_output=True, timeout=60, check=False)
+
+
 BAD_OUTPUT = ('Traceback', 'terminate called', 'error_already_set', '[FATAL]', 'Failed to publish log message')
 FAULT_LATE_COMMAND = 16
 
