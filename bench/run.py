@@ -389,8 +389,9 @@ def performance_md(r: dict[str, Any]) -> str:
               f"{3 * f['p50']:.2f} ms (p50) before any code of ours runs; a plain Python loop that sleeps one "
               f"period spends {machine['wake_cpu_ms']:.3f} ms of CPU per wake-up, the floor's listener "
               f"{machine['delivery_cpu_ms']:.2f} ms per message (its DDS threads included). The control-path "
-              f"processes run on SCHED_FIFO (config/rig.yaml `scheduling.fifo_priority`), so other work on the "
-              f"machine does not add to it.",
+              f"processes run on SCHED_FIFO (config/rig.yaml `scheduling.fifo_priority`): that keeps other "
+              f"work from delaying them (docs/roscli.md), not the Python work of each hop (authentication, "
+              f"admission, the law), which is what this overhead is.",
               f"- **The sweep** is bounded by the per-tick Python work of each passage: the estimator or Kalman "
               f"filter and the law, {c['p50'] * 1e3:.0f} us per tick for tv (p50), and the exact truth maps of "
               f"each load (two 19 x 19 matrix exponentials per 1 ms piece of a loaded tick): "
