@@ -243,14 +243,19 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
                     f'(gap bridged) and tv goes on' if ok else f'missing {missing}, stale {len(stale)}')
             return Outcome(text, ok, {'missing': len(missing), 'stale_commands': len(stale),
                                       'trace': _trace(rec, True, (FAULT_AT, FAULT_AT + ticks * T))})
-        ok = zero_after is not None and zero_after <= 2 * T
+        # The controller can only know of the gap once the last sample's state has reached it: the pipeline's
+        # latency of that sample (the shaker driver's age of its command bounds it) is not the controller's.
+        latency = min((st.command_age for _ns, st in rec.status if st.tick == last and math.isfinite(st.command_age)
+                       and st.command_age < 1.0), default=0.0)
+        ok = zero_after is not None and zero_after - latency <= 2 * T
         resumed = None
         if math.isfinite(ticks):
             resumed = next((k for k in sorted(rec.command) if k >= k0 + ticks and rec.command[k].voltage != 0.0),
                            None)
             ok = ok and resumed is not None
         text = (f'0 V {zero_after * 1e3:.0f} ms ({zero_after / T:.1f} ticks) after the first missing sample, '
-                f'{len(stale)} commands of 0 V' if zero_after is not None else 'no 0 V command')
+                f'{latency * 1e3:.0f} ms of it the pipeline latency of the last sample; {len(stale)} commands of 0 V'
+                if zero_after is not None else 'no 0 V command')
         if resumed is not None:
             text += f'; control again {resumed - k0 - int(ticks)} ticks after the samples return'
         return Outcome(text, ok, {'zero_after_s': zero_after, 'stale_commands': len(stale),
@@ -770,10 +775,12 @@ CASES: tuple[Case, ...] = (
     Case('sensor-stop-1', 'the deflection stream stops, 1 tick', 'fault `stop`, real time',
          'the gap is bridged by interpolation, control goes on', _stop_case(1)),
     Case('sensor-stop-10', 'the deflection stream stops, 10 ticks', 'fault `stop`, real time',
-         'controller: no state for 30 ms, 0 V within 2 ticks; control again after the filter re-settles',
+         'controller: no state for 30 ms, 0 V within 2 ticks (beyond the last sample\'s pipeline latency); control '
+         'again after the filter re-settles',
          _stop_case(10)),
     Case('sensor-stop-forever', 'the deflection stream stops for ever', 'fault `stop`, real time',
-         '0 V within 2 ticks, every tick to the end', _stop_case(math.inf)),
+         '0 V within 2 ticks (beyond the last sample\'s pipeline latency), every tick to the end',
+         _stop_case(math.inf)),
     Case('gate-drop-first', 'gate 1 pulse missing', 'fault `drop_first`',
          'rejected ("gate 2 without gate 1"); the fallback law (ti), no tv time base',
          _gate_case('drop_first', reject='gate 2 without gate 1')),
