@@ -78,6 +78,8 @@ def _pos(name: str, unit: str, description: str, hi: float | None = None, **kw: 
 CONTROLS = ('none', 'ti', 'tv', 'preview')
 """The controller modes, one vocabulary everywhere (parameter, CLI, launch, bags, tables); none of
 them is a YAML 1.1 boolean as off/on/yes/no are (ROS 2 reads parameters as YAML 1.1)."""
+MODE_OF_CODE = dict(enumerate(CONTROLS))
+"""ShakerCommand's mode codes (MODE_NONE = 0 ... MODE_PREVIEW = 3, msg/ShakerCommand.msg) -> mode names."""
 
 SPECS: tuple[ParamSpec, ...] = (
     # beam (paper 5.1)

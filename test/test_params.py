@@ -102,3 +102,10 @@ def test_a_boolean_where_a_mode_is_expected_names_yaml(text):
     expected = r'controller.mode = (False|True): a boolean.*YAML 1.1.*none, ti, tv, preview'
     with pytest.raises(ConfigError, match=expected):
         params.load(overrides={'controller.mode': yaml.safe_load(text)})
+
+
+def test_the_mode_codes_of_the_message_are_the_modes_in_order():
+    from movingmass_interfaces.msg import ShakerCommand
+
+    codes = [ShakerCommand.MODE_NONE, ShakerCommand.MODE_TI, ShakerCommand.MODE_TV, ShakerCommand.MODE_PREVIEW]
+    assert [params.MODE_OF_CODE[c] for c in codes] == list(params.CONTROLS)

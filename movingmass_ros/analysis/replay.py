@@ -33,7 +33,6 @@ from movingmass_ros.io.bag import read_bag, run_metadata
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
-_MODE = {0: 'none', 1: 'ti', 2: 'tv', 3: 'preview'}
 
 
 def _s(stamp: Any) -> float:
@@ -160,7 +159,7 @@ def load_run(path: Path | str) -> RecordedRun:
         w=arr(deflection, 'deflection', n_s), valid=np.array([list(deflection[k].valid) for k in ticks], bool),
         q=arr(state, 'q', n), qdot=arr(state, 'q_dot', n),
         u_command=col(command, 'voltage'), u_unsat=col(command, 'voltage_unsaturated'),
-        mode=[_MODE.get(command[k].mode, '?') if k in command else '-' for k in ticks],
+        mode=[params.MODE_OF_CODE.get(command[k].mode, '?') if k in command else '-' for k in ticks],
         gain=arr(command, 'gain', 2 * n + 1), load_position=col(command, 'load_position'),
         u_applied=np.array([applied.get(k, np.nan) for k in ticks]), passages=passages, rejected=rejected,
         stale_after=stale, diagnostics=diagnostics, reason=[command[k].reason if k in command else '' for k in ticks])

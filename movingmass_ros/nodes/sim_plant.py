@@ -126,7 +126,7 @@ class SimPlantNode(Node):
         if settings['wait_for_start']:
             self.create_subscription(Empty, START, self.on_start, EVENT_QOS)
         self.wait_for_nodes = [name.strip() for name in settings['wait_for_nodes'].split(',') if name.strip()]
-        self.readiness = ReadinessBoard(self)
+        self.readiness = ReadinessBoard(self) if self.wait_for_nodes else None   # only the launches wait on it
         self.exit_when_done = settings['exit_when_done']
         self.finished = False            # done and delivered, with exit_when_done: the process ends (common.run)
 
@@ -174,7 +174,8 @@ class SimPlantNode(Node):
             missing.append(f'{STATUS} publisher')
         if not self.start_signal:
             missing.append(f'a message on {START}')
-        missing += [f'node {name} ready' for name in self.readiness.not_ready(self.wait_for_nodes)]
+        if self.readiness is not None:
+            missing += [f'node {name} ready' for name in self.readiness.not_ready(self.wait_for_nodes)]
         return missing
 
     def on_start(self, _msg: Empty) -> None:

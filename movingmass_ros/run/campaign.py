@@ -39,7 +39,6 @@ from movingmass_ros.scenario import scenario_from_dict
 T = 0.015                        # s, the control period of config/rig.yaml (checked in Context)
 MASS, SPEED, ENTRY = 0.509, 0.55, 0.6
 FAULT_AT = 0.9                   # s: 0.3 s after the load entered, mid-passage
-_MODES = {0: 'none', 1: 'ti', 2: 'tv', 3: 'preview'}
 
 
 @dataclass(frozen=True)
@@ -80,7 +79,7 @@ class Recorded:
         return [k for k in sorted(self.command) if entry_s <= k * T < entry_s + length / speed]
 
     def mode(self, k: int) -> str:
-        return _MODES[self.command[k].mode] if k in self.command else '-'
+        return params.MODE_OF_CODE[self.command[k].mode] if k in self.command else '-'
 
 
 class Context:

@@ -36,7 +36,7 @@ from movingmass_ros.nodes.common import (
     seconds,
 )
 from movingmass_ros.nodes.readiness import ReadinessBoard
-from movingmass_ros.params import RigConfig
+from movingmass_ros.params import MODE_OF_CODE, RigConfig
 
 
 class Observer(Node):
@@ -161,11 +161,10 @@ class Observer(Node):
     def trace(self) -> dict[str, list[Any]]:
         """Per tick: stamp (s), deflections (m), applied voltage (V), law, load position (m), gain row."""
         ticks = sorted(set(self.deflection) & set(self.command))
-        modes = {ShakerCommand.MODE_NONE: 'none', ShakerCommand.MODE_TI: 'ti', ShakerCommand.MODE_TV: 'tv',
-                 ShakerCommand.MODE_PREVIEW: 'preview'}
         return {'tick': ticks, 't': [seconds(self.deflection[k].header.stamp) for k in ticks],
                 'w': [list(self.deflection[k].deflection) for k in ticks],
-                'u': [self.applied.get(k, 0.0) for k in ticks], 'mode': [modes[self.command[k].mode] for k in ticks],
+                'u': [self.applied.get(k, 0.0) for k in ticks],
+                'mode': [MODE_OF_CODE[self.command[k].mode] for k in ticks],
                 'load_position': [self.command[k].load_position for k in ticks],
                 'gain': [list(self.command[k].gain) for k in ticks]}
 
