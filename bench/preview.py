@@ -8,7 +8,9 @@
 below and above the model (the belief right). Peaks are the truth between samples (every 1 ms
 piece), in percent of the no-control run of the same load and noise. "rest" is the largest |w| at
 0.25 m from 0.9 s to 1 s after the load left, in percent of the no-control peak. Also: the time to
-design a plan (the light gates' lead at 1 m/s is 50 ms).
+design a plan (the light gates' lead at 1 m/s is 50 ms), and the delay margin: the same design (for
+5 ms) on plants whose command arrives 0-26 ms after its sample (from 15 ms on, a tick late: what the
+simulated plant does in real time with a command that misses its tick).
 """
 
 from __future__ import annotations
@@ -64,6 +66,48 @@ def evaluate(cfg: params.RigConfig, cases: list[tuple[float, float, int]] | None
     return rows
 
 
+DELAYS_S = (0.0, 0.005, 0.010, 0.014, 0.018, 0.022, 0.026)
+DELAY_CASES = [(0.261, 0.6), (0.371, 0.55), (0.509, 0.25)]
+
+
+class LatePlant:
+    """A plant whose command of tick k acts from t_k + d with d >= one period: the command of tick k - s
+    (s whole ticks late) through ``plant``, which applies the rest d - s T."""
+
+    def __init__(self, plant: SampledPlant, ticks_late: int) -> None:
+        self.plant, self.late = plant, ticks_late
+        self.sent: list[float] = []
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self.plant, name)
+
+    def step(self, k: int, x: np.ndarray, u: float, u_prev: float = 0.0) -> np.ndarray:
+        if k == 0:
+            self.sent = [0.0] * (self.late + 1)
+        self.sent.append(u)
+        return self.plant.step(k, x, self.sent[-1 - self.late], self.sent[-2 - self.late])
+
+
+def delay_margin(cfg: params.RigConfig) -> list[tuple[float, float, list[tuple[float, float]]]]:
+    """(mass, speed, [(0.25 m peak in % of no control, max |u|) per delay in DELAYS_S]): the design for
+    ``controller.delay_s`` on plants with other delays (1 um noise, seed 1)."""
+    design = PreviewDesign(cfg)
+    T = cfg.controller.period_s
+    out = []
+    for m, v in DELAY_CASES:
+        sc = Scenario.single(cfg, m, v)
+        none = simulate(cfg, sc, 'none', noise_m=1e-6, seed=1).metrics()['peak_deflection_truth']['0.25']
+        row = []
+        for d in DELAYS_S:
+            late = int(d // T)
+            plant = LatePlant(SampledPlant(cfg.updated({'controller.delay_s': d - late * T}), sc), late)
+            got = simulate(cfg, sc, 'preview', plant=plant, noise_m=1e-6, seed=1, preview=design).metrics()
+            row.append((100 * got['peak_deflection_truth']['0.25'] / none, got['peak_voltage']))
+        out.append((m, v, row))
+        print(f'delay margin: {m} kg at {v} m/s done', file=sys.stderr, flush=True)
+    return out
+
+
 def design_times(cfg: params.RigConfig) -> list[tuple[float, int, float]]:
     """(speed, plan ticks, fastest of 5 designs in s) for a 0.5 kg load."""
     design = PreviewDesign(cfg)
@@ -103,7 +147,7 @@ def _table(rows: list[dict[str, object]]) -> list[str]:
 
 
 def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], times: list[tuple[float, int, float]],
-             command: str) -> str:
+             margin: list[tuple[float, float, list[tuple[float, float]]]], command: str) -> str:
     lines = ['# Preview control against its targets', '',
              f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
              + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '', _summary(rows), '', *_table(rows), '',
@@ -115,6 +159,12 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
               '| v (m/s) | plan ticks | design (ms) | gate 2 to entry (ms) |', '|---:|---:|---:|---:|']
     distance = params.load().light_gates.distance_to_beam_m
     lines += [f'| {v} | {n} | {1e3 * s:.1f} | {1e3 * distance / v:.0f} |' for v, n, s in times]
+    lines += ['', '## Delay margin', '', 'The design for `controller.delay_s` = 5 ms on plants whose command '
+              'acts d after its sample; d >= 15 ms is a command that misses its tick. 0.25 m peak in % of no '
+              'control / max |u| (V); belief right, 1 um noise.', '',
+              '| m (kg) | v (m/s) | ' + ' | '.join(f'd = {1e3 * d:.0f} ms' for d in DELAYS_S) + ' |',
+              '|---:|---:|' + '---:|' * len(DELAYS_S)]
+    lines += [f'| {m} | {v} | ' + ' | '.join(f'{p:.1f} / {u:.2f}' for p, u in row) + ' |' for m, v, row in margin]
     return '\n'.join(lines) + '\n'
 
 
@@ -123,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, help='write the Markdown table here (default: print it)')
     args = parser.parse_args(argv)
     cfg = params.load()
-    text = markdown(evaluate(cfg), evaluate(cfg, HOLDOUT, HOLDOUT_VARIANTS), design_times(cfg),
+    text = markdown(evaluate(cfg), evaluate(cfg, HOLDOUT, HOLDOUT_VARIANTS), design_times(cfg), delay_margin(cfg),
                     'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
     if args.out:
         args.out.write_text(text)

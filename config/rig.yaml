@@ -68,6 +68,11 @@
       preview_qdot_weight: 1.0e+2       # s^2/m^2 per modal velocity: a little damping of the free vibration after exit
       preview_r_weight: 0.2             # 1/V^2: the heaviest ball needs |u| <= 3.1 V (beta 20 % low), inside the 3.2 V
                                         # target (u_0 = 4 V); 0.15 buys 0.4 % of peak for the same voltage
+      preview_rate_weight: 5.0          # 1/V^2 on (u_k - u_{k-1})^2: without it the loop is stable only for a delay
+                                        # of 3-12 ms (the third mode, 150-185 Hz with the load, aliases near the 33 Hz
+                                        # Nyquist frequency, where a few ms shift its phase by half a turn) and a late
+                                        # command made a real-time run oscillate; with 5 it holds 0-26 ms at <= 0.3 % of
+                                        # peak (docs/preview_realtime.md, "Delay margin"); 10 costs another 0.3 %
       preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
                                         # 1/e in 0.2 s; the empty-beam law takes over after it
 

@@ -135,6 +135,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _f('controller.preview_beam_weight', '1/m^3', 'preview LQ: weight of int w^2 dx over the beam', 0.0),
     _f('controller.preview_qdot_weight', 's^2/m^2', 'preview LQ: weight of each modal velocity', 0.0),
     _pos('controller.preview_r_weight', '1/V^2', 'preview LQ: weight of the voltage'),
+    _f('controller.preview_rate_weight', '1/V^2', 'preview LQ: weight of the voltage change from one tick to the next',
+       0.0),
     _f('controller.preview_settle_s', 's', 'preview horizon after the last load has left', 0.0),
     # estimator
     ParamSpec('estimator.lowpass_order', int, '', 'order of the Butterworth low-pass on dw/dt', bounds=(1, 20)),
@@ -321,6 +323,7 @@ class ControllerParams:
     preview_beam_weight: float
     preview_qdot_weight: float
     preview_r_weight: float
+    preview_rate_weight: float
     preview_settle_s: float
 
 

@@ -8,14 +8,16 @@ time-varying model with the command delay (``core.delayed``):
     xi_{j+1} = Abar_j xi_j + Bbar_j u_j,   xi = [x; u_{j-1}; delta; 1],
     Abar_j = [[Phi_j, G0_j, E_j, g_j], [0, 0, 0, 0], [0, 0, I, 0], [0, 0, 0, 1]],  Bbar_j = [G1_j; 1; 0; 0],
 
-    J = sum_j xi_j^T Q xi_j + r u_j^2 + xi_J^T F xi_J,
+    J = sum_j xi_j^T Q xi_j + r u_j^2 + r_d (u_j - u_{j-1})^2 + xi_J^T F xi_J,
 
 where the constant state 1 carries the load's gravity (the feedforward) and delta the modal forces
 the Kalman filter finds beyond the believed load (the filter's disturbance states: held constant
 over the horizon, they act as integral action). Q weighs what the user cares about: the deflection
 at every sensor (``controller.preview_sensor_weights``, 1/m^2), the deflection over the whole beam
-(``controller.preview_beam_weight``, int w^2 dx), and the modal velocities; r the voltage. F is the
-empty beam's stationary solution, so the gain does not spike at the end, and after the horizon the
+(``controller.preview_beam_weight``, int w^2 dx), and the modal velocities; r the voltage, r_d its
+change from tick to tick (``controller.preview_rate_weight``: it keeps the law's gain low near the
+Nyquist frequency, where the third mode's alias makes the loop sensitive to the command's delay). F is
+the empty beam's stationary solution, so the gain does not spike at the end, and after the horizon the
 empty-beam law u = -K_0 [x; u_{k-1}] runs (also before a load is announced). The backward Riccati
 recursion gives u_j = -K_j xi_j, whose last column is the feedforward.
 """
@@ -98,18 +100,28 @@ class PreviewDesign:
         self.period = cfg.controller.period_s
         self.delay = cfg.controller.delay_s
         self.r = cfg.controller.preview_r_weight
+        self.r_rate = cfg.controller.preview_rate_weight
         self.settle = cfg.controller.preview_settle_s
         self.Q = state_weight(self.model, cfg)
         self.empty = delayed_maps(self.model, (), np.zeros(1), self.period, self.delay, MAX_STEP_S, ORDER)
         N = self.model.n_states
         A, B = _augment(self.empty)
         Ax, Bx = A[0, :N + 1, :N + 1], B[0, :N + 1]
-        Qx = np.zeros((N + 1, N + 1))
-        Qx[:N, :N] = self.Q
-        P = scipy.linalg.solve_discrete_are(Ax, Bx[:, None], Qx, np.array([[self.r]]))
+        Qx, Sx = self._weights(N + 1)
+        P = scipy.linalg.solve_discrete_are(Ax, Bx[:, None], Qx, np.array([[self.r + self.r_rate]]), s=Sx[:, None])
         self.P_empty = 0.5 * (P + P.T)
-        self.K_empty = np.linalg.solve(np.array([[self.r + Bx @ self.P_empty @ Bx]]),
-                                       (Bx @ self.P_empty @ Ax)[None])[0]
+        self.K_empty = (Bx @ self.P_empty @ Ax + Sx) / (self.r + self.r_rate + Bx @ self.P_empty @ Bx)
+
+    def _weights(self, dim: int) -> tuple[Array, Array]:
+        """Q and the cross weight s of the cost xi^T Q xi + 2 xi^T s u + (r + r_d) u^2 on the first
+        ``dim`` entries of xi: the state weight plus r_d (u - u_prev)^2 (u_prev is entry N)."""
+        N = self.model.n_states
+        Q = np.zeros((dim, dim))
+        Q[:N, :N] = self.Q
+        Q[N, N] = self.r_rate
+        s = np.zeros(dim)
+        s[N] = -self.r_rate
+        return Q, s
 
     @property
     def dim(self) -> int:
@@ -153,17 +165,15 @@ class PreviewDesign:
         """Gains (K, D) of the finite-horizon problem on these maps, terminal weight the empty beam's."""
         A, B = _augment(maps)
         D, N = self.dim, self.model.n_states
-        Qa = np.zeros((D, D))
-        Qa[:N, :N] = self.Q
+        Qa, sa = self._weights(D)
+        R = self.r + self.r_rate
         P = np.zeros((D, D))
         P[:N + 1, :N + 1] = self.P_empty
         gains = np.empty((A.shape[0], D))
         for j in range(A.shape[0] - 1, -1, -1):
             PB = P @ B[j]
-            S = self.r + B[j] @ PB
-            K = (PB @ A[j]) / S
+            K = (PB @ A[j] + sa) / (R + B[j] @ PB)
             gains[j] = K
-            Acl = A[j] - np.outer(B[j], K)
-            P = Qa + A[j].T @ P @ Acl
+            P = Qa + A[j].T @ P @ A[j] - (R + B[j] @ PB) * np.outer(K, K)
             P = 0.5 * (P + P.T)
         return gains

@@ -19,7 +19,9 @@ def design(cfg):
 
 def test_the_riccati_gains_give_the_stacked_least_squares_optimum_feedforward_included(cfg, design):
     """Over a 24-tick horizon with a load entering: u_j = -K_j xi_j equals the input sequence that
-    minimises the same cost written as one least-squares problem in (u_0 .. u_23)."""
+    minimises the same cost written as one least-squares problem in (u_0 .. u_23), the rate term
+    r_d (u_j - u_{j-1})^2 as rows of differences (u_{-1} the voltage before the horizon)."""
+    assert design.r_rate > 0.0                     # the cross term of the recursion is exercised
     load = Load(0.5, 0.55, 0.1)
     t = 0.05 + cfg.controller.period_s * np.arange(24)
     maps = design.maps([load], t)
@@ -34,6 +36,7 @@ def test_the_riccati_gains_give_the_stacked_least_squares_optimum_feedforward_in
     xi0 = np.zeros(D)
     xi0[-1] = 1.0                                  # at rest: what the gains do is the feedforward
     xi0[0] = -2e-4                                 # and a small initial deflection of mode 1
+    xi0[N] = 0.3                                   # and a voltage before the horizon (V)
     # xi_j = S_j xi0 + sum_i T_ji u_i
     S, T = [np.eye(D)], [np.zeros((D, J))]
     for j in range(J):
@@ -49,6 +52,8 @@ def test_the_riccati_gains_give_the_stacked_least_squares_optimum_feedforward_in
         rhs.append(-W @ S[j] @ xi0)
     rows.append(np.sqrt(design.r) * np.eye(J))
     rhs.append(np.zeros(J))
+    rows.append(np.sqrt(design.r_rate) * (np.eye(J) - np.eye(J, k=-1)))
+    rhs.append(np.sqrt(design.r_rate) * np.eye(J)[:, 0] * xi0[N])
     u_ls = np.linalg.lstsq(np.vstack(rows), np.concatenate(rhs), rcond=None)[0]
     xi, u_lq = xi0.copy(), []
     for j in range(J):
