@@ -10,7 +10,9 @@ piece), in percent of the no-control run of the same load and noise. "rest" is t
 0.25 m from 0.9 s to 1 s after the load left, in percent of the no-control peak. Also: the time to
 design a plan (the light gates' lead at 1 m/s is 50 ms), and the delay margin: the same design (for
 5 ms) on plants whose command arrives 0-26 ms after its sample (from 15 ms on, a tick late: what the
-simulated plant does in real time with a command that misses its tick).
+simulated plant does in real time with a command that misses its tick); and the divergence guard on
+loops made unstable on purpose (no rate weight and a command a tick late; the actuator 4x and 6x
+stronger than the model), with the guard and without it.
 """
 
 from __future__ import annotations
@@ -108,6 +110,38 @@ def delay_margin(cfg: params.RigConfig) -> list[tuple[float, float, list[tuple[f
     return out
 
 
+GUARD_OFF = {'controller.preview_guard_nyquist_v': 1e9, 'controller.preview_guard_saturated_s': 1e9}
+GUARD_CASES = [('no rate weight, command 18 ms (a tick late)', 0.371, 0.55, {'controller.preview_rate_weight': 0.0},
+                0.018, 1.0),
+               ('no rate weight, command 18 ms (a tick late)', 0.509, 0.25, {'controller.preview_rate_weight': 0.0},
+                0.018, 1.0),
+               ('actuator 4x the model', 0.371, 0.55, {}, 0.005, 4.0),
+               ('actuator 6x the model', 0.371, 0.55, {}, 0.005, 6.0)]
+
+
+def guard_runs(cfg: params.RigConfig) -> list[tuple[str, float, float, list[tuple[float, float, str]]]]:
+    """(case, mass, speed, [(0.25 m peak in % of no control, max |u|, trip) without and with the guard])."""
+    T = cfg.controller.period_s
+    out = []
+    for label, m, v, design_set, delay, beta in GUARD_CASES:
+        sc = Scenario.single(cfg, m, v)
+        none = simulate(cfg, sc, 'none', noise_m=1e-6, seed=1).metrics()['peak_deflection_truth']['0.25']
+        late = int(delay // T)
+        truth = cfg.updated({'controller.delay_s': delay - late * T, 'shaker.input_gain': beta * cfg.shaker.input_gain})
+        row = []
+        for guard in (GUARD_OFF, {}):
+            law_cfg = cfg.updated({**design_set, **guard})
+            run = simulate(law_cfg, sc, 'preview', plant=LatePlant(SampledPlant(truth, sc), late), noise_m=1e-6,
+                           seed=1, preview=PreviewDesign(law_cfg))
+            got = run.metrics()
+            tripped = run.t[run.mode == 'none']       # a preview run opens its loop only when the guard trips
+            row.append((100 * got['peak_deflection_truth']['0.25'] / none, got['peak_voltage'],
+                        f'{tripped[0] - sc.loads[0].entry_s:+.3f} s' if tripped.size else '-'))
+        out.append((label, m, v, row))
+    print('divergence guard done', file=sys.stderr, flush=True)
+    return out
+
+
 def design_times(cfg: params.RigConfig) -> list[tuple[float, int, float]]:
     """(speed, plan ticks, fastest of 5 designs in s) for a 0.5 kg load."""
     design = PreviewDesign(cfg)
@@ -147,7 +181,8 @@ def _table(rows: list[dict[str, object]]) -> list[str]:
 
 
 def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], times: list[tuple[float, int, float]],
-             margin: list[tuple[float, float, list[tuple[float, float]]]], command: str) -> str:
+             margin: list[tuple[float, float, list[tuple[float, float]]]],
+             guarded: list[tuple[str, float, float, list[tuple[float, float, str]]]], command: str) -> str:
     lines = ['# Preview control against its targets', '',
              f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
              + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '', _summary(rows), '', *_table(rows), '',
@@ -165,6 +200,14 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
               '| m (kg) | v (m/s) | ' + ' | '.join(f'd = {1e3 * d:.0f} ms' for d in DELAYS_S) + ' |',
               '|---:|---:|' + '---:|' * len(DELAYS_S)]
     lines += [f'| {m} | {v} | ' + ' | '.join(f'{p:.1f} / {u:.2f}' for p, u in row) + ' |' for m, v, row in margin]
+    lines += ['', '## Divergence guard', '', 'Loops made unstable on purpose, without the guard and with it '
+              '(`core/divergence.py`: the voltage alternating tick to tick, or against its limit, opens the loop '
+              'and ramps it to 0 V). 0.25 m peak in % of no control, max |u| (V), and when it tripped (from the '
+              "load's entry).", '',
+              r'| case | m (kg) | v (m/s) | without: 0.25 m | max \|u\| | with: 0.25 m | max \|u\| | tripped |',
+              '|---|---:|---:|---:|---:|---:|---:|---:|']
+    lines += [f'| {label} | {m} | {v} | {off[0]:.1f} | {off[1]:.2f} | {on[0]:.1f} | {on[1]:.2f} | {on[2]} |'
+              for label, m, v, (off, on) in guarded]
     return '\n'.join(lines) + '\n'
 
 
@@ -174,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     cfg = params.load()
     text = markdown(evaluate(cfg), evaluate(cfg, HOLDOUT, HOLDOUT_VARIANTS), design_times(cfg), delay_margin(cfg),
+                    guard_runs(cfg),
                     'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
     if args.out:
         args.out.write_text(text)

@@ -72,7 +72,16 @@
                                         # of 3-12 ms (the third mode, 150-185 Hz with the load, aliases near the 33 Hz
                                         # Nyquist frequency, where a few ms shift its phase by half a turn) and a late
                                         # command made a real-time run oscillate; with 5 it holds 0-26 ms at <= 0.3 % of
-                                        # peak (docs/preview_realtime.md, "Delay margin"); 10 costs another 0.3 %
+                                        # peak (docs/preview.md, "Delay margin"); 10 costs another 0.3 %
+      preview_guard_nyquist_v: 0.2      # V: a voltage alternating tick to tick this much is a loop running away (the
+                                        # designed loop's largest is 0.014 V over docs/preview.md; unstable loops pass
+                                        # 0.2 V while the deflection is below the no-control peak): 0 V until the next load
+      preview_guard_nyquist_s: 0.045    # s: three ticks in a row, so one disturbed tick (a late command) does not trip it
+      preview_guard_saturated_s: 0.1    # s: the design keeps 3.2 V of the 4 V; against the limit for 0.1 s it is not
+                                        # the designed loop any more
+      preview_guard_release_s: 0.2      # s: tripped, the voltage ramps to 0 V over 0.2 s (8 periods of the loaded first
+                                        # mode): released at once the feedforward's push drops the load onto the beam
+                                        # like a step (up to 150 % of the no-control peak), ramped 86-103 % (docs/preview.md)
       preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
                                         # 1/e in 0.2 s; the empty-beam law takes over after it
 

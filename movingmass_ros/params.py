@@ -137,6 +137,14 @@ SPECS: tuple[ParamSpec, ...] = (
     _pos('controller.preview_r_weight', '1/V^2', 'preview LQ: weight of the voltage'),
     _f('controller.preview_rate_weight', '1/V^2', 'preview LQ: weight of the voltage change from one tick to the next',
        0.0),
+    _pos('controller.preview_guard_nyquist_v', 'V', 'preview divergence guard: Nyquist part of the voltage '
+         '|u_k - 2u_(k-1) + u_(k-2)|/4 that trips it when held'),
+    _pos('controller.preview_guard_nyquist_s', 's', 'preview divergence guard: how long the Nyquist part must stay '
+         'above its limit'),
+    _pos('controller.preview_guard_release_s', 's', 'preview divergence guard: the voltage goes to 0 V over this '
+         'time once it trips'),
+    _pos('controller.preview_guard_saturated_s', 's', 'preview divergence guard: how long the voltage may stay beyond '
+         'shaker.voltage_limit_v'),
     _f('controller.preview_settle_s', 's', 'preview horizon after the last load has left', 0.0),
     # estimator
     ParamSpec('estimator.lowpass_order', int, '', 'order of the Butterworth low-pass on dw/dt', bounds=(1, 20)),
@@ -324,6 +332,10 @@ class ControllerParams:
     preview_qdot_weight: float
     preview_r_weight: float
     preview_rate_weight: float
+    preview_guard_nyquist_v: float
+    preview_guard_nyquist_s: float
+    preview_guard_saturated_s: float
+    preview_guard_release_s: float
     preview_settle_s: float
 
 

@@ -26,7 +26,7 @@ from movingmass_ros import params
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.preview_law import NO_LOAD, PreviewLaw
+from movingmass_ros.core.preview_law import NO_LOAD, PLAN_PENDING, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
@@ -209,9 +209,11 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
         est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         if preview is not None:
             announced = [(t_d, p) for t_d, p in run.passages if t_d <= run.t[i] + 1e-9]
-            # the node takes a plan up from the first tick after the passage reached it: in a fast lockstep
-            # run that can be a tick later than the rule's; its command then still said NO_LOAD
-            cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced, install=run.reason[i] != NO_LOAD)
+            # the node takes a plan up from the first tick after the passage reached it and its worker
+            # designed the plan: in a fast lockstep run the passage can come a tick later than the rule's,
+            # in real time the plan several; its commands until then said NO_LOAD or PLAN_PENDING
+            held = run.reason[i] == NO_LOAD or run.reason[i].startswith(PLAN_PENDING)
+            cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced, install=not held)
             if np.isfinite(run.u_applied[i]):
                 preview.set_applied(float(run.u_applied[i]))     # what the driver's status said it applied
         else:

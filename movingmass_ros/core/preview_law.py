@@ -6,12 +6,20 @@ for the loads known then (their believed mass and speed, and the entry time the 
 the ticks from that one until the last of them has left and the beam settled; the filter predicts
 with the same model (gravity of the believed loads, the delay, the voltages the shaker got). Outside
 a plan (before a load, after the horizon, a load of unknown mass) the empty-beam law runs. It fails
-safe like :class:`core.control.ControlLaw`: an invalid or non-finite state commands 0 V.
+safe like :class:`core.control.ControlLaw`: an invalid or non-finite state commands 0 V, and so does a
+loop that runs away (``core.divergence``), until the next load.
+
+Who designs the plan is a :class:`Planner`: :class:`InlinePlanner` designs it when asked (offline,
+replay); the controller node hands it to a worker process (``core.plan_worker``), so the design does
+not hold up the ticks, and the law runs on with the plan it has (the reason says ``PLAN_PENDING``)
+until the new one is there.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +27,7 @@ from numpy.typing import NDArray
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import Command, Passage
 from movingmass_ros.core.delayed import DelayedMaps
+from movingmass_ros.core.divergence import DivergenceGuard
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.kalman import LoadKalmanFilter
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
@@ -28,32 +37,74 @@ Array = NDArray[np.float64]
 
 NO_LOAD = 'no load announced'
 """The reason of a preview tick before any plan: the empty-beam law."""
+PLAN_PENDING = 'preview plan pending'
+"""The start of the reason of a tick whose plan was due but not designed yet (the law it had runs on)."""
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """A plan to design: the believed ``loads`` (passages ``ids``) over the ticks from ``t0_s``."""
+
+    loads: tuple[Load, ...]
+    t0_s: float
+    ids: tuple[int, ...]
+
+
+class Planner(Protocol):
+    """Designs plans for a :class:`PreviewLaw`."""
+
+    def submit(self, request: PlanRequest) -> None:
+        """Start designing the plan of ``request``."""
+
+    def collect(self, wait_for: PlanRequest | None = None) -> list[tuple[PlanRequest, PreviewPlan | None, str]]:
+        """The plans designed since the last call, as (request, plan, error): plan None and the error
+        in words if the design failed. ``wait_for``: block until that request's plan is there."""
+
+
+class InlinePlanner:
+    """Designs each plan when it is submitted (offline and replay: the plan is there at once)."""
+
+    def __init__(self, design: PreviewDesign) -> None:
+        self.design = design
+        self.done: list[tuple[PlanRequest, PreviewPlan | None, str]] = []
+
+    def submit(self, request: PlanRequest) -> None:
+        self.done.append((request, self.design.plan(request.loads, request.t0_s), ''))
+
+    def collect(self, wait_for: PlanRequest | None = None) -> list[tuple[PlanRequest, PreviewPlan | None, str]]:
+        done, self.done = self.done, []
+        return done
 
 
 
 class PreviewLaw:
     """Stateful preview controller (filter state, plans, the last two voltages applied).
 
-    A plan takes 5-21 ms to design (1-0.15 m/s, docs/preview.md). ``prepare`` designs it as soon as
-    the passage is known, for the first tick that may use it (a node calls it when the gates' message
-    arrives, between two samples); ``step`` prepares it itself when nobody did (offline, replay), so
-    the plan and the tick it starts at are the same either way.
+    A plan takes 7-42 ms to design (1-0.15 m/s, docs/preview.md). ``prepare`` asks the planner for it
+    as soon as the passage is known, for the first tick that may use it (a node calls it when the
+    gates' message arrives); ``step`` prepares it itself when nobody did (offline, replay), so the plan
+    and the tick it starts at are the same either way. A plan that comes after its first tick is taken
+    up at the tick it comes (its gains are indexed by time).
 
     Args:
         cfg: configuration.
         design: the preview design of ``cfg`` (shared between runs: the empty-beam law is solved once).
+        planner: who designs the plans (default: :class:`InlinePlanner` of ``design``).
     """
 
-    def __init__(self, cfg: RigConfig, design: PreviewDesign | None = None) -> None:
+    def __init__(self, cfg: RigConfig, design: PreviewDesign | None = None, planner: Planner | None = None) -> None:
         self.design = design if design is not None else PreviewDesign(cfg)
+        self.planner = planner if planner is not None else InlinePlanner(self.design)
         self.period = cfg.controller.period_s
         self.u_max = cfg.shaker.voltage_limit_v
         self.length = cfg.beam.length_m
         self.n = cfg.controller.n_modes
         self.filter = LoadKalmanFilter(cfg)
+        self.guard = DivergenceGuard(cfg)
         self.plan: PreviewPlan | None = None
         self.plan_ids: tuple[int, ...] = ()     # the passages of the current plan
         self.pending: tuple[PreviewPlan | None, tuple[int, ...], float] | None = None   # (plan, ids, from t)
+        self.awaited: PlanRequest | None = None  # the plan asked for and not designed yet
         self.planned: set[int] = set()          # passages a plan (current or pending) has taken up
         self.u_prev = 0.0                       # the voltage of the last tick (u_{k-1})
         self.u_prev2 = 0.0                      # and of the one before (u_{k-2})
@@ -73,7 +124,7 @@ class PreviewLaw:
             self.u_prev = float(voltage_v)
 
     def prepare(self, t_s: float, announced: Sequence[tuple[float, Passage]]) -> None:
-        """Design the plan of the tick at t_s if a passage that no plan has taken up may be used then.
+        """Ask for the plan of the tick at t_s if a passage that no plan has taken up may be used then.
 
         A passage decided at t_d is used from the first tick after the one during which it was decided
         (t_d <= t - T): the node receives it one hop after the sample of that tick, and replay must
@@ -85,37 +136,57 @@ class PreviewLaw:
         live = [p for p in passages if p.exit_s + self.design.settle > t_s]
         ids = tuple(p.passage_id for p in live)
         unknown = [p.passage_id for p in live if not np.isfinite(p.mass_kg)]
-        plan = None if unknown or not live else self.design.plan(
-            [Load(p.mass_kg, p.speed_m_s, p.entry_s) for p in live], t_s)
-        self.pending = (plan, ids, t_s)
         self.reason = f'passage {unknown[0]}: mass unknown, no preview' if unknown else ''
+        self.awaited = None
+        if unknown or not live:
+            self.pending = (None, ids, t_s)
+            return
+        self.awaited = PlanRequest(tuple(Load(p.mass_kg, p.speed_m_s, p.entry_s) for p in live), t_s, ids)
+        self.planner.submit(self.awaited)
+
+    def awaited_due(self, t_s: float) -> bool:
+        """Whether a plan asked for should be in use at t_s and is not designed yet."""
+        return self.awaited is not None and self.awaited.t0_s <= t_s + 0.25 * self.period
+
+    def _collect(self, t_s: float, wait: bool) -> None:
+        """Take the awaited plan from the planner (waiting for it if ``wait`` and it is due at t_s)."""
+        for request, plan, error in self.planner.collect(self.awaited if wait and self.awaited_due(t_s) else None):
+            if request != self.awaited:
+                continue                         # superseded by a later announcement
+            self.awaited = None
+            self.pending = (plan, request.ids, request.t0_s)
+            self.reason = f'passage {request.ids[-1]}: preview plan failed ({error}), no preview' if error else ''
 
     def _install(self, t_s: float) -> None:
         """The pending plan replaces the current one from its first tick on."""
         if self.pending is not None and self.pending[2] <= t_s + 0.25 * self.period:
             self.plan, self.plan_ids, _ = self.pending
             self.pending = None
+            self.guard.reset()                   # a new load: the loop starts afresh
 
     def step(self, t_s: float, w: Array, valid: Sequence[bool], announced: Sequence[tuple[float, Passage]] = (),
-             install: bool = True) -> Command:
+             install: bool = True, wait: bool = True) -> Command:
         """The command for the sample of time t_s (deflections w in m, per-sensor validity), with the
         passages announced so far as (time decided, passage). ``install`` False: a pending plan is not
-        taken up at this tick (replay of a run whose node had not received the passage yet: its
-        command said NO_LOAD)."""
+        taken up at this tick (replay of a run whose node had not received the passage or the plan yet:
+        its command said NO_LOAD or PLAN_PENDING). ``wait`` False: a plan that is due but not designed
+        yet is not waited for (real time); the law it had runs on."""
         if self.t_last is not None:
             self.filter.predict(self._maps(self.t_last), self.u_prev2, self.u_prev)
         estimate = self.filter.update(w, valid)
         self.last_estimate = estimate
         self.prepare(t_s, announced)
+        self._collect(t_s, wait)
         if install:
             self._install(t_s)
-        reason = self.reason
         j = self.plan.index(t_s) if self.plan is not None else None
         if j is not None:
-            K = self.plan.gains[j]
+            K, reason = self.plan.gains[j], ''
         else:
             K = self.design.empty_gain()
-            reason = reason or (NO_LOAD if self.plan is None else 'after the preview horizon')
+            reason = self.reason or (NO_LOAD if self.plan is None else 'after the preview horizon')
+        if self.awaited_due(t_s):
+            reason = f'{PLAN_PENDING} (passage {self.awaited.ids[-1]})'
         xi = np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]])
         mode, state_ok = 'preview', True
         u_raw = -float(K @ xi)
@@ -123,6 +194,9 @@ class PreviewLaw:
             mode, reason, u_raw, state_ok = 'none', f'state invalid: {estimate.status}', 0.0, False
         elif not np.isfinite(u_raw):
             mode, reason, u_raw, state_ok = 'none', 'non-finite control value', 0.0, False
+        else:
+            u_raw, why = self.guard.command(u_raw)
+            mode, reason = ('none', why) if why else (mode, reason)
         u = float(np.clip(u_raw, -self.u_max, self.u_max))
         self.u_prev2, self.u_prev, self.t_last = self.u_prev, u, t_s
         on = [(pid, ld) for pid, ld in zip(self.plan_ids, self.plan.loads, strict=True)
@@ -130,7 +204,7 @@ class PreviewLaw:
         pid, load = on[0] if on else (0, None)
         return Command(
             voltage=u, voltage_unsaturated=u_raw, requested_mode='preview', mode=mode,
-            reason='' if j is not None and mode == 'preview' else reason,
+            reason=reason,
             passage_id=pid,
             schedule_mass_kg=load.mass_kg if load is not None else np.nan,
             schedule_speed_m_s=load.speed_m_s if load is not None else np.nan,

@@ -2,8 +2,11 @@
 
 Modes none / ti / tv / preview (parameter ``controller.mode``, changeable at run time). In preview the
 node runs ``core.preview_law`` on the deflection samples themselves (its Kalman filter replaces the
-estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's status) and designs
-the plan of each load when the light gates announce it. The time-varying gain
+estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's status) and has the
+plan of each load designed in a worker process (``core.plan_worker``) when the light gates announce
+it: the ticks go on meanwhile with the law they had. On simulated time (lockstep) a plan that is due
+is waited for, since the plant waits for the command anyway: the run then equals the offline one.
+The time-varying gain
 schedule is computed at start-up, or read from ``schedule_cache`` keyed by the configuration's hash.
 A state repeated with the same tick is answered with the same command again; one older than
 ``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
@@ -44,7 +47,9 @@ from movingmass_ros.core.control import Command, ControlLaw, Passage, passage_pr
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
-from movingmass_ros.core.preview_law import PreviewLaw
+from movingmass_ros.core.plan_worker import WorkerPlanner
+from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.preview_law import PLAN_PENDING, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.nodes.common import (
     COMMAND,
@@ -93,7 +98,11 @@ class ControllerNode(Node):
         self.law = ControlLaw(cfg.updated({'controller.mode': 'none'}) if self.mode == 'preview' else cfg, schedule,
                               StabilityGuard(cfg, schedule))
         self.cfg = cfg
-        self.preview = PreviewLaw(cfg)
+        self.planner: WorkerPlanner | None = None    # started when the mode first is preview
+        self.worker_logged = False
+        self.preview = self._preview_law(PreviewDesign(cfg))
+        self.wait_for_plans = bool(self.get_parameter('use_sim_time').value)
+        self.plan_late_s: float | None = None        # sample time of the first tick a due plan was not there
         self.last_sample_s: float | None = None    # stamp of the last sample answered in preview
         if self.law.ti_refused:
             self.get_logger().error(f'{self.law.ti_refused}: 0 V instead of the time-invariant law')
@@ -125,7 +134,8 @@ class ControllerNode(Node):
                                                   self.failures.wrap(self.on_state, self.on_state_failed), STREAM_QOS),
             PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS),
             DEFLECTION: self.create_subscription(BeamDeflection, DEFLECTION,
-                                                 self.failures.wrap(self.on_sample, self.on_state_failed), STREAM_QOS)})
+                                                 self.failures.wrap(self.on_sample, self.on_state_failed), STREAM_QOS)},
+            {'preview plan worker': self._worker_ready})
         self.create_subscription(ShakerStatus, STATUS, self.failures.wrap(self.on_status), STREAM_QOS)
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.failures.wrap(self.on_recorder), STREAM_QOS)
         self.create_timer(settings['diagnostics_period_s'], self.publish_diagnostics)
@@ -135,13 +145,35 @@ class ControllerNode(Node):
     def on_parameter(self, name: str, value: Any) -> None:
         if name == 'controller.mode':
             if value == 'preview' and self.mode != 'preview':
-                self.preview = PreviewLaw(self.cfg, self.preview.design)   # its filter starts from the next sample
+                self.mode = value
+                self.preview = self._preview_law(self.preview.design)   # its filter starts from the next sample
             else:
                 self.law.set_mode(value if value != 'preview' else 'none')
             self.mode = value
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
             self.law.post_passage = value
+
+    def _preview_law(self, design: PreviewDesign) -> PreviewLaw:
+        """A new preview law on ``design`` (its plans from the worker, started here if the mode is preview)."""
+        if self.planner is None and self.mode == 'preview':
+            fifo = self.get_parameter('scheduling.fifo_priority').value
+            self.planner = WorkerPlanner(self.cfg, fifo - 1 if fifo > 1 else 0)   # below the loop's priority
+        return PreviewLaw(self.cfg, design, self.planner)
+
+    def _worker_ready(self) -> bool:
+        """Whether preview plans can be designed (no worker needed: yes); logs the worker's start once."""
+        if self.planner is None or not self.planner.ready():
+            return self.planner is None
+        if not self.worker_logged:
+            self.worker_logged = True
+            self.get_logger().info(f'preview plan worker started ({self.planner.scheduling()})')
+        return True
+
+    def close(self) -> None:
+        """Stop the plan worker."""
+        if self.planner is not None:
+            self.planner.close()
 
     def on_passage(self, msg: LoadPassage) -> None:
         if not self.passage_intake.authentic(msg):
@@ -170,7 +202,7 @@ class ControllerNode(Node):
         self.passages[msg.passage_id] = passage
         self.decided[msg.passage_id] = seconds(msg.header.stamp)
         if self.mode == 'preview' and self.last_sample_s is not None:
-            # design the plan now, between two samples, for the first tick that may use it
+            # ask for the plan now (the worker designs it), for the first tick that may use it
             first = self.decided[msg.passage_id] + self.period
             ticks = max(1, math.ceil((first - self.last_sample_s) / self.period - 1e-6))
             self.preview.prepare(self.last_sample_s + ticks * self.period, self._announced())
@@ -202,9 +234,21 @@ class ControllerNode(Node):
         self.stats.arrival(msg.tick, now, t)
         self._forget(t)
         self.last_sample_s = t
-        cmd = self.preview.step(t, np.asarray(msg.deflection, dtype=float), list(msg.valid), self._announced())
+        cmd = self.preview.step(t, np.asarray(msg.deflection, dtype=float), list(msg.valid), self._announced(),
+                                wait=self.wait_for_plans)
+        self._report_late_plan(t, cmd.reason)
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+
+    def _report_late_plan(self, t_s: float, reason: str) -> None:
+        """Log a plan that was not designed by its first tick, and when it came."""
+        if reason.startswith(PLAN_PENDING) and self.plan_late_s is None:
+            self.plan_late_s = t_s
+            self.get_logger().warning(f'{reason}: not designed by its first tick; the law it had runs on')
+        elif not reason.startswith(PLAN_PENDING) and self.plan_late_s is not None:
+            self.get_logger().info(f'preview plan taken up {round((t_s - self.plan_late_s) / self.period)} ticks '
+                                   'after its first tick')
+            self.plan_late_s = None
 
     def _announced(self) -> list[tuple[float, Passage]]:
         """The passages known, with the time the gates decided each."""

@@ -1,6 +1,7 @@
 """Readiness of a node's inputs, published for whoever starts the graph (and for operators).
 
-A node is ready when every subscription it needs has a matched publisher. Matching is done by the
+A node is ready when every subscription it needs has a matched publisher and every other thing it
+needs before a load may come (``conditions``: e.g. the controller's plan worker) is there. Matching is done by the
 middleware's threads, so the count is current without spinning; a steady-clock timer looks at it
 every 0.1 s and publishes the node's NodeReady on /graph/ready (latched) whenever it changes.
 sim-run releases the plant only when every node is ready, so no passage or command is published
@@ -10,7 +11,7 @@ Operators see what a node still waits for with ``ros2 topic echo /graph/ready``.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 from movingmass_interfaces.msg import NodeReady
 from rclpy.clock import Clock, ClockType
@@ -29,19 +30,23 @@ _CHECK_S = 0.1
 
 
 class InputWatch:
-    """Publishes ``node``'s readiness over ``inputs`` (topic -> the subscription that needs a publisher)."""
+    """Publishes ``node``'s readiness over ``inputs`` (topic -> the subscription that needs a publisher)
+    and ``conditions`` (what else it waits for, in words -> whether it is there)."""
 
-    def __init__(self, node: Node, inputs: Mapping[str, Subscription]) -> None:
+    def __init__(self, node: Node, inputs: Mapping[str, Subscription],
+                 conditions: Mapping[str, Callable[[], bool]] | None = None) -> None:
         self.node = node
         self.inputs = dict(inputs)
+        self.conditions = dict(conditions or {})
         self.pub = node.create_publisher(NodeReady, GRAPH_READY, READY_QOS)
         self.last: list[str] | None = None
         node.create_timer(_CHECK_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.check()
 
     def waiting_for(self) -> list[str]:
-        """The inputs without a matched publisher."""
-        return [topic for topic, sub in self.inputs.items() if sub.get_publisher_count() < 1]
+        """The inputs without a matched publisher, and the conditions not met."""
+        return [topic for topic, sub in self.inputs.items() if sub.get_publisher_count() < 1] + [
+            name for name, met in self.conditions.items() if not met()]
 
     def check(self) -> None:
         waiting = self.waiting_for()

@@ -32,12 +32,14 @@ def test_lockstep_graph_matches_the_offline_simulator(sim_run):
     assert sorted(graph, key=lambda c: graph[c]['peak_deflection']['0.25']) == rank
 
 
-def test_realtime_preview_run_applies_the_preview_law_on_the_beam(sim_run):
+def test_realtime_preview_run_meets_the_preview_targets(sim_run):
     """Real time, a process per node, 1 um sensor noise: the controller runs the preview law on the samples
-    while the load is on the beam, every tick answered. Whether the run then meets the preview targets
-    depends on the pipeline's timing on the machine (the design assumes 5 ms from sample to shaker; a
-    slow pipeline degrades it, up to instability): bench/realtime_preview.py measures that, and
-    docs/preview_realtime.md has the runs. The targets themselves are tested offline and in lockstep."""
+    while the load is on the beam, every tick answered, and the run meets the preview targets (0.25 m
+    <= 10 % of no control, every sensor <= 25 %, |u| <= 3.2 V). What makes that hold on a loaded machine:
+    the plan designed in a worker process and a design that holds 0-26 ms of command delay
+    (docs/preview_realtime.md: 8 of 8 runs with two processes spinning beside them)."""
+    cfg = params.load()
+    none = simulate(cfg, Scenario.single(cfg, 0.371, 0.55), 'none', noise_m=1e-6).metrics()['peak_deflection']
     out = sim_run('--mass', '0.371', '--speed', '0.55', '--control', 'preview', '--clock', 'realtime',
                   '--set', 'simulation.sensor_noise_m=1e-6', '--trace')
     trace = out['trace']
@@ -45,7 +47,9 @@ def test_realtime_preview_run_applies_the_preview_law_on_the_beam(sim_run):
                if x is not None and 0.0 <= x <= 0.6]                  # NaN (no load) is null in JSON
     assert len(on_beam) >= 0.9 * (0.6 / 0.55) / 0.015 and set(on_beam) == {'preview'}
     assert out['missed_ticks'] == 0 and len(trace['tick']) == out['ticks']
-    assert out['peak_voltage'] <= params.load().shaker.voltage_limit_v
+    pct = {x: 100 * out['peak_deflection'][x] / none[x] for x in none}
+    assert pct['0.25'] <= 10.0 and max(pct.values()) <= 25.0, pct
+    assert out['peak_voltage'] <= 3.2
 
 
 def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(sim_run, tmp_path):

@@ -350,8 +350,9 @@ def test_light_gate_keeps_the_real_pulse_after_a_stray_one_with_its_sequence_num
 
 
 def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan(context, sign):
-    """Mode preview: the node runs core.preview_law on the samples (not the estimator's states), plans
-    the announced load from the next tick, and its filter takes the applied voltage from the status."""
+    """Mode preview: the node runs core.preview_law on the samples (not the estimator's states), has its
+    worker process plan the announced load from the next tick (on simulated time the tick waits for
+    it), and its filter takes the applied voltage from the status."""
     node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
                                                                 Parameter('controller.mode', value='preview')])
     sent: list[ShakerCommand] = []
@@ -361,10 +362,12 @@ def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan
     node.on_sample(sign(DEFLECTION, _sample(0, q=(0.0, 0.0, 0.0))))
     node.on_state(sign(MODAL_STATE, _state(0)))                 # states are not answered in preview
     assert len(sent) == 1 and sent[0].mode == ShakerCommand.MODE_PREVIEW and sent[0].reason == 'no load announced'
+    assert ('preview plan worker' in node.inputs.waiting_for()) != node.planner.ready()   # the graph waits for it
+    assert node.planner.warm.result(timeout=60) and 'preview plan worker' not in node.inputs.waiting_for()
     passage = _passage(gates, 0.1, 0.55, 0.509)                  # decided at 0.009 s, during tick 0
     _set_clock(node, 0.01)
     node.on_passage(sign(PASSAGE, passage))
-    assert node.preview.pending is not None and node.preview.pending[2] == pytest.approx(0.03)   # tick 2
+    assert node.preview.awaited is not None and node.preview.awaited.t0_s == pytest.approx(0.03)   # tick 2
     status = ShakerStatus(tick=0, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)
     node.on_status(sign(STATUS, status))
     for k in (1, 2, 3):
@@ -373,6 +376,7 @@ def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan
     assert [c.tick for c in sent] == [0, 1, 2, 3]
     assert sent[1].reason == 'no load announced' and sent[2].reason == '' and sent[3].reason == ''
     assert sent[3].voltage != 0.0                               # the feedforward pushes before the entry
+    node.close()
     node.destroy_node()
 
 
