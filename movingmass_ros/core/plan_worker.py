@@ -9,14 +9,17 @@ SCHED_FIFO one priority below the control path when that has one (it preempts th
 machine, never the loop; a plan is a 7-42 ms burst per load), else on the normal scheduler. It designs
 one plan at start, so the first load does not pay for cold code and memory (measured: a cold worker
 took a plan to the load's entry, 6 ticks). It ignores SIGINT and SIGTERM: its parent stops it
-(:meth:`WorkerPlanner.close`), and it ends by itself when the parent dies (its request pipe closes).
+(:meth:`WorkerPlanner.close`). A parent that is killed cannot: the kernel then kills the worker
+(PR_SET_PDEATHSIG; its request pipe does not close, the worker holds both ends).
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import signal
+import sys
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -43,9 +46,19 @@ def _schedule(priority: int) -> str:
     return 'the normal scheduler'
 
 
-def _start(cfg: RigConfig, priority: int) -> None:
-    """Worker initialiser: its scheduling, no stop signals, the design of ``cfg``, one plan designed."""
+def _die_with(parent: int) -> None:
+    """Have the kernel kill this process when its parent dies (Linux); if it already has, exit."""
+    if sys.platform.startswith('linux'):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # 1: PR_SET_PDEATHSIG
+    if os.getppid() != parent:
+        os._exit(0)
+
+
+def _start(cfg: RigConfig, priority: int, parent: int) -> None:
+    """Worker initialiser: its parent's death is its own, its scheduling, no stop signals, the design of
+    ``cfg``, one plan designed."""
     global _design, _scheduling
+    _die_with(parent)
     _scheduling = _schedule(priority)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -79,7 +92,7 @@ class WorkerPlanner:
 
     def _pool(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('spawn'),
-                                   initializer=_start, initargs=(self.cfg, self.priority))
+                                   initializer=_start, initargs=(self.cfg, self.priority, os.getpid()))
 
     def submit(self, request: PlanRequest) -> None:
         """Queue the design of ``request`` (a dead worker is replaced first)."""
