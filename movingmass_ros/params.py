@@ -719,6 +719,17 @@ def load(path: Path | str | None = None, overrides: Mapping[str, Any] | None = N
     return validate(values, source=str(path))
 
 
+BEFORE_THEY_EXISTED: dict[str, Any] = {
+    'controller.preview_rate_weight': 0.0,          # no rate term in the preview cost
+    'controller.preview_guard_nyquist_v': 1e9,      # no divergence guard: limits no voltage reaches
+    'controller.preview_guard_nyquist_s': 0.045,
+    'controller.preview_guard_saturated_s': 1e9,
+    'controller.preview_guard_release_s': 0.2,
+}
+"""Parameters added after runs were recorded, with the value that reproduces how such a run's controller
+worked before they existed: replay and report fill a recording's missing keys from here."""
+
+
 def markdown_tables() -> str:
     """The parameters as Markdown tables: the shared ``/**`` section, then each node's own."""
     def fmt(value: Any) -> str:

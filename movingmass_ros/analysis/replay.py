@@ -95,6 +95,8 @@ def config_of(metadata: Mapping[str, str], path: Path) -> RigConfig:
         for key in ('controller.mode', 'controller.post_passage'):   # bags recorded before 'none' replaced 'off'
             if values.get(key) == 'off':
                 values[key] = 'none'
+        for key, value in params.BEFORE_THEY_EXISTED.items():         # bags recorded before the key existed
+            values.setdefault(key, value)
         return params.validate(values, source=f'{path} (recorded)')
     except (KeyError, TypeError, yaml.YAMLError) as err:
         raise BagError(f'{path}: the recorded parameters are unreadable: {err}') from None

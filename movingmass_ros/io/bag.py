@@ -370,6 +370,9 @@ def _read(directory: Path, topics: Sequence[str] | None) -> Iterator[tuple[Types
                 yield store_of[conn.id], RawMessage(conn.topic, conn.msgtype, log_ns, bytes(raw))
     except ReaderError as err:
         raise BagError(f'{directory}: {err}') from None
+    except FileNotFoundError:
+        raise BagError(f'{directory}: not a bag (no metadata.yaml; a bag killed before close: movingmass bag '
+                       f'recover {directory})') from None
     except TypesysError as err:
         raise BagError(f'{directory}: its message definitions do not parse: {err}') from None
 
