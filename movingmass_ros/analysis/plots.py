@@ -177,12 +177,14 @@ def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel:
 
 
 def plot_sensors(runs: Mapping[str, tuple[Array, Array]], positions_m: Sequence[float], path: str | Path,
-                 title: str = '', on_beam: tuple[float, float] | None = None) -> Path:
+                 title: str = '', on_beam: tuple[float, float] | None = None,
+                 bands: Mapping[str, tuple[Array, Array]] | None = None) -> Path:
     """Deflection at each sensor over time, one panel per sensor, one line per run (paper Fig. 11, 13).
 
     Args:
         runs: label ('none', 'ti', 'tv' or free text) -> (t in s, deflections (len(t), len(positions_m)) in m).
         on_beam: (entry, exit) times of the load, shaded.
+        bands: label -> (lower, upper) deflections on that run's times (repeated runs' range), shaded.
     """
     fig, axes = plt.subplots(len(positions_m), 1, figsize=(8, 2.3 * len(positions_m) + 0.6), sharex=True,
                              squeeze=False)
@@ -190,7 +192,11 @@ def plot_sensors(runs: Mapping[str, tuple[Array, Array]], positions_m: Sequence[
         ax = axes[j, 0]
         for label, (t, w) in runs.items():
             name, color, ls = _STYLE.get(label, (label, None, '-'))
-            ax.plot(t, np.asarray(w)[:, j] * 1e3, ls, color=color, label=name, lw=1.1)
+            line, = ax.plot(t, np.asarray(w)[:, j] * 1e3, ls, color=color, label=name, lw=1.1)
+            if bands and label in bands:
+                lo, hi = bands[label]
+                ax.fill_between(t, np.asarray(lo)[:, j] * 1e3, np.asarray(hi)[:, j] * 1e3, color=line.get_color(),
+                                alpha=0.25, lw=0)
         if on_beam is not None:
             ax.axvspan(*on_beam, color='0.92', zorder=0)
         ax.set_ylabel(f'w at {x:g} m (mm)')

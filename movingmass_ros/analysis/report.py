@@ -1,16 +1,22 @@
 """A report over recorded runs: Markdown and PNG figures in the style of the paper's section 6.
 
-Bags are grouped by load (mass and speed of the run's first load) and controller mode. Per load:
-the deflection at each sensor for no control / time-invariant / time-varying / preview (Fig. 11, 13) and the
-control voltage (Fig. 12); per speed, the gains k(t) the time-varying controller applied for each
-mass (Fig. 8); per time-varying run, the frozen-time closed-loop poles along the passage with
-those gains (Fig. 9); over all loads, the relative peak deflection table (Tables 1-2). Every run is
-also replayed (analysis/replay.py), so the report says whether the recorded commands are
-reproduced by the code that writes it.
+Bags are grouped by load and controller mode: by the nominal load of a simulated run (its scenario's
+first load), else by the first passage's mass and measured speed, speeds within ``speed_tolerance``
+(relative) of a group's first one joining it. A group may hold repeated runs: the table gives their
+mean, ``summary.csv`` and the Markdown their N, mean, standard deviation and range (peak at the
+evaluation sensor in % of the mean no-control peak of the same load), the figures their mean with the
+range as a band. Per load: the deflection at each sensor for no control / time-invariant /
+time-varying / preview (Fig. 11, 13) and the control voltage (Fig. 12, the first run of each mode);
+per speed, the gains k(t) the time-varying controller applied for each mass (Fig. 8); per load, the
+frozen-time closed-loop poles along the first time-varying passage with its gains (Fig. 9); over
+all loads, the relative peak deflection table (Tables 1-2). Every run is also replayed
+(analysis/replay.py), so the report says whether the recorded commands are reproduced by the code
+that writes it.
 """
 
 from __future__ import annotations
 
+import csv
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -36,6 +42,8 @@ Array = NDArray[np.float64]
 Progress = Callable[[int, int, str], None]
 MODES = ('none', 'ti', 'tv', 'preview')
 REPLAY_TOLERANCE_V = 1e-9
+SPEED_TOLERANCE = 0.02   # measured speeds within 2 % (the light gates' spread between rolls) are one load
+SUMMARY_COLUMNS = ('mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'min_pct', 'max_pct')
 
 
 def find_bags(paths: Sequence[Path | str]) -> list[Path]:
@@ -55,9 +63,10 @@ def find_bags(paths: Sequence[Path | str]) -> list[Path]:
     return bags
 
 
-def _load_key(run: RecordedRun) -> tuple[float, float]:
+def _load_key(run: RecordedRun) -> tuple[float, float, bool]:
+    """(mass, speed, nominal): the scenario's load of a simulated run, else the first passage's."""
     mass, speed = run.label()
-    return round(mass, 3), round(speed, 3)
+    return round(mass, 3), round(speed, 3), bool(run.scenario.get('loads'))
 
 
 def entry_time(run: RecordedRun) -> float:
@@ -73,18 +82,30 @@ def entry_time(run: RecordedRun) -> float:
 
 @dataclass
 class LoadCase:
-    """The runs of one load (mass kg, speed m/s), by mode."""
+    """The runs of one load (mass kg, speed m/s), by mode, in bag order."""
 
     mass_kg: float
     speed_m_s: float
-    runs: dict[str, RecordedRun] = field(default_factory=dict)
+    runs: dict[str, list[RecordedRun]] = field(default_factory=dict)
 
     @property
     def slug(self) -> str:
         return f'{self.mass_kg:.3f}kg_{self.speed_m_s:.3f}mps'
 
+    def first(self, mode: str) -> RecordedRun | None:
+        """The first run of ``mode`` (None: none)."""
+        return self.runs.get(mode, [None])[0]
+
     def traverse_s(self) -> float:
-        return next(iter(self.runs.values())).cfg.beam.length_m / self.speed_m_s
+        return next(iter(self.runs.values()))[0].cfg.beam.length_m / self.speed_m_s
+
+    def peaks(self, mode: str, position_m: float) -> Array:
+        """Peak |w| at the sensor nearest ``position_m`` of each run of ``mode``, m."""
+        out = []
+        for run in self.runs.get(mode, []):
+            j = int(np.argmin(np.abs(np.asarray(run.cfg.sensors.positions_m) - position_m)))
+            out.append(float(np.nanmax(np.abs(run.w[:, j]))))
+        return np.array(out)
 
 
 @dataclass
@@ -98,54 +119,93 @@ class Report:
     rows: list[dict[str, Any]]
     runs: list[dict[str, Any]]
     notes: list[str]
+    summary: list[dict[str, Any]]
 
 
-def group(runs: Sequence[RecordedRun]) -> tuple[list[LoadCase], list[str]]:
-    """Runs by load and mode; a later bag of the same load and mode replaces an earlier one (noted)."""
-    cases: dict[tuple[float, float], LoadCase] = {}
+def group(runs: Sequence[RecordedRun], speed_tolerance: float = SPEED_TOLERANCE) -> tuple[list[LoadCase], list[str]]:
+    """Runs by load and mode (see the module docstring); runs without a known load are left out (noted)."""
+    cases: list[tuple[bool, LoadCase]] = []
     notes = []
     for run in runs:
-        mass, speed = _load_key(run)
+        mass, speed, nominal = _load_key(run)
         if not (math.isfinite(mass) and math.isfinite(speed)):
             notes.append(f'{run.path.name}: no load with a known mass and speed; left out')
             continue
-        case = cases.setdefault((mass, speed), LoadCase(mass, speed))
-        mode = run.requested_mode
-        if mode in case.runs:
-            notes.append(f'{case.runs[mode].path.name} and {run.path.name} are both {mode} runs of '
-                         f'{mass:g} kg at {speed:g} m/s; the report uses {run.path.name}')
-        case.runs[mode] = run
-    return sorted(cases.values(), key=lambda c: (c.speed_m_s, c.mass_kg)), notes
+        case = next((c for n, c in cases if n == nominal and c.mass_kg == mass and (
+            c.speed_m_s == speed if nominal else abs(speed - c.speed_m_s) <= speed_tolerance * c.speed_m_s)), None)
+        if case is None:
+            case = LoadCase(mass, speed)
+            cases.append((nominal, case))
+        case.runs.setdefault(run.requested_mode, []).append(run)
+    return sorted((c for _, c in cases), key=lambda c: (c.speed_m_s, c.mass_kg)), notes
 
 
 def relative_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str, Any]]:
-    """Tables 1-2 rows: peak |w| at the sensor at ``position_m`` per mode, and relative to no control."""
+    """Tables 1-2 rows: mean peak |w| at the sensor at ``position_m`` per mode, and relative to the mean
+    no-control peak."""
     rows = []
     for case in cases:
-        peaks = {}
-        for mode, run in case.runs.items():
-            j = int(np.argmin(np.abs(np.asarray(run.cfg.sensors.positions_m) - position_m)))
-            peaks[mode] = float(np.nanmax(np.abs(run.w[:, j])))
+        peaks = {mode: float(np.mean(case.peaks(mode, position_m))) for mode in case.runs}
         base = peaks.get('none')
         rows.append({'speed_m_s': case.speed_m_s, 'mass_kg': case.mass_kg, 'peak_m': peaks,
                      'relative_percent': {m: 100.0 * p / base for m, p in peaks.items()} if base else {},
+                     'n': {m: len(r) for m, r in case.runs.items()},
                      'paper_percent': paper_percent(case.speed_m_s, case.mass_kg)})
     return rows
+
+
+def summary_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str, Any]]:
+    """Per load and mode: N, mean, standard deviation (N - 1), min and max of the peak at ``position_m``
+    in % of the mean no-control peak of the same load (NaN without a no-control run)."""
+    rows = []
+    for case in cases:
+        none = case.peaks('none', position_m)
+        base = float(np.mean(none)) if none.size else math.nan
+        for mode in [m for m in MODES if m in case.runs]:
+            pct = 100.0 * case.peaks(mode, position_m) / base
+            rows.append({'mass_kg': case.mass_kg, 'speed_m_s': case.speed_m_s, 'control': mode, 'n': int(pct.size),
+                         'mean_pct': float(np.mean(pct)), 'std_pct': float(np.std(pct, ddof=1)) if pct.size > 1
+                         else 0.0, 'min_pct': float(np.min(pct)), 'max_pct': float(np.max(pct))})
+    return rows
+
+
+def write_summary(rows: Sequence[dict[str, Any]], path: Path) -> Path:
+    """``summary.csv``: SUMMARY_COLUMNS, one row per load and mode."""
+    with path.open('w', newline='') as f:
+        writer = csv.DictWriter(f, SUMMARY_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
 
 
 def _since_entry(run: RecordedRun) -> Array:
     return run.t - entry_time(run)
 
 
+def _mean_band(runs: Sequence[RecordedRun]) -> tuple[Array, Array, Array, Array]:
+    """(t since entry, mean, min, max of the deflections) over repeated runs, on the first run's times."""
+    t = _since_entry(runs[0])
+    w = np.stack([np.column_stack([np.interp(t, _since_entry(r), r.w[:, j]) for j in range(r.w.shape[1])])
+                  for r in runs])
+    return t, w.mean(axis=0), w.min(axis=0), w.max(axis=0)
+
+
 def _case_figures(case: LoadCase, out: Path) -> list[Path]:
-    """Deflection per sensor (Fig. 11/13) and voltage (Fig. 12) of one load."""
-    runs = {m: case.runs[m] for m in MODES if m in case.runs}
-    any_run = next(iter(runs.values()))
+    """Deflection per sensor (Fig. 11/13: the mean of repeated runs, their range as a band) and voltage
+    (Fig. 12: the first run of each mode) of one load."""
+    modes = [m for m in MODES if m in case.runs]
+    any_run = case.first(modes[0])
     t_f = case.traverse_s()
     title = f'm = {case.mass_kg:g} kg, v = {case.speed_m_s:g} m/s'
-    figs = [plots.plot_sensors({m: (_since_entry(r), r.w) for m, r in runs.items()}, any_run.cfg.sensors.positions_m,
-                               out / f'deflection_{case.slug}.png', title=f'deflection, {title}', on_beam=(0.0, t_f))]
-    controlled = {m: (_since_entry(r), np.nan_to_num(r.u_applied)) for m, r in runs.items() if m != 'none'}
+    curves = {m: _mean_band(case.runs[m]) for m in modes}
+    repeated = max(len(case.runs[m]) for m in modes) > 1
+    figs = [plots.plot_sensors({m: (t, w) for m, (t, w, _, _) in curves.items()}, any_run.cfg.sensors.positions_m,
+                               out / f'deflection_{case.slug}.png',
+                               title=f'deflection, {title}' + (' (mean of the runs, band: their range)' if repeated
+                                                              else ''), on_beam=(0.0, t_f),
+                               bands={m: (lo, hi) for m, (_, _, lo, hi) in curves.items() if len(case.runs[m]) > 1})]
+    controlled = {m: (_since_entry(case.first(m)), np.nan_to_num(case.first(m).u_applied)) for m in modes
+                  if m != 'none'}
     if controlled:
         limit = any_run.cfg.shaker.voltage_limit_v
         peak = max(float(np.max(np.abs(u))) for _, u in controlled.values())
@@ -169,16 +229,16 @@ def _gain_figures(cases: Sequence[LoadCase], out: Path) -> list[Path]:
     """k(t) per speed, one line per mass (Fig. 8), from the recorded commands."""
     figs = []
     for speed in sorted({c.speed_m_s for c in cases}):
-        tv = [c for c in cases if c.speed_m_s == speed and 'tv' in c.runs and _tv_gains(c.runs['tv'])[0].size]
+        tv = [c for c in cases if c.speed_m_s == speed and 'tv' in c.runs and _tv_gains(c.first('tv'))[0].size]
         if not tv:
             continue
-        cfg = tv[0].runs['tv'].cfg
+        cfg = tv[0].first('tv').cfg
         mask = state_mask(cfg)
         names = [n for n, m in zip(state_names(cfg.controller.n_modes), mask, strict=True) if m]
         t, k = {}, {}
         for c in tv:
             label = f'm = {c.mass_kg:g} kg'
-            t[label], gains = _tv_gains(c.runs['tv'])
+            t[label], gains = _tv_gains(c.first('tv'))
             k[label] = gains[:, mask]
         figs.append(plots.plot_gains(t, k, names, out / f'gains_{speed:.3f}mps.png',
                                      title=f'time-varying gains applied, v = {speed:g} m/s ({cfg.controller.design} '
@@ -188,7 +248,7 @@ def _gain_figures(cases: Sequence[LoadCase], out: Path) -> list[Path]:
 
 def _pole_figure(case: LoadCase, out: Path) -> Path | None:
     """Frozen-time poles along the passage with the gains the time-varying run applied (Fig. 9)."""
-    run = case.runs.get('tv')
+    run = case.first('tv')
     if run is None:
         return None
     t, k = _tv_gains(run)
@@ -203,14 +263,12 @@ def _pole_figure(case: LoadCase, out: Path) -> Path | None:
 
 
 def _run_rows(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
+    """Every run replayed, with its metrics (relative to the load's first no-control run)."""
     rows = []
     schedules: dict[str, GainSchedule] = {}     # runs with the same parameters share one
     for case in cases:
-        base = case.runs.get('none')
-        for mode in MODES:
-            run = case.runs.get(mode)
-            if run is None:
-                continue
+        base = case.first('none')
+        for mode, run in [(m, r) for m in MODES for r in case.runs.get(m, [])]:
             digest = run.cfg.schedule_digest()
             if digest not in schedules:
                 schedules[digest] = GainSchedule.build(run.cfg)
@@ -225,7 +283,7 @@ def _run_rows(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
 
 
 def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: dict[str, list[Path]],
-              position_m: float, notes: list[str], out: Path) -> str:
+              position_m: float, notes: list[str], out: Path, summary: Sequence[dict[str, Any]]) -> str:
     now = datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     lines = ['# movingmass report', '',
              f'{len(runs)} runs of {len(rows)} loads, written {now} by movingmass_ros {__version__}. '
@@ -234,6 +292,13 @@ def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: d
              format_table(rows, position_m, source='bags'), '']
     if any(not r['relative_percent'] for r in rows):
         lines += ['A load without a no-control bag has no relative values.', '']
+    lines += ['## Repeated runs', '', f'Peak at {position_m:g} m in % of the mean no-control peak of the same load '
+              '(summary.csv): N runs, mean, standard deviation, range. The table above gives the means.', '',
+              '| v (m/s) | m (kg) | controller | N | mean (%) | std (%) | min-max (%) |',
+              '|---:|---:|---|---:|---:|---:|---|']
+    lines += [f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['control']} | {r['n']} | {r['mean_pct']:.1f} | "
+              f"{r['std_pct']:.2f} | {r['min_pct']:.1f}-{r['max_pct']:.1f} |" for r in summary]
+    lines.append('')
     lines += ['## Runs', '',
               '| bag | mode | m (kg) | v (m/s) | ticks | missed | peak u (V) | RMS u (V) | saturated (s) | '
               'replay |',
@@ -266,8 +331,9 @@ def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: d
     return '\n'.join(lines)
 
 
-def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | None = None) -> Report:
-    """Read the bags, write ``out``/report.md and its figures.
+def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | None = None,
+                 speed_tolerance: float = SPEED_TOLERANCE) -> Report:
+    """Read the bags, write ``out``/report.md, ``out``/summary.csv and the figures.
 
     Raises:
         BagError: a path is not a bag, or no bag has a load of known mass and speed.
@@ -286,12 +352,14 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     for bag in bags:
         loaded.append(load_run(bag))
         step(f'read {bag.name}')
-    cases, notes = group(loaded)
+    cases, notes = group(loaded, speed_tolerance)
     if not cases:
         raise BagError('none of the bags has a load of known mass and speed: nothing to report')
     out.mkdir(parents=True, exist_ok=True)
     position = loaded[0].cfg.sensors.evaluation_position_m
     rows = relative_rows(cases, position)
+    summary = summary_rows(cases, position)
+    write_summary(summary, out / 'summary.csv')
     runs = _run_rows(cases)
     step('replayed every run')
     figures: dict[str, list[Path]] = {'deflection': [], 'voltage': [], 'poles': []}
@@ -304,6 +372,6 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     step('deflection, voltage and pole figures')
     figures['gains'] = _gain_figures(cases, out)
     markdown = out / 'report.md'
-    markdown.write_text(_markdown(rows, runs, figures, position, notes, out))
+    markdown.write_text(_markdown(rows, runs, figures, position, notes, out, summary))
     step(f'wrote {markdown}')
-    return Report(out, markdown, [p for ps in figures.values() for p in ps], position, rows, runs, notes)
+    return Report(out, markdown, [p for ps in figures.values() for p in ps], position, rows, runs, notes, summary)

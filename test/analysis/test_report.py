@@ -1,13 +1,16 @@
 """`movingmass report` over recorded runs: the table's numbers, the replay verdicts, the figures."""
 
+import csv
 import json
 from pathlib import Path
 
 import matplotlib.image
+import numpy as np
 import pytest
 from cli_runs import movingmass  # test/conftest.py puts test/support on the path
 
 from movingmass_ros.analysis.tables import PAPER
+from movingmass_ros.io.bag import read_bag
 
 
 @pytest.fixture(scope='module')
@@ -58,3 +61,40 @@ def test_a_path_that_is_not_a_bag_is_named(tmp_path):
     res = movingmass(None, 'report', tmp_path, '--out', tmp_path / 'r', check=False)
     assert res.returncode == 2
     assert res.stderr.strip() == f'movingmass report: {tmp_path}: not a bag (no run_0.mcap) and no bags in it'
+
+
+@pytest.fixture(scope='module')
+def repeated(module_ros_env, tmp_path_factory):
+    """Two no-control and two preview runs of one load, each with its own sensor noise."""
+    from cli_runs import sim_run
+
+    root = tmp_path_factory.mktemp('repeated') / 'runs'
+    runs = [sim_run(module_ros_env, root, '--mass', '0.261', '--speed', '0.55', '--control', control, '--set',
+                    'simulation.sensor_noise_m=2e-6', '--set', f'simulation.seed={seed}')
+            for control in ('none', 'preview') for seed in (1, 2)]
+    return root, runs
+
+
+def test_repeated_runs_are_one_group_with_n_mean_spread_and_range_in_summary_csv(repeated, tmp_path):
+    root, runs = repeated
+    res = json.loads(movingmass(None, 'report', root, '--out', tmp_path, '--json', '--quiet').stdout)
+    peaks = {}
+    for run in runs:
+        w = np.array([list(m.msg.deflection) for m in read_bag(run['bag'], ['/beam/deflection'])])
+        peaks.setdefault(run['control'], []).append(np.abs(w[:, 1]).max())
+    base = np.mean(peaks['none'])
+    with (tmp_path / 'summary.csv').open() as f:
+        rows = list(csv.DictReader(f))
+    assert list(rows[0]) == ['mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'min_pct', 'max_pct']
+    assert [(r['mass_kg'], r['speed_m_s'], r['control'], r['n']) for r in rows] == [
+        ('0.261', '0.55', 'none', '2'), ('0.261', '0.55', 'preview', '2')]
+    for row in rows:
+        pct = 100 * np.array(peaks[row['control']]) / base
+        assert float(row['mean_pct']) == pytest.approx(pct.mean(), rel=1e-9)
+        assert float(row['std_pct']) == pytest.approx(pct.std(ddof=1), rel=1e-9)
+        assert (float(row['min_pct']), float(row['max_pct'])) == pytest.approx((pct.min(), pct.max()), rel=1e-9)
+    assert float(rows[1]['std_pct']) > 0.0                     # the noise differs: so do the peaks
+    (table_row,) = res['rows']
+    assert table_row['n'] == {'none': 2, 'preview': 2}
+    assert table_row['relative_percent']['preview'] == pytest.approx(float(rows[1]['mean_pct']), rel=1e-9)
+    assert '## Repeated runs' in (tmp_path / 'report.md').read_text() and not res['notes']
