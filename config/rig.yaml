@@ -50,6 +50,9 @@
                                         # continuous: Riccati ODE, gains sampled (the paper's MATLAB way). docs/model.md
       mode: tv                          # none | ti | tv | preview at start-up; changeable at run time
       post_passage: ti                  # law between passages and after t_f: ti | none
+      # gain_mass_kg: 0.371             # (default NaN: scheduled by each load's mass) the time-varying gain of one
+                                        # mass for every load, as the paper's Figs 14-15 compare; `movingmass table
+                                        # --gain-mass KG` and `simulate/sim-run --gain-mass KG` set it
       schedule_masses_kg: [0.261, 0.322, 0.371, 0.509]  # gain schedule k(m): the paper's masses m1..m4 (paper 5.3)
       schedule_speeds_m_s: [0.55]       # nominal speed(s) of the schedule; gains are time-stretched to the
                                         # measured speed (paper 5.3). 0.55 m/s: the faster of the paper's speeds

@@ -119,6 +119,9 @@ SPECS: tuple[ParamSpec, ...] = (
               choices=CONTROLS, read_only=False),
     ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'none'),
               read_only=False),
+    _f('controller.gain_mass_kg', 'kg', 'time-varying law: the gain of this mass for every load instead of the '
+       'one scheduled by its mass (NaN: scheduled; paper Figs 14-15)', 0.0, open_lower=True, default=float('nan'),
+       allow_nan=True, read_only=False),
     ParamSpec('controller.schedule_masses_kg', 'float[]', 'kg', 'masses of the gain schedule k(m)',
               bounds=(0.0, None), open_lower=True),
     ParamSpec('controller.schedule_speeds_m_s', 'float[]', 'm/s', 'speeds of the gain schedule k(m, v)',
@@ -332,6 +335,7 @@ class ControllerParams:
     preview_qdot_weight: float
     preview_r_weight: float
     preview_rate_weight: float
+    gain_mass_kg: float
     preview_guard_nyquist_v: float
     preview_guard_nyquist_s: float
     preview_guard_saturated_s: float
@@ -721,6 +725,7 @@ def load(path: Path | str | None = None, overrides: Mapping[str, Any] | None = N
 
 BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_rate_weight': 0.0,          # no rate term in the preview cost
+    'controller.gain_mass_kg': float('nan'),        # the gain scheduled by each load's mass
     'controller.preview_guard_nyquist_v': 1e9,      # no divergence guard: limits no voltage reaches
     'controller.preview_guard_nyquist_s': 0.045,
     'controller.preview_guard_saturated_s': 1e9,

@@ -27,21 +27,25 @@ def _pct(value: float | None) -> str:
     return '-' if value is None or not math.isfinite(value) else f'{value:.1f}'
 
 
-def format_table(rows: Sequence[Mapping[str, Any]], position: float, source: str = 'model') -> str:
+def format_table(rows: Sequence[Mapping[str, Any]], position: float, source: str = 'model',
+                 gain_mass_kg: float | None = None) -> str:
     """Rows (speed_m_s, mass_kg, peak_m and relative_percent by controller, paper_percent or None) as a
     Markdown table, one line per load, ``source`` (model, bags) beside the paper. A controller missing
-    from a row shows as '-'."""
+    from a row shows as '-'. ``gain_mass_kg``: a column ``tv_fixed`` (the time-varying law with that
+    mass's gain for every load)."""
+    fixed = gain_mass_kg is not None
     lines = [f'Relative maximum deflection at x = {position:g} m in percent of no control '
              f'({source} / paper)',
              '',
              f'| v (m/s) | m (kg) | no control: peak (mm) | TI {source} | TI paper | TV {source} | TV paper | '
-             f'preview {source} |',
-             '|---:|---:|---:|---:|---:|---:|---:|---:|']
+             + (f'TV, gain of {gain_mass_kg:g} kg {source} | ' if fixed else '') + f'preview {source} |',
+             '|---:|---:|---:|---:|---:|---:|---:|---:|' + ('---:|' if fixed else '')]
     for r in rows:
         rel, paper = r['relative_percent'], r['paper_percent'] or {}
         none = r['peak_m'].get('none')
         lines.append(f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | "
                      f"{'-' if none is None else f'{none * 1e3:.3f}'} | "
                      f"{_pct(rel.get('ti'))} | {_pct(paper.get('ti'))} | {_pct(rel.get('tv'))} | "
-                     f"{_pct(paper.get('tv'))} | {_pct(rel.get('preview'))} |")
+                     f"{_pct(paper.get('tv'))} | " + (f"{_pct(rel.get('tv_fixed'))} | " if fixed else '')
+                     + f"{_pct(rel.get('preview'))} |")
     return '\n'.join(lines)

@@ -66,8 +66,15 @@ def add_controller_arguments(parser: argparse.ArgumentParser) -> None:
                         help='gain design for the sampled loop (default: controller.design)')
 
 
+def add_gain_mass_argument(parser: argparse.ArgumentParser) -> None:
+    """--gain-mass, overriding controller.gain_mass_kg."""
+    parser.add_argument('--gain-mass', type=positive, metavar='KG',
+                        help='time-varying law: the gain designed for this mass for every load, instead of the one '
+                             'of its own mass (paper Figs 14-15; controller.gain_mass_kg)')
+
+
 def load_config(args: argparse.Namespace) -> RigConfig:
-    """The configuration from --params, --set, --states and --design.
+    """The configuration from --params, --set, --states, --design and --gain-mass.
 
     Raises:
         ConfigError: a bad file or value.
@@ -77,6 +84,8 @@ def load_config(args: argparse.Namespace) -> RigConfig:
         overrides['controller.states'] = [s.strip() for s in args.states.split(',') if s.strip()]
     if getattr(args, 'design', None):
         overrides['controller.design'] = args.design
+    if getattr(args, 'gain_mass', None):
+        overrides['controller.gain_mass_kg'] = args.gain_mass
     return params.load(args.params, overrides)
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
+    add_gain_mass_argument,
     add_load_arguments,
     controller_info,
     effective_params,
@@ -53,10 +54,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='the controller reads its gain schedule from DIR (keyed by the configuration\'s hash) '
                         'and stores it there when missing: runs after the first skip the 2 s design')
     add_controller_arguments(p)
+    add_gain_mass_argument(p)
     add_config_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--trace', action='store_true', help='with --json: add the per-tick record (stamps, deflections, '
-                                                        'voltage, law, load position, gain)')
+                                                        'voltage, law, load position, gain mass, gain)')
     p.set_defaults(run=run)
 
 

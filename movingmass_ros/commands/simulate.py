@@ -7,6 +7,7 @@ import argparse
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
+    add_gain_mass_argument,
     add_load_arguments,
     controller_info,
     effective_params,
@@ -33,6 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='time-varying gains designed for each load (exact, default) or the configured schedule '
                         'interpolated in mass and time-stretched to the speed (schedule, as the controller node)')
     add_controller_arguments(p)
+    add_gain_mass_argument(p)
     p.add_argument('--belief-mass', type=positive, metavar='KG',
                    help='the mass the controller believes (default: the true one); the plant moves the true load')
     p.add_argument('--belief-speed', type=positive, metavar='MPS',

@@ -161,6 +161,7 @@ class ControlLaw:
         self.period = ctl.period_s
         self.u_max = shaker.voltage_limit_v
         self.post_passage = ctl.post_passage
+        self.gain_mass = ctl.gain_mass_kg        # NaN: each load's own mass selects its gain
         self.final_tick_post = ctl.design == 'continuous' and ctl.final_tick == 'post_passage'
         self.mode = ctl.mode if schedule is not None else 'none'
         self.length = cfg.beam.length_m
@@ -210,23 +211,29 @@ class ControlLaw:
             reason = f'passage {passage.passage_id}: hold of the last tick outlasts t_f'
         if not reason:
             tau = (t_s - passage.entry_s) / passage.traverse_s
-            return 'tv', '', self.schedule.gain(passage.mass_kg, passage.speed_m_s, tau), passage, tau
+            return 'tv', '', self.schedule.gain(self.gain_mass_of(passage), passage.speed_m_s, tau), passage, tau
         fallback = self.post_passage
         if fallback == 'ti' and self.ti_refused:
             return 'none', f'{reason}; {self.ti_refused}', self._zero, passage, np.nan
         gain = self.schedule.ti_gain if fallback == 'ti' else self._zero
         return fallback, reason, gain, passage, np.nan
 
+    def gain_mass_of(self, passage: Passage) -> float:
+        """The mass whose gain the passage gets: ``controller.gain_mass_kg`` if set, else its own."""
+        return self.gain_mass if np.isfinite(self.gain_mass) else passage.mass_kg
+
     def refusal(self, passage: Passage) -> str:
-        """Why this passage cannot be controlled time-varying ('' if it can): its mass is unknown or
-        outside the schedule, or the guard predicts an unstable loop."""
+        """Why this passage cannot be controlled time-varying ('' if it can): its mass (or the fixed gain
+        mass) is unknown or outside the schedule, or the guard predicts an unstable loop (for the gain
+        applied to the load's mass)."""
         s = self.schedule
-        if not np.isfinite(passage.mass_kg):
+        mass = self.gain_mass_of(passage)
+        if not np.isfinite(mass):
             return f'passage {passage.passage_id}: mass unknown'
-        if not s.covers(passage.mass_kg):
-            return (f'passage {passage.passage_id}: mass {passage.mass_kg:g} kg outside the gain schedule '
+        if not s.covers(mass):
+            return (f'passage {passage.passage_id}: mass {mass:g} kg outside the gain schedule '
                     f'({s.masses[0]:g}-{s.masses[-1]:g} kg)')
-        if self.guard is not None:
+        if self.guard is not None and mass == passage.mass_kg:
             why = self.guard.check(passage.mass_kg, passage.speed_m_s)
             if why:
                 return f'passage {passage.passage_id}: {why}'
@@ -266,7 +273,7 @@ class ControlLaw:
         return Command(
             voltage=u, voltage_unsaturated=u_raw, requested_mode=self.mode, mode=mode, reason=reason,
             passage_id=p.passage_id if p is not None else 0,
-            schedule_mass_kg=p.mass_kg if p is not None and mode == 'tv' else np.nan,
+            schedule_mass_kg=self.gain_mass_of(p) if p is not None and mode == 'tv' else np.nan,
             schedule_speed_m_s=p.speed_m_s if p is not None and mode == 'tv' else np.nan,
             load_position_m=tau * self.length if mode == 'tv' else (
                 (t_s - p.entry_s) * p.speed_m_s if p is not None else np.nan),

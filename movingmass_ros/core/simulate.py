@@ -112,10 +112,12 @@ def _peak(w: Array, mask: Array) -> list[float]:
 
 
 def gains_for(cfg: RigConfig, loads: Sequence[Load], gains: str) -> GainSchedule:
-    """The schedule a run uses: each load's own (mass, speed) for ``exact``, the configured grid for
-    ``schedule``."""
+    """The schedule a run uses: each load's own (mass, speed) for ``exact`` (the mass
+    ``controller.gain_mass_kg`` instead when that is set), the configured grid for ``schedule``."""
     if gains == 'exact':
-        return GainSchedule.build(cfg, masses=[ld.mass_kg for ld in loads], speeds=[ld.speed_m_s for ld in loads])
+        fixed = cfg.controller.gain_mass_kg
+        masses = [fixed] if np.isfinite(fixed) else [ld.mass_kg for ld in loads]
+        return GainSchedule.build(cfg, masses=masses, speeds=[ld.speed_m_s for ld in loads])
     if gains == 'schedule':
         return GainSchedule.build(cfg)
     raise ValueError(f'gains {gains!r}: expected exact or schedule')

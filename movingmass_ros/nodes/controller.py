@@ -153,6 +153,10 @@ class ControllerNode(Node):
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
             self.law.post_passage = value
+        elif name == 'controller.gain_mass_kg':
+            self.law.gain_mass = value
+            self.get_logger().info('time-varying gain: ' + (f'of {value:g} kg for every load' if math.isfinite(value)
+                                                           else 'scheduled by each load\'s mass'))
 
     def _preview_law(self, design: PreviewDesign) -> PreviewLaw:
         """A new preview law on ``design`` (its plans from the worker, started here if the mode is preview)."""

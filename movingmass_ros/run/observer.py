@@ -159,13 +159,15 @@ class Observer(Node):
         }
 
     def trace(self) -> dict[str, list[Any]]:
-        """Per tick: stamp (s), deflections (m), applied voltage (V), law, load position (m), gain row."""
+        """Per tick: stamp (s), deflections (m), applied voltage (V), law, load position (m), the mass whose
+        gain the time-varying law applied (kg), gain row."""
         ticks = sorted(set(self.deflection) & set(self.command))
         return {'tick': ticks, 't': [seconds(self.deflection[k].header.stamp) for k in ticks],
                 'w': [list(self.deflection[k].deflection) for k in ticks],
                 'u': [self.applied.get(k, 0.0) for k in ticks],
                 'mode': [MODE_OF_CODE[self.command[k].mode] for k in ticks],
                 'load_position': [self.command[k].load_position for k in ticks],
+                'schedule_mass': [self.command[k].schedule_mass for k in ticks],
                 'gain': [list(self.command[k].gain) for k in ticks]}
 
     def wall_s(self) -> float:

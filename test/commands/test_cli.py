@@ -26,7 +26,7 @@ def test_help_lists_every_subcommand_and_each_has_help():
     (sub,) = [a for a in build_parser()._actions if a.dest == 'command']
     out = _cli('--help').stdout
     assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
-                                'bag', 'faults', 'params', 'sweep'}
+                                'bag', 'faults', 'params', 'sweep', 'export'}
     for cmd in sub.choices:
         assert cmd in out
         text = _cli(cmd, '--help').stdout
@@ -60,15 +60,20 @@ def test_bad_arguments_give_one_line_and_exit_2(tmp_path):
     assert 'Traceback' not in res.stderr
 
 
-def test_table_shows_the_papers_numbers_beside_the_model():
-    out = json.loads(_cli('table', '--json', '--quiet').stdout)
-    assert len(out['rows']) == 6
+def test_table_shows_the_papers_numbers_beside_the_model_and_one_gain_against_the_schedule():
+    out = json.loads(_cli('table', '--json', '--quiet', '--gain-mass', '0.371').stdout)
+    assert len(out['rows']) == 6 and out['gain_mass_kg'] == 0.371
     for row in out['rows']:
         ti, tv = PAPER[row['speed_m_s']][row['mass_kg']]
         assert row['paper_percent'] == {'none': 100.0, 'ti': ti, 'tv': tv}
         assert row['relative_percent']['none'] == 100.0
+        rel = row['relative_percent']
+        if row['mass_kg'] == 0.371:            # its own gain: the scheduled run itself
+            assert rel['tv_fixed'] == rel['tv']
+        else:
+            assert rel['tv_fixed'] != rel['tv']
     text = _cli('table', '--quiet').stdout
-    assert '| 0.55 | 0.509 |' in text and '92.0' in text and '82.1' in text
+    assert '| 0.55 | 0.509 |' in text and '92.0' in text and '82.1' in text and 'gain of' not in text
 
 
 def test_gains_and_stability_plots(tmp_path):

@@ -41,6 +41,21 @@ def test_modes_and_the_law_they_apply(cfg, schedule):
         law.set_mode('fast')
 
 
+def test_a_fixed_gain_mass_gives_every_load_that_mass_s_gain(cfg, schedule):
+    """controller.gain_mass_kg (paper Figs 14-15): the 0.509 kg load gets the 0.261 kg gain; a load of
+    unknown mass is controlled with it too; NaN: scheduled again."""
+    law = ControlLaw(cfg.updated({'controller.gain_mass_kg': 0.261, 'controller.mode': 'tv'}), schedule)
+    tau = (1.2 - 1.0) / (0.6 / 0.55)
+    for mass in (0.509, float('nan')):
+        cmd = law.step(1.2, _est(), [Passage(1, 1.0, 0.55, mass, 0.6)])
+        assert cmd.mode == 'tv' and cmd.schedule_mass_kg == 0.261
+        np.testing.assert_array_equal(cmd.gain, schedule.gain(0.261, 0.55, tau))
+    assert not np.array_equal(schedule.gain(0.261, 0.55, tau), schedule.gain(0.509, 0.55, tau))
+    law.gain_mass = float('nan')
+    np.testing.assert_array_equal(law.step(1.2, _est(), [Passage(1, 1.0, 0.55, 0.509, 0.6)]).gain,
+                                  schedule.gain(0.509, 0.55, tau))
+
+
 @pytest.mark.parametrize(('passages', 'reason'), [
     ([], 'no load on the beam'),
     ([Passage(2, 1.0, 0.55, float('nan'), 0.6)], 'mass unknown'),

@@ -125,3 +125,19 @@ def test_a_killed_sim_run_leaves_no_node_behind(ros_env, tmp_path):
     while nodes() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert nodes() == []
+
+
+def test_sim_run_with_one_gain_mass_applies_that_gain_as_the_offline_simulator_does(sim_run):
+    """--gain-mass (controller.gain_mass_kg): the 0.509 kg load gets the 0.261 kg gain in the graph, with
+    the peak of the offline run on the same schedule."""
+    cfg = params.load().updated({'controller.gain_mass_kg': 0.261})
+    scenario = Scenario.single(cfg, 0.509, 0.3)
+    offline = simulate(cfg, scenario, 'tv', schedule=gains_for(cfg, scenario.loads, 'schedule')).metrics()
+    scheduled = simulate(params.load(), scenario, 'tv',
+                         schedule=gains_for(params.load(), scenario.loads, 'schedule')).metrics()
+    out = sim_run('--mass', '0.509', '--speed', '0.3', '--control', 'tv', '--gain-mass', '0.261', '--trace')
+    masses = {m for m, mode in zip(out['trace']['schedule_mass'], out['trace']['mode'], strict=True) if mode == 'tv'}
+    assert masses == {0.261}
+    peak = out['peak_deflection']['0.25']
+    assert peak == pytest.approx(offline['peak_deflection']['0.25'], rel=1e-6)
+    assert abs(peak - scheduled['peak_deflection']['0.25']) > 1e-3 * peak      # not the scheduled gain
