@@ -50,6 +50,14 @@
                                         # continuous: Riccati ODE, gains sampled (the paper's MATLAB way). docs/model.md
       mode: tv                          # none | ti | tv | preview at start-up; changeable at run time
       post_passage: ti                  # law between passages and after t_f: ti | none
+      mass_source: announced            # announced (light gates, /load/mass) | identified from the deflection
+      mass_id_prior_kg: 0.385           # kg: the middle of the paper's balls (0.261-0.509): the regression's dynamics and
+                                        # the controller's mass until identified; the 3-mode fit is within 0.8 % over
+                                        # 0.2-0.6 kg from it (core/mass_id.py)
+      mass_id_fraction: 0.25            # fit over the first quarter of the passage time (then the load is at L/4, the
+                                        # 0.15 m sensor sees ~40 % of its peak): the target is 5 % by then
+      mass_id_disagreement: 0.2         # an announced mass 20 % off the identified one is reported (the wrong ball, a
+                                        # typo): the fit is within 1 %, the balls differ by 30-40 %
       # gain_mass_kg: 0.371             # (default NaN: scheduled by each load's mass) the time-varying gain of one
                                         # mass for every load, as the paper's Figs 14-15 compare; `movingmass table
                                         # --gain-mass KG` and `simulate/sim-run --gain-mass KG` set it

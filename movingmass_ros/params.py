@@ -119,6 +119,15 @@ SPECS: tuple[ParamSpec, ...] = (
               choices=CONTROLS, read_only=False),
     ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'none'),
               read_only=False),
+    _pos('controller.mass_id_prior_kg', 'kg', 'mass identification: the mass whose dynamics the regression uses, '
+         'and the mass the controller assumes until it has identified one (mass source identified)'),
+    _f('controller.mass_id_fraction', '', 'mass identification: share of the passage time after entry over which '
+       'the mass is fitted', 0.0, 1.0, open_lower=True),
+    _pos('controller.mass_id_disagreement', '', 'mass identification: an announced mass the identified one differs '
+         'from by more than this fraction is reported'),
+    ParamSpec('controller.mass_source', str, '', 'the mass the controller uses: announced (light gates, /load/mass) '
+              'or identified (mass_id_prior_kg until the identifier has it)', default='announced',
+              choices=('announced', 'identified'), read_only=False),
     _f('controller.gain_mass_kg', 'kg', 'time-varying law: the gain of this mass for every load instead of the '
        'one scheduled by its mass (NaN: scheduled; paper Figs 14-15)', 0.0, open_lower=True, default=float('nan'),
        allow_nan=True, read_only=False),
@@ -336,6 +345,10 @@ class ControllerParams:
     preview_r_weight: float
     preview_rate_weight: float
     gain_mass_kg: float
+    mass_id_prior_kg: float
+    mass_id_fraction: float
+    mass_source: str
+    mass_id_disagreement: float
     preview_guard_nyquist_v: float
     preview_guard_nyquist_s: float
     preview_guard_saturated_s: float
@@ -726,6 +739,10 @@ def load(path: Path | str | None = None, overrides: Mapping[str, Any] | None = N
 BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_rate_weight': 0.0,          # no rate term in the preview cost
     'controller.gain_mass_kg': float('nan'),        # the gain scheduled by each load's mass
+    'controller.mass_id_prior_kg': 0.385,           # (identification did not act on those runs)
+    'controller.mass_id_fraction': 0.25,
+    'controller.mass_source': 'announced',
+    'controller.mass_id_disagreement': 0.2,
     'controller.preview_guard_nyquist_v': 1e9,      # no divergence guard: limits no voltage reaches
     'controller.preview_guard_nyquist_s': 0.045,
     'controller.preview_guard_saturated_s': 1e9,

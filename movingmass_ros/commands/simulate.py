@@ -18,7 +18,7 @@ from movingmass_ros.commands.common import (
 )
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.plant import Scenario
-from movingmass_ros.core.simulate import CONTROLS, Belief, gains_for, passages_of, simulate
+from movingmass_ros.core.simulate import CONTROLS, MASS_SOURCES, Belief, gains_for, passages_of, simulate
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.scenario import scenario_to_dict
 
@@ -39,6 +39,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='the mass the controller believes (default: the true one); the plant moves the true load')
     p.add_argument('--belief-speed', type=positive, metavar='MPS',
                    help='the speed the light gates report (default: the true one), with the entry time it predicts')
+    p.add_argument('--mass-source', choices=MASS_SOURCES, default='announced',
+                   help='announced: the controller uses the (believed) mass; identified: it starts from '
+                        'controller.mass_id_prior_kg and identifies the mass from the deflection (the JSON has '
+                        'identified_mass_kg and identified_at_s, s after entry, either way)')
     p.add_argument('--noise', type=float, metavar='M', help='sensor noise std, m (default: simulation.sensor_noise_m)')
     p.add_argument('--seed', type=int, help='noise seed (default: simulation.seed)')
     add_config_arguments(p)
@@ -69,15 +73,17 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f'--noise {args.noise}: expected >= 0')
     belief = belief_of(args, scenario)
     believed = [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)]
-    schedule = gains_for(cfg, believed, args.gains) if args.control in ('ti', 'tv') else None
+    designed = believed + ([Load(cfg.controller.mass_id_prior_kg, ld.speed_m_s) for ld in believed]
+                           if args.mass_source == 'identified' else [])
+    schedule = gains_for(cfg, designed, args.gains) if args.control in ('ti', 'tv') else None
     result = simulate(cfg, scenario, args.control, schedule=schedule, noise_m=args.noise, seed=args.seed,
-                      belief=belief)
+                      belief=belief, mass_source=args.mass_source, identify=True)
     metrics = result.metrics()
     t_f = [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads]
     first = believed[0] if believed else None
     out = {'t_f': t_f[0] if len(t_f) == 1 else t_f, **metrics,
            'belief': {'mass_kg': first.mass_kg, 'speed_m_s': first.speed_m_s} if first else None,
-           'control': args.control, 'fallbacks': result.reasons,
+           'control': args.control, 'mass_source': args.mass_source, 'fallbacks': result.reasons,
            'scenario': scenario_to_dict(scenario, cfg), 'params': effective_params(cfg),
            'controller': controller_info(cfg, args.gains)}
     if args.plot:

@@ -71,6 +71,15 @@ class LoadKalmanFilter:
         """The modal forces beyond the believed load, N."""
         return self.chi[self.N:]
 
+    def explain(self, force: Array) -> None:
+        """The model now includes this modal force (N: a load's mass corrected) that it lacked: delta,
+        which absorbed it, no longer carries it. Only as much as delta holds along it is taken out
+        (delta's random walk follows a change over several ticks)."""
+        norm = float(force @ force)
+        if norm > 0.0:
+            held = float(force @ self.delta) / norm          # delta along the force, in units of the force
+            self.chi[self.N:] -= force * min(max(held, 0.0), 1.0)
+
     def predict(self, maps: DelayedMaps, u_prev: float, u: float) -> None:
         """Over one tick (the one-tick ``maps``), the shaker getting u_prev then u (V, as applied)."""
         N = self.N

@@ -105,7 +105,7 @@ class PreviewLaw:
         self.plan_ids: tuple[int, ...] = ()     # the passages of the current plan
         self.pending: tuple[PreviewPlan | None, tuple[int, ...], float] | None = None   # (plan, ids, from t)
         self.awaited: PlanRequest | None = None  # the plan asked for and not designed yet
-        self.planned: set[int] = set()          # passages a plan (current or pending) has taken up
+        self.planned: dict[int, Passage] = {}   # passages a plan (current or pending) has taken up, as it had them
         self.u_prev = 0.0                       # the voltage of the last tick (u_{k-1})
         self.u_prev2 = 0.0                      # and of the one before (u_{k-2})
         self.t_last: float | None = None
@@ -128,11 +128,12 @@ class PreviewLaw:
 
         A passage decided at t_d is used from the first tick after the one during which it was decided
         (t_d <= t - T): the node receives it one hop after the sample of that tick, and replay must
-        reproduce the same tick. The plan covers every load still on the beam or settling at t_s."""
+        reproduce the same tick. The plan covers every load still on the beam or settling at t_s. A
+        passage whose values changed since it was planned (its mass identified) is planned again."""
         passages = [p for decided, p in announced if decided <= t_s - self.period + 1e-9]
-        if all(p.passage_id in self.planned for p in passages):
+        if all(self.planned.get(p.passage_id) == p for p in passages):
             return
-        self.planned |= {p.passage_id for p in passages}
+        self.planned.update({p.passage_id: p for p in passages})
         live = [p for p in passages if p.exit_s + self.design.settle > t_s]
         ids = tuple(p.passage_id for p in live)
         unknown = [p.passage_id for p in live if not np.isfinite(p.mass_kg)]
@@ -158,11 +159,19 @@ class PreviewLaw:
             self.reason = f'passage {request.ids[-1]}: preview plan failed ({error}), no preview' if error else ''
 
     def _install(self, t_s: float) -> None:
-        """The pending plan replaces the current one from its first tick on."""
+        """The pending plan replaces the current one from its first tick on. A load whose mass the new
+        plan corrects (identified): the filter's modal forces no longer carry that error."""
         if self.pending is not None and self.pending[2] <= t_s + 0.25 * self.period:
+            old = dict(zip(self.plan_ids, self.plan.loads, strict=True)) if self.plan is not None else {}
             self.plan, self.plan_ids, _ = self.pending
             self.pending = None
             self.guard.reset()                   # a new load: the loop starts afresh
+            for pid, load in zip(self.plan_ids, self.plan.loads if self.plan is not None else (), strict=True):
+                before = old.get(pid)
+                x = load.position(t_s)
+                if before is not None and before.mass_kg != load.mass_kg and 0.0 <= x <= self.length:
+                    g = self.design.model.beam.gravity_m_s2     # the force the old plan lacked: -(m - m_old) g psi
+                    self.filter.explain(-(load.mass_kg - before.mass_kg) * g * self.design.model.psi(x))
 
     def step(self, t_s: float, w: Array, valid: Sequence[bool], announced: Sequence[tuple[float, Passage]] = (),
              install: bool = True, wait: bool = True) -> Command:

@@ -14,13 +14,17 @@ interpolated in mass and time-stretched to the speed (paper 5.3), as the control
 estimator. The controller's belief of each load (``belief``: mass and speed factors) may differ
 from the load that moves: the gates then announce the believed speed, with the entry time it
 predicts from the second gate's pulse. The command reaches the plant ``controller.delay_s`` after
-its sample (``core.plant``).
+its sample (``core.plant``). Every load's mass is identified from the samples early in its passage
+(``core.mass_id``); with ``mass_source='identified'`` the controller starts from
+``controller.mass_id_prior_kg`` and takes the identified mass from the next tick on (the time-varying
+law's schedule, a new preview plan), with ``'announced'`` it keeps the announced one and the
+estimate is only reported.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +33,7 @@ from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
+from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PreviewLaw
@@ -85,6 +90,7 @@ class SimResult:
     on_beam: Array
     reasons: list[str] = field(default_factory=list)
     peak_beam: float = float('nan')
+    identified: list[MassEstimate] = field(default_factory=list)
 
     def metrics(self) -> dict[str, object]:
         """Peaks per sensor (keys: position in m as text), voltage, control energy, saturation."""
@@ -104,11 +110,33 @@ class SimResult:
             'saturation_time': float(np.sum(np.abs(self.u_unsat) > self.cfg.shaker.voltage_limit_v) * T),
             'ticks': int(self.t.size),
             'peak_deflection_beam': self.peak_beam,
+            'identified_mass_kg': self.identified[0].mass_kg if self.identified else None,
+            'identified_at_s': self.identified[0].after_entry_s if self.identified else None,
         }
 
 
 def _peak(w: Array, mask: Array) -> list[float]:
     return np.max(np.abs(w[mask]), axis=0).tolist() if mask.any() else [0.0] * w.shape[1]
+
+
+def _identify(identifier: MassIdentifier, announced: Sequence[tuple[float, Passage]], t_s: float, w: Array,
+              valid: Array, u_prev: float, u: float) -> MassEstimate | None:
+    """One tick of the identifier: the passages announced by t_s start, this sample and voltages."""
+    for t_gate, p in announced:
+        if t_gate <= t_s:
+            identifier.start(p, t_s)
+    return identifier.step(t_s, w, valid, u_prev, u)
+
+
+def disagreement(cfg: RigConfig, estimate: MassEstimate, passage: Passage) -> str:
+    """Why an announced mass is doubtful: the identified one differs by more than
+    ``controller.mass_id_disagreement`` ('' if not)."""
+    m = passage.mass_kg
+    off = estimate.mass_kg / m - 1.0 if np.isfinite(m) else np.inf
+    if abs(off) <= cfg.controller.mass_id_disagreement:
+        return ''
+    return (f'passage {passage.passage_id}: identified {estimate.mass_kg:.3f} kg, announced ' +
+            (f'{m:.3f} kg ({100 * off:+.0f} %)' if np.isfinite(m) else 'none'))
 
 
 def gains_for(cfg: RigConfig, loads: Sequence[Load], gains: str) -> GainSchedule:
@@ -135,9 +163,13 @@ def passages_of(cfg: RigConfig, loads: Sequence[Load], belief: Belief = Belief()
     return out
 
 
+MASS_SOURCES = ('announced', 'identified')
+
+
 def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: GainSchedule | None = None,
              plant: SampledPlant | None = None, noise_m: float | None = None, seed: int | None = None,
-             belief: Belief = Belief(), preview: PreviewDesign | None = None) -> SimResult:
+             belief: Belief = Belief(), preview: PreviewDesign | None = None,
+             mass_source: str = 'announced', identify: bool = False) -> SimResult:
     """Run one scenario closed loop.
 
     Args:
@@ -151,10 +183,23 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
             come from ``simulation.sensor_offset_m`` and ``sensor_quantum_m``.
         seed: noise seed (default ``simulation.seed``).
         belief: the controller's belief of the loads (default: the truth).
-        preview: the preview design of ``cfg`` for ``preview`` (default: made here).
+        preview: the preview design of ``cfg`` (default: made here; the identifier uses it too).
+        mass_source: ``announced`` (the belief's mass) or ``identified`` (``controller.mass_id_prior_kg``
+            until the identifier has the mass).
+        identify: identify the masses with the announced source too (reported; an announced mass off
+            by more than ``controller.mass_id_disagreement`` is named in the reasons).
     """
     if control not in CONTROLS:
         raise ValueError(f'control {control!r}: expected one of {", ".join(CONTROLS)}')
+    if mass_source not in MASS_SOURCES:
+        raise ValueError(f'mass source {mass_source!r}: expected one of {", ".join(MASS_SOURCES)}')
+    identifying = mass_source == 'identified'
+    identify = identify or identifying
+    preview = preview if preview is not None else PreviewDesign(cfg)
+    announced = passages_of(cfg, scenario.loads, belief)
+    if identifying:
+        prior = cfg.controller.mass_id_prior_kg
+        announced = [(t, replace(p, mass_kg=prior)) for t, p in announced]
     plant = plant if plant is not None else SampledPlant(cfg, scenario)
     if control == 'preview':
         law: ControlLaw | PreviewLaw = PreviewLaw(cfg, preview)
@@ -162,13 +207,16 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         law = ControlLaw(cfg, schedule)
         law.set_mode('none')
     else:
-        schedule = schedule if schedule is not None else gains_for(
-            cfg, [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)], 'exact')
+        believed = [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)]
+        if identifying:    # the prior first, then the mass identified (close to the truth)
+            believed += [Load(cfg.controller.mass_id_prior_kg, ld.speed_m_s) for ld in believed]
+        schedule = schedule if schedule is not None else gains_for(cfg, believed, 'exact')
         law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
         law.set_mode(control)
     estimator = ModalEstimator.from_config(cfg)
     sensors = SimulatedSensors.from_config(cfg, noise_m, seed)
-    announced = passages_of(cfg, scenario.loads, belief)
+    identifier = MassIdentifier(preview, cfg.controller.mass_id_prior_kg, cfg.controller.mass_id_fraction)
+    identified: list[MassEstimate] = []
 
     K, N, n = plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
     n_s = len(cfg.sensors.positions_m)
@@ -197,6 +245,17 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         us[k], uraw[k], modes[k], gains[k] = cmd.voltage, cmd.voltage_unsaturated, cmd.mode, cmd.gain
         if cmd.reason and (not reasons or reasons[-1] != cmd.reason):
             reasons.append(cmd.reason)
+        estimate = _identify(identifier, announced, t, w_meas[k], valid, us[k - 1] if k > 0 else 0.0,
+                             cmd.voltage) if identify else None
+        if estimate is not None:
+            identified.append(estimate)
+            if identifying:                # the controller has it from the next tick
+                announced = [(t_gate, replace(p, mass_kg=estimate.mass_kg) if p.passage_id == estimate.passage_id
+                              else p) for t_gate, p in announced]
+            else:
+                why = disagreement(cfg, estimate, next(p for _, p in announced if p.passage_id == estimate.passage_id))
+                if why:
+                    reasons.append(why)
         x = plant.step(k, x, cmd.voltage, us[k - 1] if k > 0 else 0.0)
     t_fine, w_fine = plant.between_samples(xs, us, plant.C_sensors)
     beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS))
@@ -206,4 +265,4 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     for ld in scenario.loads:
         on_beam |= (plant.t >= ld.entry_s) & (plant.t <= ld.exit_s(L))
     return SimResult(cfg, scenario, control, plant.t, w_meas, w_true, t_fine, w_fine, xs, us, uraw, q_hat, qd_hat,
-                     modes, gains, on_beam, reasons, peak_beam)
+                     modes, gains, on_beam, reasons, peak_beam, identified)

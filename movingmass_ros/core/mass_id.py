@@ -1,0 +1,104 @@
+"""The load's mass identified from the deflection early in its passage (the paper's future work).
+
+The beam is linear in the forces on it: with the load's dynamics fixed at a prior mass m_0 (its
+inertia in the mass, damping and stiffness matrices), the deflection at the sensors is
+
+    w_k = C x^u_k + m C x^g_k + noise,
+
+x^u the response to the voltages the shaker got and x^g the response to the gravity of a unit mass
+moving with the gates' speed from their predicted entry, both from rest on the controller model's
+exact tick maps with the command delay (``core.delayed``, as the preview design). The least-squares
+m over the samples from entry to ``controller.mass_id_fraction`` of the passage time is the
+estimate. Its error is the model's (3 modes, m_0's inertia): 0.3 % without control and 0.6 % under
+preview control over 0.2-0.6 kg and 0.25-0.6 m/s with 1 um noise, m_0 = 0.385 kg, at a quarter of the
+passage (measured; docs/model.md section 10), so one pass needs no iteration on m_0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from movingmass_ros.core.beam import Load
+from movingmass_ros.core.control import Passage
+from movingmass_ros.core.preview import PreviewDesign
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MassEstimate:
+    """An identified mass: passage, kg, the sample time it was decided at (s) and after entry (s)."""
+
+    passage_id: int
+    mass_kg: float
+    t_s: float
+    after_entry_s: float
+
+
+class MassIdentifier:
+    """Identifies the mass of one passage at a time, tick by tick.
+
+    Args:
+        design: the controller model's design (its tick maps and sensors).
+        prior_kg: m_0, the mass whose dynamics the regression uses.
+        fraction: the share of the passage time after entry over which it fits.
+    """
+
+    def __init__(self, design: PreviewDesign, prior_kg: float, fraction: float) -> None:
+        self.design = design
+        self.prior = prior_kg
+        self.fraction = fraction
+        model = design.model
+        self.C = np.zeros((len(design.cfg.sensors.positions_m), model.n_states))
+        self.C[:, :model.n] = model.psi(np.asarray(design.cfg.sensors.positions_m, dtype=float))
+        self.passage: Passage | None = None
+        self.done: set[int] = set()
+
+    def start(self, passage: Passage, t0_s: float) -> None:
+        """Identify ``passage`` from the tick at t0_s on. One passage at a time, from rest: a passage
+        announced while another is identified waits; one whose entry is past by t0_s is not identified
+        (its first samples are missing)."""
+        if passage.passage_id in self.done or self.passage is not None:
+            return
+        if t0_s > passage.entry_s:
+            self.done.add(passage.passage_id)
+            return
+        self.passage = passage
+        self.end_s = passage.entry_s + self.fraction * passage.traverse_s
+        T = self.design.period
+        ticks = self.design.horizon([Load(self.prior, passage.speed_m_s, passage.entry_s)], t0_s)
+        self.maps = self.design.maps([Load(self.prior, passage.speed_m_s, passage.entry_s)],
+                                     ticks[ticks <= self.end_s + T])
+        n = self.C.shape[1]
+        self.xu, self.xg = np.zeros(n), np.zeros(n)
+        self.j = 0
+        self.AtA = self.Atb = 0.0
+
+    def step(self, t_s: float, w: Array, valid: Sequence[bool], u_prev: float, u: float) -> MassEstimate | None:
+        """The sample at t_s (m) and the voltages of this tick (the one before and this one, V, as the
+        shaker got them): the estimate when its window ends at this tick, else None."""
+        p = self.passage
+        if p is None or self.j >= self.maps.t.size or abs(self.maps.t[self.j] - t_s) > 0.25 * self.design.period:
+            return None
+        ok = np.asarray(valid, dtype=bool) & np.isfinite(np.asarray(w, dtype=float))
+        if t_s >= p.entry_s and ok.any():
+            a = (self.C @ self.xg)[ok]
+            b = (np.asarray(w, dtype=float) - self.C @ self.xu)[ok]
+            self.AtA += float(a @ a)
+            self.Atb += float(a @ b)
+        m = self.maps
+        j = self.j
+        self.xu = m.Phi[j] @ self.xu + m.G0[j] * u_prev + m.G1[j] * u
+        self.xg = m.Phi[j] @ self.xg + m.g[j] / self.prior
+        self.j += 1
+        if t_s + 0.5 * self.design.period < self.end_s:
+            return None
+        self.passage = None
+        self.done.add(p.passage_id)
+        if not self.AtA > 0.0:
+            return None
+        return MassEstimate(p.passage_id, self.Atb / self.AtA, t_s, t_s - p.entry_s)
