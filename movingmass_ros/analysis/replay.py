@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +63,7 @@ class RecordedRun:
     stale_after: set[int]           # ticks after which the controller commanded 0 V for want of a state
     diagnostics: list[Any] = field(default_factory=list)
     reason: list[str] = field(default_factory=list)      # per tick: the recorded command's reason
+    identified: list[tuple[float, int, float]] = field(default_factory=list)   # (sample stamp, passage, kg)
 
     @property
     def requested_mode(self) -> str:
@@ -71,6 +72,10 @@ class RecordedRun:
     @property
     def scenario(self) -> dict[str, Any]:
         return yaml.safe_load(self.metadata.get('scenario_yaml') or '') or {}
+
+    def passages_by(self, t_s: float) -> list[tuple[float, Passage]]:
+        """(time decided, passage) of the passages decided by t_s."""
+        return [(t_d, p) for t_d, p in self.passages if t_d <= t_s + 1e-9]
 
     def label(self) -> tuple[float, float]:
         """(mass, speed) of the run's first load (scenario, else the first accepted passage); NaN if none."""
@@ -121,6 +126,7 @@ def load_run(path: Path | str) -> RecordedRun:
     passages: list[tuple[float, Passage]] = []
     rejected: list[str] = []
     diagnostics: list[Any] = []
+    identified: list[tuple[float, int, float]] = []
     L = cfg.beam.length_m
     for m in read_bag(path):
         msg = m.msg
@@ -143,6 +149,8 @@ def load_run(path: Path | str) -> RecordedRun:
                 rejected.append(msg.reason)
         elif m.topic == '/controller/diagnostics':
             diagnostics.append(msg)
+        elif m.topic == '/load/mass' and msg.source == 'identified':
+            identified.append((_s(msg.header.stamp), msg.passage_id, msg.mass))
     if not deflection:
         raise BagError(f'{path}: no /beam/deflection samples')
     ticks = np.array(sorted(deflection))
@@ -164,7 +172,8 @@ def load_run(path: Path | str) -> RecordedRun:
         mode=[params.MODE_OF_CODE.get(command[k].mode, '?') if k in command else '-' for k in ticks],
         gain=arr(command, 'gain', 2 * n + 1), load_position=col(command, 'load_position'),
         u_applied=np.array([applied.get(k, np.nan) for k in ticks]), passages=passages, rejected=rejected,
-        stale_after=stale, diagnostics=diagnostics, reason=[command[k].reason if k in command else '' for k in ticks])
+        stale_after=stale, diagnostics=diagnostics, reason=[command[k].reason if k in command else '' for k in ticks],
+        identified=identified)
 
 
 @dataclass(frozen=True)
@@ -185,6 +194,16 @@ class ReplayResult:
         return self.max_command_difference <= tolerance_v
 
 
+def believed_passages(run: RecordedRun, cfg: RigConfig, t_s: float) -> list[tuple[float, Passage]]:
+    """The passages decided by the tick at t_s, with the mass the controller had for them then: with
+    ``controller.mass_source: identified`` the prior until the tick after the identified mass's sample."""
+    out = run.passages_by(t_s)
+    if cfg.controller.mass_source != 'identified':
+        return out
+    masses = {pid: m for stamp, pid, m in run.identified if stamp < t_s - 1e-9}
+    return [(t_d, replace(p, mass_kg=masses.get(p.passage_id, cfg.controller.mass_id_prior_kg))) for t_d, p in out]
+
+
 def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedule | None = None,
            baseline: RecordedRun | None = None) -> ReplayResult:
     """Re-run estimator and control law on a recorded run (with its own configuration by default).
@@ -202,7 +221,8 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
     q, qdot, u, compute = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K), np.zeros(K)
     decided: set[int] = set()
     for i in range(K):
-        known = [p for announced, p in run.passages if announced <= run.t[i] + 1e-9]
+        believed = believed_passages(run, cfg, float(run.t[i]))
+        known = [p for _, p in believed]
         for p in known:
             if p.passage_id not in decided:   # as the node: decided when the gates announce the load
                 law.refusal(p)
@@ -210,7 +230,7 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
         started = time.perf_counter()
         est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         if preview is not None:
-            announced = [(t_d, p) for t_d, p in run.passages if t_d <= run.t[i] + 1e-9]
+            announced = believed
             # the node takes a plan up from the first tick after the passage reached it and its worker
             # designed the plan: in a fast lockstep run the passage can come a tick later than the rule's,
             # in real time the plan several; its commands until then said NO_LOAD or PLAN_PENDING

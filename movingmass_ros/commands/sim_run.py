@@ -55,6 +55,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         'and stores it there when missing: runs after the first skip the 2 s design')
     add_controller_arguments(p)
     add_gain_mass_argument(p)
+    p.add_argument('--mass-source', choices=('announced', 'identified'),
+                   help='controller.mass_source: the announced mass, or the prior until the controller has '
+                        'identified it from the deflection (default: the parameter file\'s)')
     add_config_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--trace', action='store_true', help='with --json: add the per-tick record (stamps, deflections, '
@@ -64,7 +67,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(args)
-    cfg = cfg.updated({'controller.mode': args.control})
+    cfg = cfg.updated({'controller.mode': args.control,
+                       **({'controller.mass_source': args.mass_source} if args.mass_source else {})})
     scenario = scenario_of(args, cfg)
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')

@@ -29,6 +29,17 @@ from movingmass_ros.core.preview import PreviewDesign
 Array = NDArray[np.float64]
 
 
+def disagreement(estimate: MassEstimate, passage: Passage, limit: float) -> str:
+    """Why an announced mass is doubtful: the identified one differs from it by more than ``limit``
+    (a fraction; '' if not)."""
+    m = passage.mass_kg
+    off = estimate.mass_kg / m - 1.0 if np.isfinite(m) else np.inf
+    if abs(off) <= limit:
+        return ''
+    return (f'passage {passage.passage_id}: identified {estimate.mass_kg:.3f} kg, announced ' +
+            (f'{m:.3f} kg ({100 * off:+.0f} %)' if np.isfinite(m) else 'none'))
+
+
 @dataclass(frozen=True)
 class MassEstimate:
     """An identified mass: passage, kg, the sample time it was decided at (s) and after entry (s)."""
@@ -77,6 +88,14 @@ class MassIdentifier:
         self.xu, self.xg = np.zeros(n), np.zeros(n)
         self.j = 0
         self.AtA = self.Atb = 0.0
+
+    def observe(self, announced: Sequence[tuple[float, Passage]], t_s: float, w: Array, valid: Sequence[bool],
+                u_prev: float, u: float) -> MassEstimate | None:
+        """One tick: the passages announced (time decided, passage) by t_s may start, then :meth:`step`."""
+        for decided, p in announced:
+            if decided <= t_s:
+                self.start(p, t_s)
+        return self.step(t_s, w, valid, u_prev, u)
 
     def step(self, t_s: float, w: Array, valid: Sequence[bool], u_prev: float, u: float) -> MassEstimate | None:
         """The sample at t_s (m) and the voltages of this tick (the one before and this one, V, as the

@@ -33,7 +33,7 @@ from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier
+from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier, disagreement
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PreviewLaw
@@ -117,26 +117,6 @@ class SimResult:
 
 def _peak(w: Array, mask: Array) -> list[float]:
     return np.max(np.abs(w[mask]), axis=0).tolist() if mask.any() else [0.0] * w.shape[1]
-
-
-def _identify(identifier: MassIdentifier, announced: Sequence[tuple[float, Passage]], t_s: float, w: Array,
-              valid: Array, u_prev: float, u: float) -> MassEstimate | None:
-    """One tick of the identifier: the passages announced by t_s start, this sample and voltages."""
-    for t_gate, p in announced:
-        if t_gate <= t_s:
-            identifier.start(p, t_s)
-    return identifier.step(t_s, w, valid, u_prev, u)
-
-
-def disagreement(cfg: RigConfig, estimate: MassEstimate, passage: Passage) -> str:
-    """Why an announced mass is doubtful: the identified one differs by more than
-    ``controller.mass_id_disagreement`` ('' if not)."""
-    m = passage.mass_kg
-    off = estimate.mass_kg / m - 1.0 if np.isfinite(m) else np.inf
-    if abs(off) <= cfg.controller.mass_id_disagreement:
-        return ''
-    return (f'passage {passage.passage_id}: identified {estimate.mass_kg:.3f} kg, announced ' +
-            (f'{m:.3f} kg ({100 * off:+.0f} %)' if np.isfinite(m) else 'none'))
 
 
 def gains_for(cfg: RigConfig, loads: Sequence[Load], gains: str) -> GainSchedule:
@@ -245,15 +225,16 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         us[k], uraw[k], modes[k], gains[k] = cmd.voltage, cmd.voltage_unsaturated, cmd.mode, cmd.gain
         if cmd.reason and (not reasons or reasons[-1] != cmd.reason):
             reasons.append(cmd.reason)
-        estimate = _identify(identifier, announced, t, w_meas[k], valid, us[k - 1] if k > 0 else 0.0,
-                             cmd.voltage) if identify else None
+        estimate = identifier.observe(announced, t, w_meas[k], valid, us[k - 1] if k > 0 else 0.0,
+                                      cmd.voltage) if identify else None
         if estimate is not None:
             identified.append(estimate)
             if identifying:                # the controller has it from the next tick
                 announced = [(t_gate, replace(p, mass_kg=estimate.mass_kg) if p.passage_id == estimate.passage_id
                               else p) for t_gate, p in announced]
             else:
-                why = disagreement(cfg, estimate, next(p for _, p in announced if p.passage_id == estimate.passage_id))
+                why = disagreement(estimate, next(p for _, p in announced if p.passage_id == estimate.passage_id),
+                                   cfg.controller.mass_id_disagreement)
                 if why:
                     reasons.append(why)
         x = plant.step(k, x, cmd.voltage, us[k - 1] if k > 0 else 0.0)

@@ -6,7 +6,12 @@ estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's 
 plan of each load designed in a worker process (``core.plan_worker``) when the light gates announce
 it: the ticks go on meanwhile with the law they had. On simulated time (lockstep) a plan that is due
 is waited for, since the plant waits for the command anyway: the run then equals the offline one.
-The time-varying gain
+Every passage's mass is
+identified from the samples of its first quarter (``core.mass_id``) and published on /load/mass
+(source "identified", its passage id); with ``controller.mass_source: identified`` the controller
+starts from ``controller.mass_id_prior_kg`` and takes the identified mass from the next tick on (the
+time-varying schedule, a new preview plan), with ``announced`` an announced mass that differs by more
+than ``controller.mass_id_disagreement`` is logged. The time-varying gain
 schedule is computed at start-up, or read from ``schedule_cache`` keyed by the configuration's hash.
 A state repeated with the same tick is answered with the same command again; one older than
 ``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
@@ -26,6 +31,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +39,7 @@ import numpy as np
 from movingmass_interfaces.msg import (
     BeamDeflection,
     ControllerDiagnostics,
+    LoadMass,
     LoadPassage,
     ModalState,
     RecorderStatus,
@@ -47,6 +54,7 @@ from movingmass_ros.core.control import Command, ControlLaw, Passage, passage_pr
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
+from movingmass_ros.core.mass_id import MassIdentifier, disagreement
 from movingmass_ros.core.plan_worker import WorkerPlanner
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PLAN_PENDING, PreviewLaw
@@ -56,6 +64,7 @@ from movingmass_ros.nodes.common import (
     DEFLECTION,
     DIAGNOSTICS,
     EVENT_QOS,
+    MASS,
     MODAL_STATE,
     PASSAGE,
     RECORDER_STATUS,
@@ -68,6 +77,7 @@ from movingmass_ros.nodes.common import (
     on_parameter_change,
     run,
     seconds,
+    to_time,
 )
 from movingmass_ros.nodes.estimator import SAMPLE_SOURCES
 from movingmass_ros.nodes.intake import Failures, Intake
@@ -103,6 +113,11 @@ class ControllerNode(Node):
         self.preview = self._preview_law(PreviewDesign(cfg))
         self.wait_for_plans = bool(self.get_parameter('use_sim_time').value)
         self.plan_late_s: float | None = None        # sample time of the first tick a due plan was not there
+        ctl = cfg.controller
+        self.identifier = MassIdentifier(self.preview.design, ctl.mass_id_prior_kg, ctl.mass_id_fraction)
+        self.mass_source = ctl.mass_source
+        self.identify_u_prev = 0.0                   # the voltage of the tick before the identifier's last
+        self.pairs: dict[int, dict[str, Any]] = {}   # ti/tv: a tick's sample and voltage, whichever came first
         self.last_sample_s: float | None = None    # stamp of the last sample answered in preview
         if self.law.ti_refused:
             self.get_logger().error(f'{self.law.ti_refused}: 0 V instead of the time-invariant law')
@@ -119,6 +134,7 @@ class ControllerNode(Node):
         self.default_mass = settings['default_mass_kg']
         self.stats = LoopStats(settings['deadline_s'])
         self.passages: dict[int, Passage] = {}
+        self.announced_as: dict[int, Passage] = {}  # passage id -> the passage as the gates announced it
         self.decided: dict[int, float] = {}        # passage id -> when the gates decided it (header stamp)
         self.last: ShakerCommand | None = None
         self.recorder_fault = ''
@@ -129,6 +145,7 @@ class ControllerNode(Node):
         self.last_state_s: float | None = None    # node-clock time of the last state
         self.pub = self.create_publisher(ShakerCommand, COMMAND, STREAM_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, DIAGNOSTICS, STREAM_QOS)
+        self.mass_pub = self.create_publisher(LoadMass, MASS, EVENT_QOS)
         self.inputs = InputWatch(self, {
             MODAL_STATE: self.create_subscription(ModalState, MODAL_STATE,
                                                   self.failures.wrap(self.on_state, self.on_state_failed), STREAM_QOS),
@@ -153,6 +170,9 @@ class ControllerNode(Node):
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
             self.law.post_passage = value
+        elif name == 'controller.mass_source':
+            self.mass_source = value
+            self.get_logger().info(f'mass source -> {value} (from the next passage)')
         elif name == 'controller.gain_mass_kg':
             self.law.gain_mass = value
             self.get_logger().info('time-varying gain: ' + (f'of {value:g} kg for every load' if math.isfinite(value)
@@ -192,7 +212,7 @@ class ControllerNode(Node):
         except ValueError as err:
             self.passage_intake.refuse(str(err))
             return
-        known = self.passages.get(msg.passage_id)
+        known = self.announced_as.get(msg.passage_id)
         if known is not None:
             if known != passage:
                 self.passage_intake.refuse(f'passage id {msg.passage_id} was announced before with other values')
@@ -203,6 +223,9 @@ class ControllerNode(Node):
         if problem:
             self.passage_intake.refuse(problem)
             return
+        self.announced_as[msg.passage_id] = passage
+        if self.mass_source == 'identified':      # until the identifier has it
+            passage = replace(passage, mass_kg=self.cfg.controller.mass_id_prior_kg)
         self.passages[msg.passage_id] = passage
         self.decided[msg.passage_id] = seconds(msg.header.stamp)
         if self.mode == 'preview' and self.last_sample_s is not None:
@@ -218,9 +241,8 @@ class ControllerNode(Node):
         self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
 
     def on_sample(self, msg: BeamDeflection) -> None:
-        """Preview mode: a deflection sample -> the command of its tick (the filter runs here)."""
-        if self.mode != 'preview':
-            return
+        """Preview mode: a deflection sample -> the command of its tick (the filter runs here). Other
+        modes: kept for the mass identifier until the tick's modal state is answered."""
         started = time.perf_counter()
         t = seconds(msg.header.stamp)
         now = now_s(self)
@@ -230,19 +252,44 @@ class ControllerNode(Node):
         malformed = '' if len(msg.valid) == n == self.n_sensors else (
             f'{n} deflections and {len(msg.valid)} validity flags ({self.n_sensors} sensors)')
         verdict = self.sample_intake.admit(msg, msg.tick, t, now, _MAX_LEAD_S, malformed)
-        if verdict is Verdict.REPEAT and self.last is not None and self.last.tick == msg.tick:
+        if verdict is Verdict.REPEAT and self.mode == 'preview' and self.last is not None \
+                and self.last.tick == msg.tick:
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
+            return
+        w, valid = np.asarray(msg.deflection, dtype=float), list(msg.valid)
+        if self.mode != 'preview':
+            self._pair(msg.tick, sample=(t, w, valid))
             return
         self.last_state_s = now
         self.stats.arrival(msg.tick, now, t)
         self._forget(t)
         self.last_sample_s = t
-        cmd = self.preview.step(t, np.asarray(msg.deflection, dtype=float), list(msg.valid), self._announced(),
-                                wait=self.wait_for_plans)
+        cmd = self.preview.step(t, w, valid, self._announced(), wait=self.wait_for_plans)
         self._report_late_plan(t, cmd.reason)
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+        self._identify(t, w, valid, cmd.voltage)
+
+    def _identify(self, t_s: float, w: np.ndarray, valid: list[bool], voltage: float) -> None:
+        """The identifier's tick (after the command: it needs the voltage); an estimate is published,
+        and taken up or compared as controller.mass_source says."""
+        est = self.identifier.observe(self._announced(), t_s, w, valid, self.identify_u_prev, voltage)
+        self.identify_u_prev = voltage
+        if est is None:
+            return
+        out = LoadMass(passage_id=est.passage_id, mass=est.mass_kg, source='identified')
+        out.header.stamp = to_time(t_s)
+        self.mass_pub.publish(out)                  # (LoadMass has no tag: scales and operators send it too)
+        passage, announced = self.passages.get(est.passage_id), self.announced_as.get(est.passage_id)
+        if passage is None or announced is None:
+            return
+        if self.mass_source == 'identified':
+            self.passages[est.passage_id] = replace(passage, mass_kg=est.mass_kg)
+            self.get_logger().info(f'passage {est.passage_id}: mass identified {est.mass_kg:.3f} kg '
+                                   f'{est.after_entry_s:.3f} s after entry: the controller takes it from the next tick')
+        elif why := disagreement(est, announced, self.cfg.controller.mass_id_disagreement):
+            self.get_logger().warning(why)
 
     def _report_late_plan(self, t_s: float, reason: str) -> None:
         """Log a plan that was not designed by its first tick, and when it came."""
@@ -268,6 +315,7 @@ class ControllerNode(Node):
         for pid in [p for p, passage in self.passages.items() if t_s > passage.exit_s + _KEEP_AFTER_EXIT_S]:
             del self.passages[pid]
             self.decided.pop(pid, None)
+            self.announced_as.pop(pid, None)
 
     def on_state(self, msg: ModalState) -> None:
         if self.mode == 'preview':
@@ -290,6 +338,17 @@ class ControllerNode(Node):
         cmd = self.law.step(t, estimate, list(self.passages.values()))
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
+        self._pair(msg.tick, voltage=cmd.voltage)
+
+    def _pair(self, tick: int, **part: Any) -> None:
+        """ti/tv: a tick's sample and its command's voltage meet here, in either order (the sample comes
+        straight from the sensors, the state through the estimator), then go to the identifier."""
+        pair = self.pairs.setdefault(tick, {})
+        pair.update(part)
+        if 'sample' in pair and 'voltage' in pair:
+            t_s, w, valid = pair['sample']
+            self._identify(t_s, w, valid, pair['voltage'])
+            self.pairs = {k: v for k, v in self.pairs.items() if k > tick}    # older ones will not be completed
 
     def _malformed(self, msg: ModalState) -> str:
         """Why a modal state does not fit this controller's model ('' if it does)."""

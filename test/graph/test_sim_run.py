@@ -1,5 +1,7 @@
 """The simulated rig as a ROS 2 graph: real nodes in real processes, against the offline simulator."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -141,3 +143,29 @@ def test_sim_run_with_one_gain_mass_applies_that_gain_as_the_offline_simulator_d
     peak = out['peak_deflection']['0.25']
     assert peak == pytest.approx(offline['peak_deflection']['0.25'], rel=1e-6)
     assert abs(peak - scheduled['peak_deflection']['0.25']) > 1e-3 * peak      # not the scheduled gain
+
+
+@pytest.mark.parametrize('control', ['tv', 'preview'])
+def test_the_graph_identifies_the_mass_as_the_offline_simulator_and_replay_reproduces_it(sim_run, control):
+    """controller.mass_source identified: the controller starts from the prior (0.385 kg) for a 0.26 kg
+    load, publishes the mass it identifies on /load/mass and takes it up, as offline; replay reproduces
+    every command from the recorded estimate."""
+    from cli_runs import movingmass
+
+    from movingmass_ros.io.bag import read_bag
+
+    cfg = params.load()
+    scenario = Scenario.single(cfg, 0.26, 0.6)
+    offline = simulate(cfg, scenario, control, mass_source='identified',
+                       schedule=gains_for(cfg, scenario.loads, 'schedule') if control == 'tv' else None)
+    out = sim_run('--mass', '0.26', '--speed', '0.6', '--control', control, '--set',
+                  'controller.mass_source=identified')
+    assert out['missed_ticks'] == 0
+    none = simulate(cfg, scenario, 'none').metrics()['peak_deflection']['0.25']
+    # within 1 % of the no-control peak, as every lockstep run (its passage may reach the controller a tick late)
+    assert abs(out['peak_deflection']['0.25'] - offline.metrics()['peak_deflection']['0.25']) <= 0.01 * none
+    (identified,) = [m.msg for m in read_bag(out['bags'][0], ['/load/mass']) if m.msg.source == 'identified']
+    assert identified.passage_id == 1 and identified.mass == pytest.approx(offline.identified[0].mass_kg, rel=1e-3)
+    assert identified.mass == pytest.approx(0.26, rel=0.05)
+    again = json.loads(movingmass(None, 'replay', out['bags'][0], '--json').stdout)
+    assert again['reproduced'], again['max_command_difference_v']
