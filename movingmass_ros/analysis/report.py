@@ -44,6 +44,8 @@ MODES = ('none', 'ti', 'tv', 'preview')
 REPLAY_TOLERANCE_V = 1e-9
 SPEED_TOLERANCE = 0.02   # measured speeds within 2 % (the light gates' spread between rolls) are one load
 SUMMARY_COLUMNS = ('mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'min_pct', 'max_pct')
+COMPARE_COLUMNS = ('mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'n_other', 'mean_pct_other',
+                   'std_pct_other', 'difference_pct', 'standard_error_pct', 'exceeds_spread')
 
 
 def find_bags(paths: Sequence[Path | str]) -> list[Path]:
@@ -120,6 +122,7 @@ class Report:
     runs: list[dict[str, Any]]
     notes: list[str]
     summary: list[dict[str, Any]]
+    compared: list[dict[str, Any]] | None = None
 
 
 def group(runs: Sequence[RecordedRun], speed_tolerance: float = SPEED_TOLERANCE) -> tuple[list[LoadCase], list[str]]:
@@ -169,13 +172,49 @@ def summary_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str,
     return rows
 
 
-def write_summary(rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """``summary.csv``: SUMMARY_COLUMNS, one row per load and mode."""
+def write_summary(rows: Sequence[dict[str, Any]], path: Path, columns: Sequence[str] = SUMMARY_COLUMNS) -> Path:
+    """``summary.csv`` (or ``compare.csv`` with COMPARE_COLUMNS): one row per load and mode."""
     with path.open('w', newline='') as f:
-        writer = csv.DictWriter(f, SUMMARY_COLUMNS)
+        writer = csv.DictWriter(f, columns)
         writer.writeheader()
         writer.writerows(rows)
     return path
+
+
+def compare_rows(series: Sequence[dict[str, Any]], other: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Two series' summaries side by side, per load and mode both have (loads matched to 1 g and 1 mm/s):
+    the other's mean minus this one's, its standard error sqrt(s1^2/n1 + s2^2/n2), and whether the
+    difference exceeds twice that (None when a side has a single run: no spread to judge by)."""
+    def key(r: dict[str, Any]) -> tuple[float, float, str]:
+        return round(r['mass_kg'], 3), round(r['speed_m_s'], 3), r['control']
+
+    theirs = {key(r): r for r in other}
+    out = []
+    for r in series:
+        o = theirs.get(key(r))
+        if o is None:
+            continue
+        diff = o['mean_pct'] - r['mean_pct']
+        se = math.sqrt(r['std_pct'] ** 2 / r['n'] + o['std_pct'] ** 2 / o['n'])
+        out.append({'mass_kg': r['mass_kg'], 'speed_m_s': r['speed_m_s'], 'control': r['control'], 'n': r['n'],
+                    'mean_pct': r['mean_pct'], 'std_pct': r['std_pct'], 'n_other': o['n'],
+                    'mean_pct_other': o['mean_pct'], 'std_pct_other': o['std_pct'], 'difference_pct': diff,
+                    'standard_error_pct': se,
+                    'exceeds_spread': abs(diff) > 2.0 * se if min(r['n'], o['n']) > 1 else None})
+    return out
+
+
+def series_summary(paths: Sequence[Path | str], speed_tolerance: float = SPEED_TOLERANCE) -> list[dict[str, Any]]:
+    """The summary rows of the bags in ``paths`` alone (no replay, no figures).
+
+    Raises:
+        BagError: no bag with a load of known mass and speed.
+    """
+    runs = [load_run(bag) for bag in find_bags(paths)]
+    cases, _ = group(runs, speed_tolerance)
+    if not cases:
+        raise BagError(f'{", ".join(map(str, paths))}: no bag with a load of known mass and speed')
+    return summary_rows(cases, runs[0].cfg.sensors.evaluation_position_m)
 
 
 def _since_entry(run: RecordedRun) -> Array:
@@ -283,7 +322,8 @@ def _run_rows(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
 
 
 def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: dict[str, list[Path]],
-              position_m: float, notes: list[str], out: Path, summary: Sequence[dict[str, Any]]) -> str:
+              position_m: float, notes: list[str], out: Path, summary: Sequence[dict[str, Any]],
+              compared: Sequence[dict[str, Any]] | None, compared_with: str) -> str:
     now = datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     lines = ['# movingmass report', '',
              f'{len(runs)} runs of {len(rows)} loads, written {now} by movingmass_ros {__version__}. '
@@ -299,6 +339,19 @@ def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: d
     lines += [f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['control']} | {r['n']} | {r['mean_pct']:.1f} | "
               f"{r['std_pct']:.2f} | {r['min_pct']:.1f}-{r['max_pct']:.1f} |" for r in summary]
     lines.append('')
+    if compared is not None:
+        def verdict(r: dict[str, Any]) -> str:
+            return 'no spread (N = 1)' if r['exceeds_spread'] is None else (
+                '**yes**' if r['exceeds_spread'] else 'no')
+
+        lines += ['## Compared with another series', '', f'Other series: {compared_with} (compare.csv). Difference: '
+                  'its mean minus this one\'s; it exceeds the spread when larger than twice its standard error.', '',
+                  '| v (m/s) | m (kg) | controller | this: mean (%) (N) | other: mean (%) (N) | difference (%) | '
+                  'exceeds the spread |', '|---:|---:|---|---:|---:|---:|---|']
+        lines += [f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['control']} | {r['mean_pct']:.1f} ({r['n']}) | "
+                  f"{r['mean_pct_other']:.1f} ({r['n_other']}) | {r['difference_pct']:+.2f} ± "
+                  f"{2 * r['standard_error_pct']:.2f} | {verdict(r)} |" for r in compared]
+        lines.append('')
     lines += ['## Runs', '',
               '| bag | mode | m (kg) | v (m/s) | ticks | missed | peak u (V) | RMS u (V) | saturated (s) | '
               'replay |',
@@ -332,8 +385,9 @@ def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: d
 
 
 def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | None = None,
-                 speed_tolerance: float = SPEED_TOLERANCE) -> Report:
-    """Read the bags, write ``out``/report.md, ``out``/summary.csv and the figures.
+                 speed_tolerance: float = SPEED_TOLERANCE, compare: Sequence[Path | str] = ()) -> Report:
+    """Read the bags, write ``out``/report.md, ``out``/summary.csv and the figures; with ``compare``
+    (another series' bags) also ``out``/compare.csv and its section.
 
     Raises:
         BagError: a path is not a bag, or no bag has a load of known mass and speed.
@@ -360,6 +414,9 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     rows = relative_rows(cases, position)
     summary = summary_rows(cases, position)
     write_summary(summary, out / 'summary.csv')
+    compared = compare_rows(summary, series_summary(compare, speed_tolerance)) if compare else None
+    if compared is not None:
+        write_summary(compared, out / 'compare.csv', COMPARE_COLUMNS)
     runs = _run_rows(cases)
     step('replayed every run')
     figures: dict[str, list[Path]] = {'deflection': [], 'voltage': [], 'poles': []}
@@ -372,6 +429,8 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     step('deflection, voltage and pole figures')
     figures['gains'] = _gain_figures(cases, out)
     markdown = out / 'report.md'
-    markdown.write_text(_markdown(rows, runs, figures, position, notes, out, summary))
+    markdown.write_text(_markdown(rows, runs, figures, position, notes, out, summary, compared,
+                                  ', '.join(map(str, compare))))
     step(f'wrote {markdown}')
-    return Report(out, markdown, [p for ps in figures.values() for p in ps], position, rows, runs, notes, summary)
+    return Report(out, markdown, [p for ps in figures.values() for p in ps], position, rows, runs, notes, summary,
+                  compared)

@@ -25,6 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--speed-tolerance', type=float, default=SPEED_TOLERANCE, metavar='F',
                    help='recorded runs without a nominal load: measured speeds within this fraction of a group\'s '
                         f'first are one load (default {SPEED_TOLERANCE:g})')
+    p.add_argument('--compare', nargs='+', metavar='BAG', default=[],
+                   help='another series (bags or directories of bags): OUT/compare.csv and a section with each '
+                        'load and controller side by side, the difference and whether it exceeds the spread')
     p.add_argument('--json', action='store_true', help='print the table and the runs\' metrics as JSON')
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
     p.set_defaults(run=run)
@@ -33,11 +36,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     if not 0.0 <= args.speed_tolerance < 1.0:
         raise ConfigError(f'--speed-tolerance {args.speed_tolerance}: expected a fraction in [0, 1)')
-    report = build_report(args.bags, Path(args.out), Progress('report', enabled=not args.quiet), args.speed_tolerance)
+    report = build_report(args.bags, Path(args.out), Progress('report', enabled=not args.quiet), args.speed_tolerance,
+                          args.compare)
     if args.json:
         print(to_json({'report': str(report.markdown), 'figures': [str(p) for p in report.figures],
                        'evaluation_position_m': report.position_m, 'rows': report.rows, 'runs': report.runs,
-                       'notes': report.notes, 'summary': report.summary,
+                       'notes': report.notes, 'summary': report.summary, 'compared': report.compared,
                        'summary_csv': str(report.directory / 'summary.csv')}))
         return 0
     print(format_table(report.rows, report.position_m, source='bags'))

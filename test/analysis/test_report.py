@@ -98,3 +98,31 @@ def test_repeated_runs_are_one_group_with_n_mean_spread_and_range_in_summary_csv
     assert table_row['n'] == {'none': 2, 'preview': 2}
     assert table_row['relative_percent']['preview'] == pytest.approx(float(rows[1]['mean_pct']), rel=1e-9)
     assert '## Repeated runs' in (tmp_path / 'report.md').read_text() and not res['notes']
+
+
+def test_compare_puts_two_series_side_by_side_and_judges_the_difference_by_the_spread(repeated, tmp_path):
+    root, runs = repeated
+    single = [r['bag'] for r in runs[::2]]                   # seed 1 of each controller: N = 1
+    res = json.loads(movingmass(None, 'report', root, '--compare', root, '--out', tmp_path / 'same', '--json',
+                                '--quiet').stdout)
+    assert [(r['control'], r['difference_pct'], r['exceeds_spread']) for r in res['compared']] == [
+        ('none', 0.0, False), ('preview', 0.0, False)]
+    with (tmp_path / 'same' / 'compare.csv').open() as f:
+        assert next(csv.reader(f))[:4] == ['mass_kg', 'speed_m_s', 'control', 'n']
+    res = json.loads(movingmass(None, 'report', root, '--compare', *single, '--out', tmp_path / 'one', '--json',
+                                '--quiet').stdout)
+    assert {r['n_other'] for r in res['compared']} == {1} and {r['exceeds_spread'] for r in res['compared']} == {None}
+    assert '## Compared with another series' in (tmp_path / 'one' / 'report.md').read_text()
+
+
+def test_a_difference_exceeds_the_spread_when_beyond_twice_its_standard_error():
+    from movingmass_ros.analysis.report import compare_rows
+
+    def row(mean, std, n):
+        return {'mass_kg': 0.26, 'speed_m_s': 0.55, 'control': 'preview', 'n': n, 'mean_pct': mean, 'std_pct': std}
+
+    (near,) = compare_rows([row(6.0, 0.3, 4)], [row(6.5, 0.3, 4)])       # se 0.21: 0.5 > 0.42
+    (far,) = compare_rows([row(6.0, 0.6, 4)], [row(6.5, 0.6, 4)])        # se 0.42: 0.5 < 0.85
+    assert near['exceeds_spread'] is True and far['exceeds_spread'] is False
+    assert near['difference_pct'] == pytest.approx(0.5) and near['standard_error_pct'] == pytest.approx(0.3 / 2 ** 0.5)
+    assert compare_rows([row(6.0, 0.3, 4)], [{**row(6.0, 0.3, 4), 'control': 'tv'}]) == []
