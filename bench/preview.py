@@ -12,7 +12,8 @@ design a plan (the light gates' lead at 1 m/s is 50 ms), and the delay margin: t
 5 ms) on plants whose command arrives 0-26 ms after its sample (from 15 ms on, a tick late: what the
 simulated plant does in real time with a command that misses its tick); and the divergence guard on
 loops made unstable on purpose (no rate weight and a command a tick late; the actuator 4x and 6x
-stronger than the model), with the guard and without it.
+stronger than the model), with the guard and without it; and the frozen loop with the filter on the
+design model (why the guard watches the loop instead: that check cannot fail).
 """
 
 from __future__ import annotations
@@ -23,9 +24,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import scipy.linalg
 
 from movingmass_ros import params
 from movingmass_ros.core.beam import Load
+from movingmass_ros.core.kalman import LoadKalmanFilter
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.simulate import Belief, simulate
@@ -142,6 +145,49 @@ def guard_runs(cfg: params.RigConfig) -> list[tuple[str, float, float, list[tupl
     return out
 
 
+def frozen_growth(cfg: params.RigConfig, m: float, v: float, samples: int = 16) -> float:
+    """Largest spectral radius of the frozen closed loop (design model's tick map, the plan's gain, the
+    Kalman filter with its steady-state gain for that map) at ``samples`` instants of the passage."""
+    design, kf = PreviewDesign(cfg), LoadKalmanFilter(cfg)
+    plan = design.plan([Load(m, v, 0.2)], 0.0)
+    N, n = design.model.n_states, design.model.n
+    C, R = kf.C, kf.R * np.eye(kf.C.shape[0])
+    worst = 0.0
+    for t in 0.2 + (np.arange(samples) + 0.5) / samples * design.model.length / v:
+        j = plan.index(plan.t0 + plan.period * round((t - plan.t0) / plan.period))
+        F = np.eye(N + n)
+        F[:N, :N], F[:N, N:] = plan.maps.Phi[j], plan.maps.E[j]
+        P = scipy.linalg.solve_discrete_are(F.T, C.T, kf.Qn, R)
+        L = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        K = plan.gains[j]
+        k_chi = np.concatenate([K[:N], K[N + 1:N + 1 + n]])
+        D = 2 * N + 1 + n                     # s = [x; u_prev; chi predicted]
+        A1 = np.zeros((N + n, D))             # chi updated = A1 s
+        A1[:, :N], A1[:, N + 1:] = L @ C[:, :N], np.eye(N + n) - L @ C
+        U = -k_chi @ A1                       # u = U s
+        U[N] -= K[N]
+        G0 = np.concatenate([plan.maps.G0[j], np.zeros(n)])
+        G1 = np.concatenate([plan.maps.G1[j], np.zeros(n)])
+        M = np.zeros((D, D))
+        M[:N, :N], M[:N, N] = plan.maps.Phi[j], plan.maps.G0[j]
+        M[:N] += np.outer(plan.maps.G1[j], U)
+        M[N] = U
+        M[N + 1:] = F @ A1 + np.outer(G1, U)
+        M[N + 1:, N] += G0
+        worst = max(worst, float(np.max(np.abs(np.linalg.eigvals(M)))))
+    return worst
+
+
+def frozen_cases(cfg: params.RigConfig) -> list[tuple[str, float]]:
+    """The frozen growth of the default design for three loads, and of a design without the rate weight
+    for no delay (the two loops that ran away above)."""
+    out = [(f'default, {m} kg at {v} m/s', frozen_growth(cfg, m, v)) for m, v in DELAY_CASES]
+    bad = cfg.updated({'controller.preview_rate_weight': 0.0, 'controller.delay_s': 0.0})
+    out.append(('no rate weight, designed for no delay, 0.371 kg at 0.55 m/s', frozen_growth(bad, 0.371, 0.55)))
+    print('frozen loops done', file=sys.stderr, flush=True)
+    return out
+
+
 def design_times(cfg: params.RigConfig) -> list[tuple[float, int, float]]:
     """(speed, plan ticks, fastest of 5 designs in s) for a 0.5 kg load."""
     design = PreviewDesign(cfg)
@@ -182,7 +228,8 @@ def _table(rows: list[dict[str, object]]) -> list[str]:
 
 def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], times: list[tuple[float, int, float]],
              margin: list[tuple[float, float, list[tuple[float, float]]]],
-             guarded: list[tuple[str, float, float, list[tuple[float, float, str]]]], command: str) -> str:
+             guarded: list[tuple[str, float, float, list[tuple[float, float, str]]]],
+             frozen: list[tuple[str, float]], command: str) -> str:
     lines = ['# Preview control against its targets', '',
              f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
              + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '', _summary(rows), '', *_table(rows), '',
@@ -208,6 +255,13 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
               '|---|---:|---:|---:|---:|---:|---:|---:|']
     lines += [f'| {label} | {m} | {v} | {off[0]:.1f} | {off[1]:.2f} | {on[0]:.1f} | {on[1]:.2f} | {on[2]} |'
               for label, m, v, (off, on) in guarded]
+    lines += ['', '## Frozen loop with the filter, on the design model', '',
+              'Largest spectral radius of the frozen closed loop (the design model\'s tick map, the plan\'s gain, '
+              'the Kalman filter with its steady-state gain) at 16 instants of the passage. On its own model the '
+              'loop is stable by construction (the LQ gain and the filter separate), whatever the delay or weights '
+              'the design was made with: a check of this kind cannot refuse a load, so the preview law is guarded '
+              'by watching the loop itself (above).', '', '| design | largest spectral radius |', '|---|---:|']
+    lines += [f'| {label} | {g:.4f} |' for label, g in frozen]
     return '\n'.join(lines) + '\n'
 
 
@@ -217,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     cfg = params.load()
     text = markdown(evaluate(cfg), evaluate(cfg, HOLDOUT, HOLDOUT_VARIANTS), design_times(cfg), delay_margin(cfg),
-                    guard_runs(cfg),
+                    guard_runs(cfg), frozen_cases(cfg),
                     'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
     if args.out:
         args.out.write_text(text)
