@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from movingmass_ros.io.bag import read_bag
+from movingmass_ros.params import flatten
 
 _TIME = 'builtin_interfaces/msg/Time'
 
@@ -101,18 +102,11 @@ def topic_tables(bag: Path, topics: Iterable[str] | None = None) -> list[Table]:
     return [Table(topic, _columns(rows)) for topic, rows in sorted(per_topic.items())]
 
 
-def flat_metrics(metrics: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
-    """Nested metrics (``peak_deflection: {0.25: ...}``) as flat columns (``peak_deflection.0.25``)."""
-    out: dict[str, Any] = {}
-    for key, value in metrics.items():
-        name = f'{prefix}{key}'
-        if isinstance(value, Mapping):
-            out.update(flat_metrics(value, f'{name}.'))
-        elif isinstance(value, (list, tuple)):
-            out[name] = ';'.join(str(v) for v in value)
-        else:
-            out[name] = value
-    return out
+def flat_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """Nested metrics (``peak_deflection: {0.25: ...}``) as flat columns (``peak_deflection.0.25``), lists
+    as text joined with ``;``."""
+    return {name: ';'.join(str(v) for v in value) if isinstance(value, (list, tuple)) else value
+            for name, value in flatten(metrics).items()}
 
 
 def write_csv(tables: list[Table], directory: Path) -> list[Path]:
