@@ -93,23 +93,25 @@ class LatePlant:
         return self.plant.step(k, x, self.sent[-1 - self.late], self.sent[-2 - self.late])
 
 
-def delay_margin(cfg: params.RigConfig) -> list[tuple[float, float, list[tuple[float, float]]]]:
-    """(mass, speed, [(0.25 m peak in % of no control, max |u|) per delay in DELAYS_S]): the design for
-    ``controller.delay_s`` on plants with other delays (1 um noise, seed 1)."""
-    design = PreviewDesign(cfg)
+def delay_margin(cfg: params.RigConfig) -> list[tuple[str, float, float, list[tuple[float, float]]]]:
+    """(design, mass, speed, [(0.25 m peak in % of no control, max |u|) per delay in DELAYS_S]): the design for
+    ``controller.delay_s`` on plants with other delays (1 um noise, seed 1), with the rate weight and without."""
     T = cfg.controller.period_s
     out = []
-    for m, v in DELAY_CASES:
-        sc = Scenario.single(cfg, m, v)
-        none = simulate(cfg, sc, 'none', noise_m=1e-6, seed=1).metrics()['peak_deflection_truth']['0.25']
-        row = []
-        for d in DELAYS_S:
-            late = int(d // T)
-            plant = LatePlant(SampledPlant(cfg.updated({'controller.delay_s': d - late * T}), sc), late)
-            got = simulate(cfg, sc, 'preview', plant=plant, noise_m=1e-6, seed=1, preview=design).metrics()
-            row.append((100 * got['peak_deflection_truth']['0.25'] / none, got['peak_voltage']))
-        out.append((m, v, row))
-        print(f'delay margin: {m} kg at {v} m/s done', file=sys.stderr, flush=True)
+    designs = (('default', cfg), ('no rate weight', cfg.updated({'controller.preview_rate_weight': 0.0})))
+    for label, design_cfg in designs:
+        design = PreviewDesign(design_cfg)
+        for m, v in DELAY_CASES:
+            sc = Scenario.single(cfg, m, v)
+            none = simulate(cfg, sc, 'none', noise_m=1e-6, seed=1).metrics()['peak_deflection_truth']['0.25']
+            row = []
+            for d in DELAYS_S:
+                late = int(d // T)
+                plant = LatePlant(SampledPlant(cfg.updated({'controller.delay_s': d - late * T}), sc), late)
+                got = simulate(design_cfg, sc, 'preview', plant=plant, noise_m=1e-6, seed=1, preview=design).metrics()
+                row.append((100 * got['peak_deflection_truth']['0.25'] / none, got['peak_voltage']))
+            out.append((label, m, v, row))
+            print(f'delay margin ({label}): {m} kg at {v} m/s done', file=sys.stderr, flush=True)
     return out
 
 
@@ -227,7 +229,7 @@ def _table(rows: list[dict[str, object]]) -> list[str]:
 
 
 def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], times: list[tuple[float, int, float]],
-             margin: list[tuple[float, float, list[tuple[float, float]]]],
+             margin: list[tuple[str, float, float, list[tuple[float, float]]]],
              guarded: list[tuple[str, float, float, list[tuple[float, float, str]]]],
              frozen: list[tuple[str, float]], command: str) -> str:
     lines = ['# Preview control against its targets', '',
@@ -243,10 +245,13 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
     lines += [f'| {v} | {n} | {1e3 * s:.1f} | {1e3 * distance / v:.0f} |' for v, n, s in times]
     lines += ['', '## Delay margin', '', 'The design for `controller.delay_s` = 5 ms on plants whose command '
               'acts d after its sample; d >= 15 ms is a command that misses its tick. 0.25 m peak in % of no '
-              'control / max |u| (V); belief right, 1 um noise.', '',
-              '| m (kg) | v (m/s) | ' + ' | '.join(f'd = {1e3 * d:.0f} ms' for d in DELAYS_S) + ' |',
-              '|---:|---:|' + '---:|' * len(DELAYS_S)]
-    lines += [f'| {m} | {v} | ' + ' | '.join(f'{p:.1f} / {u:.2f}' for p, u in row) + ' |' for m, v, row in margin]
+              'control / max |u| (V); belief right, 1 um noise. "no rate weight": '
+              '`controller.preview_rate_weight` = 0, the design before it was added (with the divergence guard on: '
+              'near 100 % it opened a loop that ran away).', '',
+              '| design | m (kg) | v (m/s) | ' + ' | '.join(f'd = {1e3 * d:.0f} ms' for d in DELAYS_S) + ' |',
+              '|---|---:|---:|' + '---:|' * len(DELAYS_S)]
+    lines += [f'| {label} | {m} | {v} | ' + ' | '.join(f'{p:.1f} / {u:.2f}' for p, u in row) + ' |'
+              for label, m, v, row in margin]
     lines += ['', '## Divergence guard', '', 'Loops made unstable on purpose, without the guard and with it '
               '(`core/divergence.py`: the voltage alternating tick to tick, or against its limit, opens the loop '
               'and ramps it to 0 V). 0.25 m peak in % of no control, max |u| (V), and when it tripped (from the '
