@@ -26,7 +26,7 @@ from movingmass_ros import params
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.preview_law import NO_LOAD, PLAN_PENDING, PreviewLaw
+from movingmass_ros.core.preview_law import NO_LOAD, PLAN_PENDING, UNCONFIRMED, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
@@ -139,8 +139,8 @@ def load_run(path: Path | str) -> RecordedRun:
                 stale.add(msg.tick)          # 0 V while no state came, after this tick
             else:
                 command.setdefault(msg.tick, msg)
-        elif m.topic == '/shaker/status' and msg.watchdog == 0:
-            applied.setdefault(msg.tick, msg.voltage)
+        elif m.topic == '/shaker/status':
+            applied.setdefault(msg.tick, msg.voltage)     # its first status: what the controller's filter took
         elif m.topic == '/load/passage':
             if msg.valid:
                 passages.append((_s(msg.header.stamp), Passage(msg.passage_id, _s(msg.entry_stamp), msg.speed,
@@ -235,6 +235,8 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
             # designed the plan: in a fast lockstep run the passage can come a tick later than the rule's,
             # in real time the plan several; its commands until then said NO_LOAD or PLAN_PENDING
             held = run.reason[i] == NO_LOAD or run.reason[i].startswith(PLAN_PENDING)
+            if run.reason[i].startswith(UNCONFIRMED):     # the node opened the loop: its driver did not answer
+                preview.open_loop(run.reason[i].split('; open loop')[0])
             cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced, install=not held)
             if np.isfinite(run.u_applied[i]):
                 preview.set_applied(float(run.u_applied[i]))     # what the driver's status said it applied

@@ -51,6 +51,14 @@ class DivergenceGuard:
         self.released = 0                      # ticks of the release so far
         self.start_v = 0.0                     # the voltage the release starts from
 
+    def trip(self, reason: str, from_v: float) -> None:
+        """Open the loop for ``reason`` seen outside the voltages (the shaker not following its commands):
+        the voltage ramps to 0 V from ``from_v`` (V, the last one known applied)."""
+        if not self.tripped:
+            self.tripped = f'{reason}; open loop, to 0 V until the next load'
+            self.start_v = max(-self.u_max, min(self.u_max, from_v))
+            self.released = 0
+
     def command(self, u_v: float) -> tuple[float, str]:
         """The voltage to apply for the law's ``u_v`` (before clipping) and why the loop is open ('' if it
         runs: then ``u_v`` itself)."""

@@ -39,6 +39,8 @@ NO_LOAD = 'no load announced'
 """The reason of a preview tick before any plan: the empty-beam law."""
 PLAN_PENDING = 'preview plan pending'
 """The start of the reason of a tick whose plan was due but not designed yet (the law it had runs on)."""
+UNCONFIRMED = 'the shaker driver confirmed none of the last'
+"""The start of the reason of a loop the node opened because the driver did not answer its commands."""
 
 
 @dataclass(frozen=True)
@@ -116,6 +118,11 @@ class PreviewLaw:
         """The filter's model over the tick starting at t_s: the plan's, or the empty beam's."""
         j = self.plan.index(t_s) if self.plan is not None else None
         return self.plan.maps.tick(j) if j is not None else self.design.empty
+
+    def open_loop(self, reason: str) -> None:
+        """Stop the feedback for ``reason`` (the shaker does not confirm the commands it gets): the
+        voltage ramps to 0 V from the last one applied, until the next load (``core.divergence``)."""
+        self.guard.trip(reason, self.u_prev)
 
     def set_applied(self, voltage_v: float) -> None:
         """The voltage the shaker really applied for the last tick (its driver's status), when it differs

@@ -57,7 +57,7 @@ from movingmass_ros.core.loop_stats import LoopStats
 from movingmass_ros.core.mass_id import MassIdentifier, disagreement
 from movingmass_ros.core.plan_worker import WorkerPlanner
 from movingmass_ros.core.preview import PreviewDesign
-from movingmass_ros.core.preview_law import PLAN_PENDING, PreviewLaw
+from movingmass_ros.core.preview_law import PLAN_PENDING, UNCONFIRMED, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.nodes.common import (
     COMMAND,
@@ -87,6 +87,7 @@ MODE_CODES = {'none': ShakerCommand.MODE_NONE, 'ti': ShakerCommand.MODE_TI, 'tv'
               'preview': ShakerCommand.MODE_PREVIEW}
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
 _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
+_UNCONFIRMED_TICKS = 3    # preview: commands in a row the driver has not answered by the next sample -> open loop
 
 
 class ControllerNode(Node):
@@ -137,6 +138,9 @@ class ControllerNode(Node):
         self.announced_as: dict[int, Passage] = {}  # passage id -> the passage as the gates announced it
         self.decided: dict[int, float] = {}        # passage id -> when the gates decided it (header stamp)
         self.last: ShakerCommand | None = None
+        self.applied_tick: int | None = None       # the tick whose applied voltage the filter has
+        self.unconfirmed = 0                         # preview: commands in a row without the driver's status by
+                                                     # the next sample
         self.recorder_fault = ''
         self.stale_after = settings['stale_after_s']
         self.max_age = settings['max_state_age_s']
@@ -265,11 +269,26 @@ class ControllerNode(Node):
         self.stats.arrival(msg.tick, now, t)
         self._forget(t)
         self.last_sample_s = t
+        self._check_confirmed()
         cmd = self.preview.step(t, w, valid, self._announced(), wait=self.wait_for_plans)
         self._report_late_plan(t, cmd.reason)
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
         self._identify(t, w, valid, cmd.voltage)
+
+    def _check_confirmed(self) -> None:
+        """Preview: a shaker driver that has not answered the last _UNCONFIRMED_TICKS commands by the next
+        sample is not applying them in time (starved, or refusing them as late): the filter would take
+        them for applied and wind the law up, and the driver would apply the wound-up voltage once it
+        catches up. The loop is opened instead (seen without SCHED_FIFO on a loaded machine: 204 % of no
+        control at 4 V)."""
+        if self.last is None or self.last.stale:
+            return
+        self.unconfirmed = 0 if self.applied_tick == self.last.tick else self.unconfirmed + 1
+        if self.unconfirmed == _UNCONFIRMED_TICKS:
+            why = f'{UNCONFIRMED} {_UNCONFIRMED_TICKS} commands in time'
+            self.preview.open_loop(why)
+            self.get_logger().error(f'{why}: preview loop opened, 0 V until the next load')
 
     def _identify(self, t_s: float, w: np.ndarray, valid: list[bool], voltage: float) -> None:
         """The identifier's tick (after the command: it needs the voltage); an estimate is published,
@@ -306,9 +325,13 @@ class ControllerNode(Node):
         return [(self.decided[pid], p) for pid, p in self.passages.items()]
 
     def on_status(self, msg: ShakerStatus) -> None:
-        """The voltage the shaker applied for the last command: the preview filter predicts with it."""
+        """The voltage the shaker applied for the last command (its first status of that tick): the preview
+        filter predicts with it. Also when the driver did not apply the command (late: the watchdog's
+        voltage): a filter that took a refused command for applied winds the law up, and the shaker then
+        gets the wound-up voltage when the commands come through again (seen: 4 V, 219 % of no control)."""
         if self.status_intake.authentic(msg) and self.last is not None and msg.tick == self.last.tick \
-                and msg.watchdog == ShakerStatus.WATCHDOG_OK:
+                and msg.tick != self.applied_tick:
+            self.applied_tick = msg.tick
             self.preview.set_applied(msg.voltage)
 
     def _forget(self, t_s: float) -> None:
