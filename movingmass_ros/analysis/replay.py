@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from movingmass_ros import params
 from movingmass_ros.core.control import ControlLaw, Passage
+from movingmass_ros.core.divergence import OPENED
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.preview_law import NO_LOAD, PLAN_PENDING, UNCONFIRMED, PreviewLaw
@@ -236,7 +237,7 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
             # in real time the plan several; its commands until then said NO_LOAD or PLAN_PENDING
             held = run.reason[i] == NO_LOAD or run.reason[i].startswith(PLAN_PENDING)
             if run.reason[i].startswith(UNCONFIRMED):     # the node opened the loop: its driver did not answer
-                preview.open_loop(run.reason[i].split('; open loop')[0])
+                preview.open_loop(run.reason[i].removesuffix(OPENED))
             cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced, install=not held)
             if np.isfinite(run.u_applied[i]):
                 preview.set_applied(float(run.u_applied[i]))     # what the driver's status said it applied

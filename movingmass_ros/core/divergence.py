@@ -26,6 +26,9 @@ import math
 
 from movingmass_ros.params import RigConfig
 
+OPENED = '; open loop, to 0 V until the next load'
+"""The end of the reason of every tick the guard has opened the loop (what comes before it: why)."""
+
 
 class DivergenceGuard:
     """Watches the voltages of one law.
@@ -55,7 +58,7 @@ class DivergenceGuard:
         """Open the loop for ``reason`` seen outside the voltages (the shaker not following its commands):
         the voltage ramps to 0 V from ``from_v`` (V, the last one known applied)."""
         if not self.tripped:
-            self.tripped = f'{reason}; open loop, to 0 V until the next load'
+            self.tripped = reason + OPENED
             self.start_v = max(-self.u_max, min(self.u_max, from_v))
             self.released = 0
 
@@ -78,10 +81,9 @@ class DivergenceGuard:
         self.saturated = self.saturated + 1 if abs(u_v) > self.u_max else 0
         if self.alternating >= self.nyquist_ticks:
             self.tripped = (f'divergence guard: the voltage alternates tick to tick ({nyquist:.2f} V, '
-                            f'{self.alternating} ticks); open loop, to 0 V until the next load')
+                            f'{self.alternating} ticks)' + OPENED)
         elif self.saturated >= self.saturated_ticks:
-            self.tripped = (f'divergence guard: the voltage beyond {self.u_max:g} V for {self.saturated} ticks; '
-                            'open loop, to 0 V until the next load')
+            self.tripped = f'divergence guard: the voltage beyond {self.u_max:g} V for {self.saturated} ticks' + OPENED
         else:
             return False
         mean = 0.5 * sum(applied) if not math.isnan(sum(applied)) else 0.0

@@ -163,7 +163,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
             come from ``simulation.sensor_offset_m`` and ``sensor_quantum_m``.
         seed: noise seed (default ``simulation.seed``).
         belief: the controller's belief of the loads (default: the truth).
-        preview: the preview design of ``cfg`` (default: made here; the identifier uses it too).
+        preview: the preview design of ``cfg`` (default: made here when the preview law or the
+            identifier needs it).
         mass_source: ``announced`` (the belief's mass) or ``identified`` (``controller.mass_id_prior_kg``
             until the identifier has the mass).
         identify: identify the masses with the announced source too (reported; an announced mass off
@@ -175,11 +176,11 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         raise ValueError(f'mass source {mass_source!r}: expected one of {", ".join(MASS_SOURCES)}')
     identifying = mass_source == 'identified'
     identify = identify or identifying
-    preview = preview if preview is not None else PreviewDesign(cfg)
-    announced = passages_of(cfg, scenario.loads, belief)
-    if identifying:
-        prior = cfg.controller.mass_id_prior_kg
-        announced = [(t, replace(p, mass_kg=prior)) for t, p in announced]
+    if preview is None and (control == 'preview' or identify):
+        preview = PreviewDesign(cfg)
+    believed = passages_of(cfg, scenario.loads, belief)
+    prior = cfg.controller.mass_id_prior_kg
+    announced = [(t, replace(p, mass_kg=prior)) for t, p in believed] if identifying else believed
     plant = plant if plant is not None else SampledPlant(cfg, scenario)
     if control == 'preview':
         law: ControlLaw | PreviewLaw = PreviewLaw(cfg, preview)
@@ -187,15 +188,15 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         law = ControlLaw(cfg, schedule)
         law.set_mode('none')
     else:
-        believed = [Load(p.mass_kg, p.speed_m_s) for _, p in passages_of(cfg, scenario.loads, belief)]
+        designed = [Load(p.mass_kg, p.speed_m_s) for _, p in believed]
         if identifying:    # the prior first, then the mass identified (close to the truth)
-            believed += [Load(cfg.controller.mass_id_prior_kg, ld.speed_m_s) for ld in believed]
-        schedule = schedule if schedule is not None else gains_for(cfg, believed, 'exact')
+            designed += [Load(prior, ld.speed_m_s) for ld in designed]
+        schedule = schedule if schedule is not None else gains_for(cfg, designed, 'exact')
         law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
         law.set_mode(control)
     estimator = ModalEstimator.from_config(cfg)
     sensors = SimulatedSensors.from_config(cfg, noise_m, seed)
-    identifier = MassIdentifier(preview, cfg.controller.mass_id_prior_kg, cfg.controller.mass_id_fraction)
+    identifier = MassIdentifier(preview, prior, cfg.controller.mass_id_fraction) if identify else None
     identified: list[MassEstimate] = []
 
     K, N, n = plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
@@ -226,7 +227,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         if cmd.reason and (not reasons or reasons[-1] != cmd.reason):
             reasons.append(cmd.reason)
         estimate = identifier.observe(announced, t, w_meas[k], valid, us[k - 1] if k > 0 else 0.0,
-                                      cmd.voltage) if identify else None
+                                      cmd.voltage) if identifier is not None else None
         if estimate is not None:
             identified.append(estimate)
             if identifying:                # the controller has it from the next tick

@@ -87,6 +87,7 @@ MODE_CODES = {'none': ShakerCommand.MODE_NONE, 'ti': ShakerCommand.MODE_TI, 'tv'
               'preview': ShakerCommand.MODE_PREVIEW}
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
 _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
+_PAIR_TICKS = 10          # ti/tv: a tick's sample waits this many ticks for its state (none may come)
 _UNCONFIRMED_TICKS = 3    # preview: commands in a row the driver has not answered by the next sample -> open loop
 
 
@@ -165,12 +166,11 @@ class ControllerNode(Node):
 
     def on_parameter(self, name: str, value: Any) -> None:
         if name == 'controller.mode':
-            if value == 'preview' and self.mode != 'preview':
-                self.mode = value
+            was, self.mode = self.mode, value
+            if value == 'preview' and was != 'preview':
                 self.preview = self._preview_law(self.preview.design)   # its filter starts from the next sample
             else:
                 self.law.set_mode(value if value != 'preview' else 'none')
-            self.mode = value
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
             self.law.post_passage = value
@@ -366,6 +366,7 @@ class ControllerNode(Node):
     def _pair(self, tick: int, **part: Any) -> None:
         """ti/tv: a tick's sample and its command's voltage meet here, in either order (the sample comes
         straight from the sensors, the state through the estimator), then go to the identifier."""
+        self.pairs = {k: v for k, v in self.pairs.items() if k > tick - _PAIR_TICKS}   # halves that stayed alone
         pair = self.pairs.setdefault(tick, {})
         pair.update(part)
         if 'sample' in pair and 'voltage' in pair:
