@@ -17,7 +17,8 @@ from movingmass_ros.errors import MovingMassError
 
 COMMANDS = {'simulate': 'simulate', 'table': 'table', 'gains': 'gains', 'stability': 'stability',
             'sim-run': 'sim_run', 'replay': 'replay', 'report': 'report', 'play': 'play', 'bag': 'bag',
-            'faults': 'faults', 'params': 'params_cmd', 'sweep': 'sweep', 'export': 'export'}
+            'faults': 'faults', 'params': 'params_cmd', 'sweep': 'sweep', 'export': 'export',
+            'series': 'series'}
 """Subcommand -> its module in movingmass_ros.commands (imported only when it is the command run:
 matplotlib, rclpy and the bag code cost seconds that `movingmass simulate` does not need)."""
 

@@ -263,6 +263,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
            'comes (2 periods by default)', 0.0, open_lower=True, default=0.03),
         _f('max_state_age_s', 's', 'a state older than this is not answered (the latched history a restarted '
            'controller receives)', 0.0, open_lower=True, default=0.5),
+        ParamSpec('expect_series', bool, '', 'report ready (/graph/ready) only once a series plan came (movingmass '
+                  'series sets it in simulation)', default=False),
     ),
     'recorder': (
         ParamSpec('root', str, '', 'directory the bags go to (one subdirectory per run)', default='runs'),
@@ -276,6 +278,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
                   default=20000, bounds=(100, 10_000_000)),
         ParamSpec('scenario_file', str, '', 'scenario stored with the run (sim-run sets it; empty on a rig)',
                   default=''),
+        ParamSpec('expect_series', bool, '', 'report ready (/graph/ready) only once a series plan came (movingmass '
+                  'series sets it in simulation)', default=False),
     ),
     'shaker_driver': (
         ParamSpec('backend', str, '', 'output device: sim (publish the voltage for sim_plant) or nidaqmx (analog out)',

@@ -32,6 +32,7 @@ from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
 from movingmass_ros.params import RigConfig
+from movingmass_ros.series import Step, step_of_metadata
 
 Array = NDArray[np.float64]
 
@@ -65,10 +66,17 @@ class RecordedRun:
     diagnostics: list[Any] = field(default_factory=list)
     reason: list[str] = field(default_factory=list)      # per tick: the recorded command's reason
     identified: list[tuple[float, int, float]] = field(default_factory=list)   # (sample stamp, passage, kg)
+    requested: list[str] = field(default_factory=list)   # per tick: the operator's mode the command was computed in
 
     @property
     def requested_mode(self) -> str:
+        """The run's controller mode (of a series passage: its step's)."""
         return self.cfg.controller.mode
+
+    @property
+    def series(self) -> tuple[str, int, Step] | None:
+        """(series id, index, planned step) of a passage recorded in a series; None otherwise."""
+        return step_of_metadata(self.metadata)
 
     @property
     def scenario(self) -> dict[str, Any]:
@@ -79,7 +87,10 @@ class RecordedRun:
         return [(t_d, p) for t_d, p in self.passages if t_d <= t_s + 1e-9]
 
     def label(self) -> tuple[float, float]:
-        """(mass, speed) of the run's first load (scenario, else the first accepted passage); NaN if none."""
+        """(mass, speed) of the run's load: planned in a series, else the scenario's first load, else the first
+        accepted passage's; NaN if none."""
+        if self.series is not None:
+            return self.series[2].mass_kg, self.series[2].speed_m_s
         loads = self.scenario.get('loads') or []
         if loads:
             return float(loads[0]['mass_kg']), float(loads[0]['speed_m_s'])
@@ -174,7 +185,8 @@ def load_run(path: Path | str) -> RecordedRun:
         gain=arr(command, 'gain', 2 * n + 1), load_position=col(command, 'load_position'),
         u_applied=np.array([applied.get(k, np.nan) for k in ticks]), passages=passages, rejected=rejected,
         stale_after=stale, diagnostics=diagnostics, reason=[command[k].reason if k in command else '' for k in ticks],
-        identified=identified)
+        identified=identified,
+        requested=[params.MODE_OF_CODE.get(command[k].requested_mode, '-') if k in command else '-' for k in ticks])
 
 
 @dataclass(frozen=True)
@@ -214,9 +226,9 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
     cfg = cfg if cfg is not None else run.cfg
     schedule = schedule if schedule is not None else GainSchedule.build(cfg)
     estimator = ModalEstimator.from_config(cfg)
-    preview = PreviewLaw(cfg) if run.requested_mode == 'preview' else None   # runs on the samples, as the node
     law = ControlLaw(cfg, schedule, StabilityGuard(cfg, schedule))
-    law.set_mode(run.requested_mode if preview is None else 'none')
+    preview: PreviewLaw | None = None
+    mode = ''
     n = cfg.controller.n_modes
     K = run.ticks.size
     q, qdot, u, compute = np.full((K, n), np.nan), np.full((K, n), np.nan), np.zeros(K), np.zeros(K)
@@ -228,6 +240,10 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
             if p.passage_id not in decided:   # as the node: decided when the gates announce the load
                 law.refusal(p)
                 decided.add(p.passage_id)
+        if (want := run.requested[i] if run.requested[i] != '-' else mode or run.requested_mode) != mode:
+            mode = want             # as the node: the mode changed (a series step, ros2 param set) before this tick
+            preview = PreviewLaw(cfg) if mode == 'preview' else None     # runs on the samples, as the node
+            law.set_mode(mode if preview is None else 'none')
         started = time.perf_counter()
         est = estimator.step(run.w[i], run.valid[i], int(run.ticks[i] - run.ticks[i - 1]) if i else 1)
         if preview is not None:

@@ -49,6 +49,7 @@ DIAGNOSTICS = '/controller/diagnostics'
 RECORDER_STATUS = '/recorder/status'
 RUN_INFO = '/run_info'
 START = '/sim/start'
+SERIES = '/series/plan'
 
 # Periodic data: reliable, a deep queue so a slow subscriber loses nothing in lockstep, and transient
 # local: a subscriber that matches late (discovery can take seconds) still gets the last 200 samples.

@@ -43,10 +43,12 @@ from movingmass_interfaces.msg import (
     LoadPassage,
     ModalState,
     RecorderStatus,
+    SeriesPlan,
     ShakerCommand,
     ShakerStatus,
 )
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import Header
 
 from movingmass_ros.core.admission import TickSequence, Verdict
@@ -68,6 +70,7 @@ from movingmass_ros.nodes.common import (
     MODAL_STATE,
     PASSAGE,
     RECORDER_STATUS,
+    SERIES,
     STATUS,
     STREAM_QOS,
     authenticator,
@@ -82,6 +85,8 @@ from movingmass_ros.nodes.common import (
 from movingmass_ros.nodes.estimator import SAMPLE_SOURCES
 from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
+from movingmass_ros.nodes.series_plan import SOURCES, plan_of_msg
+from movingmass_ros.series import SeriesCursor
 
 MODE_CODES = {'none': ShakerCommand.MODE_NONE, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV,
               'preview': ShakerCommand.MODE_PREVIEW}
@@ -131,6 +136,10 @@ class ControllerNode(Node):
         self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
         self.sample_intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
+        self.series_intake = Intake(self, SERIES, self.auth, SOURCES)
+        self.series: SeriesCursor | None = None     # a series plan: each accepted passage runs its step's mode
+        self.series_until_s: float | None = None    # the running step's control ends after this sample time
+        self.expect_series = settings['expect_series']
         self.failures = Failures(self)
         self.started_s = now_s(self)
         self.default_mass = settings['default_mass_kg']
@@ -157,7 +166,9 @@ class ControllerNode(Node):
             PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS),
             DEFLECTION: self.create_subscription(BeamDeflection, DEFLECTION,
                                                  self.failures.wrap(self.on_sample, self.on_state_failed), STREAM_QOS)},
-            {'preview plan worker': self._worker_ready})
+            {'preview plan worker': self._worker_ready,
+             'series plan': lambda: not self.expect_series or self.series is not None})
+        self.create_subscription(SeriesPlan, SERIES, self.failures.wrap(self.on_series), EVENT_QOS)
         self.create_subscription(ShakerStatus, STATUS, self.failures.wrap(self.on_status), STREAM_QOS)
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.failures.wrap(self.on_recorder), STREAM_QOS)
         self.create_timer(settings['diagnostics_period_s'], self.publish_diagnostics)
@@ -184,10 +195,15 @@ class ControllerNode(Node):
 
     def _preview_law(self, design: PreviewDesign) -> PreviewLaw:
         """A new preview law on ``design`` (its plans from the worker, started here if the mode is preview)."""
-        if self.planner is None and self.mode == 'preview':
+        if self.mode == 'preview':
+            self._start_planner()
+        return PreviewLaw(self.cfg, design, self.planner)
+
+    def _start_planner(self) -> None:
+        """The plan worker, once (it takes a second or two to start: before the preview passages)."""
+        if self.planner is None:
             fifo = self.get_parameter('scheduling.fifo_priority').value
             self.planner = WorkerPlanner(self.cfg, fifo - 1 if fifo > 1 else 0)   # below the loop's priority
-        return PreviewLaw(self.cfg, design, self.planner)
 
     def _worker_ready(self) -> bool:
         """Whether preview plans can be designed (no worker needed: yes); logs the worker's start once."""
@@ -232,6 +248,8 @@ class ControllerNode(Node):
             passage = replace(passage, mass_kg=self.cfg.controller.mass_id_prior_kg)
         self.passages[msg.passage_id] = passage
         self.decided[msg.passage_id] = seconds(msg.header.stamp)
+        if self.series is not None:
+            self._series_step(msg.passage_id, passage)
         if self.mode == 'preview' and self.last_sample_s is not None:
             # ask for the plan now (the worker designs it), for the first tick that may use it
             first = self.decided[msg.passage_id] + self.period
@@ -240,6 +258,48 @@ class ControllerNode(Node):
         refusal = self.law.refusal(passage)  # decided now, before the load reaches the beam
         if refusal and self.mode == 'tv':
             self.get_logger().warning(f'{refusal}: not controlled time-varying, {self.law.post_passage} instead')
+
+    def on_series(self, msg: SeriesPlan) -> None:
+        """A series plan: no control until its first passage; it starts again at its first step."""
+        if not self.series_intake.authentic(msg):
+            return
+        plan, why = plan_of_msg(msg)
+        if plan is None:
+            self.series_intake.refuse(why)
+            return
+        if self.series is not None and self.series.plan == plan:
+            return                                 # the same plan again (latched)
+        self.series, self.series_until_s = SeriesCursor(plan), None
+        if any(step.control == 'preview' for step in plan.steps):
+            self._start_planner()
+        self.get_logger().info(f'series {plan.series_id}: {len(plan.steps)} passages planned; no control between them')
+        self._set_mode('none')
+
+    def _series_step(self, passage_id: int, passage: Passage) -> None:
+        """An accepted passage of a series runs its step's control until preview_settle_s after its exit."""
+        assert self.series is not None
+        taken = self.series.take(passage_id)
+        if taken is None:
+            self.get_logger().warning(f'series {self.series.plan.series_id} is done: passage {passage_id} runs '
+                                      f'mode {self.mode}')
+            return
+        index, step = taken
+        self.series_until_s = passage.exit_s + self.cfg.controller.preview_settle_s
+        self.get_logger().info(f'series {self.series.plan.series_id}: passage {passage_id} is step {index + 1} of '
+                               f'{len(self.series.plan.steps)}: {step.control} (planned {step.mass_kg:g} kg at '
+                               f'{step.speed_m_s:g} m/s, repeat {step.repeat})')
+        self._set_mode(step.control)
+
+    def _series_end(self, t_s: float) -> None:
+        """The tick at t_s is past the running step's passage: no control until the next."""
+        if self.series_until_s is not None and t_s > self.series_until_s:
+            self.series_until_s = None
+            self._set_mode('none')
+
+    def _set_mode(self, mode: str) -> None:
+        """Change controller.mode as `ros2 param set` does (the parameter says what runs)."""
+        if mode != self.mode:
+            self.set_parameters([Parameter('controller.mode', Parameter.Type.STRING, mode)])
 
     def on_recorder(self, msg: RecorderStatus) -> None:
         self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
@@ -261,6 +321,7 @@ class ControllerNode(Node):
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
             return
+        self._series_end(t)
         w, valid = np.asarray(msg.deflection, dtype=float), list(msg.valid)
         if self.mode != 'preview':
             self._pair(msg.tick, sample=(t, w, valid))
@@ -341,6 +402,8 @@ class ControllerNode(Node):
             self.announced_as.pop(pid, None)
 
     def on_state(self, msg: ModalState) -> None:
+        if self.mode == 'preview' and not self.auth.problem(MODAL_STATE, msg):
+            self._series_end(seconds(msg.header.stamp))   # whichever of a tick's state and sample comes first
         if self.mode == 'preview':
             return                                 # preview runs on the samples (on_sample)
         started = time.perf_counter()
@@ -353,6 +416,7 @@ class ControllerNode(Node):
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
             return
+        self._series_end(t)
         self.last_state_s = now
         self.stats.arrival(msg.tick, self.last_state_s, t)
         estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,

@@ -37,6 +37,7 @@ from movingmass_interfaces.msg import (
     ModalState,
     RecorderStatus,
     RunInfo,
+    SeriesPlan,
     ShakerCommand,
     ShakerStatus,
 )
@@ -60,14 +61,18 @@ from movingmass_ros.nodes.common import (
     PASSAGE,
     RECORDER_STATUS,
     RUN_INFO,
+    SERIES,
     STATUS,
     STREAM_QOS,
     TRUTH,
+    authenticator,
     declare_rig,
     declare_settings,
     run,
 )
 from movingmass_ros.nodes.readiness import InputWatch
+from movingmass_ros.nodes.series_plan import plan_of_msg
+from movingmass_ros.series import SeriesCursor, bag_metadata
 
 # What is recorded: topic -> (message class, type name, QoS the publishers offer).
 RECORDED: dict[str, tuple[type, str, Any]] = {
@@ -80,6 +85,7 @@ RECORDED: dict[str, tuple[type, str, Any]] = {
     GATE_PULSE: (GatePulse, 'movingmass_interfaces/msg/GatePulse', STREAM_QOS),
     PASSAGE: (LoadPassage, 'movingmass_interfaces/msg/LoadPassage', EVENT_QOS),
     MASS: (LoadMass, 'movingmass_interfaces/msg/LoadMass', EVENT_QOS),
+    SERIES: (SeriesPlan, 'movingmass_interfaces/msg/SeriesPlan', EVENT_QOS),
     '/clock': (ClockMsg, 'rosgraph_msgs/msg/Clock', 10),
 }
 OWN: dict[str, tuple[str, Any]] = {
@@ -212,7 +218,10 @@ class RecorderNode(Node):
         self.settle_ns = round(self.settings['settle_s'] * 1e9)
         subs = {topic: self.create_subscription(cls, topic, self._recorder_for(topic), qos, raw=True)
                 for topic, (cls, _msgtype, qos) in RECORDED.items()}
-        self.inputs = InputWatch(self, {t: subs[t] for t in NEEDED})
+        self.auth = authenticator(self.cfg)
+        self.series: SeriesCursor | None = None     # a series plan: each accepted passage's bag carries its step
+        self.inputs = InputWatch(self, {t: subs[t] for t in NEEDED}, {
+            'series plan': lambda: not self.settings['expect_series'] or self.series is not None})
         self.status_pub = self.create_publisher(RecorderStatus, RECORDER_STATUS, STREAM_QOS)
         self.info_pub = self.create_publisher(RunInfo, RUN_INFO, EVENT_QOS)
         # On the steady clock: in lockstep /clock starts only after the recorder reported its bag open.
@@ -233,10 +242,10 @@ class RecorderNode(Node):
     def _stamp(self) -> str:
         return datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
 
-    def _name(self, mass: float, speed: float) -> str:
+    def _name(self, mass: float, speed: float, mode: str | None = None) -> str:
         m = f'{mass:.3f}kg' if math.isfinite(mass) else 'unknown-kg'
         v = f'{speed:.3f}mps' if math.isfinite(speed) else 'rejected'
-        return f'{self._stamp()}_{m}_{v}_{self.mode}'
+        return f'{self._stamp()}_{m}_{v}_{mode or self.mode}'
 
     def _unique(self, name: str) -> Path:
         path, n = self.root / name, 2
@@ -244,16 +253,19 @@ class RecorderNode(Node):
             path, n = self.root / f'{name}_{n}', n + 1
         return path
 
-    def open_bag(self, name: str) -> None:
+    def open_bag(self, name: str, series: dict[str, str] | None = None) -> None:
+        """Open the next bag; ``series``: the metadata of the series step it records (its parameters then
+        carry the step's controller mode, which the controller runs for the passage)."""
         self.bag_dir = self._unique(name)
+        cfg = self.cfg.updated({'controller.mode': series['series_control']}) if series else self.cfg
         info = RunInfo(run_id=self.bag_dir.name, package_version=__version__, git_revision=self.revision,
-                       schedule_hash=self.cfg.schedule_digest(),
-                       parameters_yaml=yaml.safe_dump(params.parameter_file(self.cfg), sort_keys=False),
+                       schedule_hash=cfg.schedule_digest(),
+                       parameters_yaml=yaml.safe_dump(params.parameter_file(cfg), sort_keys=False),
                        scenario_yaml=self.scenario_yaml)
         info.header.stamp = self.get_clock().now().to_msg()
         metadata = {'run_id': info.run_id, 'package_version': info.package_version, 'git_revision': info.git_revision,
                     'schedule_hash': info.schedule_hash, 'parameters_yaml': info.parameters_yaml,
-                    'scenario_yaml': info.scenario_yaml, 'started_utc': self._stamp()}
+                    'scenario_yaml': info.scenario_yaml, 'started_utc': self._stamp(), **(series or {})}
         self.writer.put(('open', self.bag_dir, metadata))
         for item in self.pre:
             self.writer.put(('write', *item))
@@ -271,6 +283,8 @@ class RecorderNode(Node):
                 tick = header_tick(data)
                 if tick is not None:
                     self.last_tick[topic] = max(tick, self.last_tick.get(topic, -1))
+            if topic == SERIES:
+                self._series_plan(data)
             if self.settings['split'] == 'passage':
                 self._passage_events(topic, data, log_ns)
             if self.bag_dir is not None:
@@ -296,7 +310,23 @@ class RecorderNode(Node):
             passage = deserialize_message(data, LoadPassage)
             end = passage.exit_stamp if passage.valid else passage.header.stamp
             self.passage_end_ns = Time.from_msg(end).nanoseconds + self.settle_ns
-            self.open_bag(self._name(passage.mass, passage.speed if passage.valid else math.nan))
+            taken = self.series.take(passage.passage_id) if self.series is not None and passage.valid else None
+            series = bag_metadata(self.series.plan, taken[0]) if self.series is not None and taken else None
+            self.open_bag(self._name(passage.mass, passage.speed if passage.valid else math.nan,
+                                     taken[1].control if taken else None), series)
+
+    def _series_plan(self, data: bytes) -> None:
+        """A series plan: the bags of its passages carry their steps (from its first step on)."""
+        msg = deserialize_message(data, SeriesPlan)
+        plan, why = plan_of_msg(msg)
+        why = self.auth.problem(SERIES, msg) or why
+        if plan is None or why:
+            self.get_logger().warning(f'{SERIES}: plan refused: {why}')
+            return
+        if self.series is None or self.series.plan != plan:
+            self.series = SeriesCursor(plan)
+            if self.settings['split'] != 'passage':
+                self.get_logger().warning(f'series {plan.series_id}: split is session, so its passages share one bag')
 
     def _end_passage_if_over(self, now_ns: int) -> None:
         if self.bag_dir is not None and self.passage_end_ns is not None and now_ns > self.passage_end_ns:

@@ -15,14 +15,27 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.dds import use_profile
 from movingmass_ros.graph import SIM
-from movingmass_ros.nodes.common import DEFLECTION, GATE_PULSE, MASS, TRUTH, authenticator, make_executor, stop_node
+from movingmass_ros.nodes.common import (
+    DEFLECTION,
+    EVENT_QOS,
+    GATE_PULSE,
+    MASS,
+    SERIES,
+    TRUTH,
+    authenticator,
+    make_executor,
+    stop_node,
+)
+from movingmass_ros.nodes.series_plan import plan_to_msg
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.launcher import Processes, RunError, RunFiles, pick_domain, ros_environment, write_run_files
 from movingmass_ros.run.observer import Observer
+from movingmass_ros.series import SeriesPlan
 
 
 def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_process: bool = False,
@@ -31,14 +44,16 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               record_root: Path | None = None, split: str = 'session',
               hook: Callable[[Observer, Processes | None], None] | None = None,
               settings: Mapping[str, Mapping[str, Any]] | None = None,
-              compose: Sequence[str] = ()) -> dict[str, Any]:
+              compose: Sequence[str] = (), series: SeriesPlan | None = None) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
     'passage' one bag per passage ('bags' lists them all). ``hook(observer, processes)`` is called
     between executor turns while the scenario runs (to inject faults); ``settings`` adds node settings
     (``{'controller': {'stale_after_s': 0.05}}``). The nodes named in ``compose`` run in one process
-    (movingmass_ros.nodes.container; the others a process each, unless ``single_process``).
+    (movingmass_ros.nodes.container; the others a process each, unless ``single_process``). With a
+    ``series`` plan (whose loads ``scenario`` should be: :meth:`SeriesPlan.scenario`) the observer
+    publishes it, controller and recorder report ready once they have it, and every passage gets a bag.
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -62,8 +77,11 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                                                f'{MASS}={1 + extra}'] + ([f'{TRUTH}=1'] if recording else [])
                                               + ([f'/clock={clock_readers}'] if lockstep else []),
                       'wait_for_start': True},
-        'recorder': {'root': str(record_root), 'split': split, 'scenario_file': str(files.scenario_file)},
+        'recorder': {'root': str(record_root), 'split': 'passage' if series else split,
+                     'scenario_file': str(files.scenario_file), 'expect_series': series is not None},
     }
+    if series is not None:
+        node_settings['controller'] = {'expect_series': True}
     for name, extra_settings in (settings or {}).items():
         settings_of_node = dict(node_settings.get(name, {}))
         settings_of_node.update(extra_settings)
@@ -78,6 +96,9 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     observer = Observer(context, authenticator(cfg))
     executor = make_executor(context)
     executor.add_node(observer)
+    if series is not None:                 # latched: the nodes get it when they match
+        observer.create_publisher(SeriesPlanMsg, SERIES, EVENT_QOS).publish(
+            authenticator(cfg).sign(SERIES, plan_to_msg(series)))
     processes: Processes | None = None
     in_process = []
     started = time.monotonic()
@@ -89,7 +110,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
         else:
             processes = Processes(graph, files, env, compose)
         _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
-                        recording=recording, bag_at_start=split == 'session')
+                        recording=recording, bag_at_start=split == 'session' and series is None)
         observer.start()
         up = time.monotonic()
         reported = 0

@@ -26,7 +26,7 @@ def test_help_lists_every_subcommand_and_each_has_help():
     (sub,) = [a for a in build_parser()._actions if a.dest == 'command']
     out = _cli('--help').stdout
     assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
-                                'bag', 'faults', 'params', 'sweep', 'export'}
+                                'bag', 'faults', 'params', 'sweep', 'export', 'series'}
     for cmd in sub.choices:
         assert cmd in out
         text = _cli(cmd, '--help').stdout
