@@ -34,7 +34,7 @@ def test_plan_file(tmp_path):
     plan = load_plan(path)
     assert plan.series_id == 's1' and len(plan.steps) == 6
     path.write_text('masses_kg: [0.371]\nspeeds_m_s: [0.3]\ncontrols: [off, tv]\n')
-    with pytest.raises(ConfigError, match='YAML 1.1'):         # off is a boolean in YAML 1.1
+    with pytest.raises(ConfigError, match=r'YAML 1\.1'):         # off is a boolean in YAML 1.1
         load_plan(path)
     path.write_text(yaml.safe_dump({'masses_kg': [0.3], 'speeds_m_s': [0.3], 'controls': ['tv'], 'speed': 1}))
     with pytest.raises(ConfigError, match="unknown key 'speed'"):
@@ -50,7 +50,7 @@ def test_simulated_loads_never_share_a_bag():
     sc = plan.scenario(cfg, pre, settle)
     assert [ld.mass_kg for ld in sc.loads] == [s.mass_kg for s in plan.steps]
     L = cfg.beam.length_m
-    for before, after in zip(sc.loads, sc.loads[1:]):
+    for before, after in zip(sc.loads, sc.loads[1:], strict=False):
         assert after.entry_s - gate_lead_s(cfg, after.speed_m_s) > before.exit_s(L) + settle + pre
     assert sc.duration_s > sc.loads[-1].exit_s(L) + settle
 

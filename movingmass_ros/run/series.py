@@ -21,7 +21,6 @@ from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import RunError
 from movingmass_ros.series import SeriesPlan, step_of_metadata
 
-
 PRE_TRIGGER_S = 1.2
 """recorder.pre_trigger_s of a series: a passage bag starts with the estimator's 10th-order 10 Hz derivative
 filter mid-run, which replay starts from rest; its slowest pole (9.8 1/s) must forget that difference to

@@ -71,7 +71,9 @@ def test_mcap_ros2_decodes_every_message_with_header_stamps_as_publish_times(run
             last[topic] = (message.log_time, message.publish_time)
         statistics = reader.get_summary().statistics
     info = yaml.safe_load((Path(run['bag']) / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']} == counts
+    listed = {t['topic_metadata']['name']: t['message_count'] for t in info['topics_with_message_count']}
+    assert {name for name, n in listed.items() if n == 0} == {'/series/plan'}    # no series in this run
+    assert {name: n for name, n in listed.items() if n} == counts
     assert statistics.message_count == info['message_count'] == sum(counts.values())
 
 
