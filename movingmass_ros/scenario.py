@@ -20,13 +20,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.faults import GATE_KINDS, SENSOR_KINDS, Faults, GateFault, SensorFault
 from movingmass_ros.core.plant import Scenario, gate_lead_s
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
+from movingmass_ros.yaml_file import read_yaml
 
 _FIELDS = ('mass_kg', 'speed_m_s', 'entry_s')
 
@@ -122,12 +121,7 @@ def load_scenario(path: Path | str, cfg: RigConfig) -> Scenario:
     Raises:
         ConfigError: unreadable, not YAML, or invalid.
     """
-    try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ConfigError(f'{path}: cannot read scenario: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f'{path}: not valid YAML: {err}') from None
+    doc = read_yaml(path, 'scenario')
     return scenario_from_dict(doc, cfg, str(path))
 
 

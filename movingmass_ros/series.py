@@ -27,12 +27,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.plant import Scenario, gate_lead_s
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import CONTROLS, RigConfig
+from movingmass_ros.yaml_file import read_yaml
 
 SERIES_KEYS = ('series_id', 'series_index', 'series_count', 'series_mass_kg', 'series_speed_m_s', 'series_control',
                'series_repeat', 'series_note')
@@ -115,12 +114,7 @@ def load_plan(path: Path | str) -> SeriesPlan:
     Raises:
         ConfigError: unreadable, not YAML, an unknown key or a bad value (named).
     """
-    try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ConfigError(f'{path}: cannot read the series plan: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f'{path}: not valid YAML: {err}') from None
+    doc = read_yaml(path, 'the series plan')
     return plan_from_dict(doc, str(path))
 
 
