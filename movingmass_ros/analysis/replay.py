@@ -272,7 +272,11 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
         return float(np.max(np.abs(a[both] - b[both]), initial=0.0))
 
     state_diff = max(diff(q, run.q), diff(qdot, run.qdot))
-    command_diff = diff(u, run.u_command)
+    # A passage bag is cut by the recorder's clock: its first or last sample may come without its command
+    # (another topic's message reached the recorder first); those edge ticks are not compared.
+    recorded = np.nonzero(np.isfinite(run.u_command))[0]
+    inner = slice(recorded[0], recorded[-1] + 1) if recorded.size else slice(0, 0)
+    command_diff = diff(u[inner], run.u_command[inner])
     return ReplayResult(run, cfg, q, qdot, u, state_diff, command_diff, run_metrics(run, baseline), compute)
 
 
