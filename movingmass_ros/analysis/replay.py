@@ -89,8 +89,8 @@ class RecordedRun:
     def label(self) -> tuple[float, float]:
         """(mass, speed) of the run's load: planned in a series, else the scenario's first load, else the first
         accepted passage's; NaN if none."""
-        if self.series is not None:
-            return self.series[2].mass_kg, self.series[2].speed_m_s
+        if (series := self.series) is not None:
+            return series[2].mass_kg, series[2].speed_m_s
         loads = self.scenario.get('loads') or []
         if loads:
             return float(loads[0]['mass_kg']), float(loads[0]['speed_m_s'])
@@ -240,8 +240,9 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
             if p.passage_id not in decided:   # as the node: decided when the gates announce the load
                 law.refusal(p)
                 decided.add(p.passage_id)
-        if (want := run.requested[i] if run.requested[i] != '-' else mode or run.requested_mode) != mode:
-            mode = want             # as the node: the mode changed (a series step, ros2 param set) before this tick
+        want = run.requested[i] if run.requested[i] != '-' else mode or run.requested_mode   # '-': no command
+        if want != mode:            # as the node: the mode changed (a series step, ros2 param set) before this tick
+            mode = want
             preview = PreviewLaw(cfg) if mode == 'preview' else None     # runs on the samples, as the node
             law.set_mode(mode if preview is None else 'none')
         started = time.perf_counter()

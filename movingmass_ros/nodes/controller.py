@@ -261,9 +261,7 @@ class ControllerNode(Node):
 
     def on_series(self, msg: SeriesPlan) -> None:
         """A series plan: no control until its first passage; it starts again at its first step."""
-        if not self.series_intake.authentic(msg):
-            return
-        plan, why = plan_of_msg(msg)
+        plan, why = plan_of_msg(msg, self.auth)
         if plan is None:
             self.series_intake.refuse(why)
             return
@@ -402,10 +400,12 @@ class ControllerNode(Node):
             self.announced_as.pop(pid, None)
 
     def on_state(self, msg: ModalState) -> None:
-        if self.mode == 'preview' and not self.auth.problem(MODAL_STATE, msg):
-            self._series_end(seconds(msg.header.stamp))   # whichever of a tick's state and sample comes first
         if self.mode == 'preview':
-            return                                 # preview runs on the samples (on_sample)
+            # a series step ends on whichever of a tick's state and sample comes first (the HMAC only then)
+            if self.series_until_s is not None and not self.auth.problem(MODAL_STATE, msg):
+                self._series_end(seconds(msg.header.stamp))
+            if self.mode == 'preview':
+                return                             # preview runs on the samples (on_sample)
         started = time.perf_counter()
         t = seconds(msg.header.stamp)
         now = now_s(self)

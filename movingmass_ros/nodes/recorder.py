@@ -317,10 +317,8 @@ class RecorderNode(Node):
 
     def _series_plan(self, data: bytes) -> None:
         """A series plan: the bags of its passages carry their steps (from its first step on)."""
-        msg = deserialize_message(data, SeriesPlan)
-        plan, why = plan_of_msg(msg)
-        why = self.auth.problem(SERIES, msg) or why
-        if plan is None or why:
+        plan, why = plan_of_msg(deserialize_message(data, SeriesPlan), self.auth)
+        if plan is None:
             self.get_logger().warning(f'{SERIES}: plan refused: {why}')
             return
         if self.series is None or self.series.plan != plan:

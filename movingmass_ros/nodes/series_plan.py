@@ -6,6 +6,8 @@ import math
 
 from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 
+from movingmass_ros.auth import Authenticator
+from movingmass_ros.nodes.common import SERIES
 from movingmass_ros.params import CONTROLS
 from movingmass_ros.series import SeriesPlan, Step
 
@@ -20,8 +22,11 @@ def plan_to_msg(plan: SeriesPlan) -> SeriesPlanMsg:
                          control=[x.control for x in s], repeat=[x.repeat for x in s], note=[x.note for x in s])
 
 
-def plan_of_msg(msg: SeriesPlanMsg) -> tuple[SeriesPlan | None, str]:
-    """(plan, '') from a message, or (None, why it is refused)."""
+def plan_of_msg(msg: SeriesPlanMsg, auth: Authenticator) -> tuple[SeriesPlan | None, str]:
+    """(plan, '') from an authentic, well-formed message, or (None, why it is refused)."""
+    problem = auth.problem(SERIES, msg)
+    if problem:
+        return None, problem
     n = len(msg.control)
     if not n or not all(len(a) == n for a in (msg.mass_kg, msg.speed_m_s, msg.repeat, msg.note)):
         return None, (f'series plan {msg.series_id!r}: {len(msg.mass_kg)} masses, {len(msg.speed_m_s)} speeds, '
