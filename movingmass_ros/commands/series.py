@@ -22,8 +22,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    '(no control between passages), the recorder writes each passage\'s bag with its '
                                    'step (series id, repeat, note); at the end the report is written.')
     p.add_argument('--sim', action='store_true', help='run the plan on the simulated rig (starts the graph once)')
-    p.add_argument('--clock', choices=('lockstep', 'realtime'), default='lockstep',
-                   help='--sim: lockstep (deterministic, as fast as the graph answers; default) or realtime')
+    p.add_argument('--clock', choices=('lockstep', 'realtime'),
+                   help='--sim: lockstep (deterministic, as fast as the graph answers; the default) or realtime. '
+                        'Without --sim: lockstep if the graph runs on /clock (a sim.launch.py in lockstep), else '
+                        'realtime (the default: the rig\'s system clock)')
     p.add_argument('--plan', metavar='FILE', help='YAML plan (format: movingmass_ros/series.py), instead of '
                                                   '--mass/--speed/--control/--repeats')
     p.add_argument('--mass', type=positive, nargs='+', metavar='KG', help='masses, kg')
@@ -71,10 +73,10 @@ def run(args: argparse.Namespace) -> int:
     if not args.sim:
         from movingmass_ros.run.rig_series import run_rig_series
         result = run_rig_series(cfg, plan, Path(args.runs_root) / plan.series_id / 'report',
-                                say=None if args.json else print)
+                                say=None if args.json else print, sim_time=args.clock == 'lockstep')
     else:
         from movingmass_ros.run.series import run_sim_series
-        result, _report = run_sim_series(cfg, plan, Path(args.runs_root), lockstep=args.clock == 'lockstep',
+        result, _report = run_sim_series(cfg, plan, Path(args.runs_root), lockstep=args.clock != 'realtime',
                                 schedule_cache=args.schedule_cache or '',
                                 progress=None if args.json else Progress('series'),
                                 report_progress=None if args.json else Progress('report'))

@@ -336,8 +336,10 @@ class RecorderNode(Node):
         self.publish_status()
 
     def close_passage(self) -> None:
+        """End the passage's bag; the status says so at once (`movingmass series` at the rig waits for it)."""
         self.writer.put(('close',))
         self.bag_dir, self.passage_end_ns, self.trigger_ns = None, None, None
+        self.publish_status()
 
     def publish_status(self) -> None:
         w = self.writer

@@ -19,6 +19,7 @@ import rclpy
 from movingmass_interfaces.msg import LoadMass, LoadPassage, RecorderStatus
 from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.time import Time
 
 from movingmass_ros.analysis.report import build_report
@@ -36,7 +37,7 @@ from movingmass_ros.nodes.common import (
 from movingmass_ros.nodes.series_plan import plan_to_msg
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.launcher import RunError
-from movingmass_ros.run.series import passage_rows
+from movingmass_ros.run.series import passage_rows, report_keys
 from movingmass_ros.series import SeriesPlan
 
 SPEED_WARNING = 0.1
@@ -46,8 +47,9 @@ SPEED_WARNING = 0.1
 class SeriesNode(Node):
     """Publishes the plan and the planned masses; collects passages and the recorder's closed bags."""
 
-    def __init__(self, cfg: RigConfig, plan: SeriesPlan, context: rclpy.Context) -> None:
-        super().__init__('series', context=context)
+    def __init__(self, cfg: RigConfig, plan: SeriesPlan, context: rclpy.Context, sim_time: bool = False) -> None:
+        super().__init__('series', context=context,
+                         parameter_overrides=[Parameter('use_sim_time', Parameter.Type.BOOL, sim_time)])
         self.auth = authenticator(cfg)
         self.plan = plan
         self.passages: list[LoadPassage] = []
@@ -88,8 +90,10 @@ class SeriesNode(Node):
 
 
 def run_rig_series(cfg: RigConfig, plan: SeriesPlan, report_dir: Path, say: Callable[[str], None] | None = print,
-                   timeout_s: float = 3600.0) -> dict[str, Any]:
+                   timeout_s: float = 3600.0, sim_time: bool = False) -> dict[str, Any]:
     """Run ``plan`` on the graph that is up (module docstring); the keys of `movingmass series --json`.
+    ``sim_time``: the graph runs on /clock (a simulated graph in lockstep): passages are told apart from
+    the latched ones of before the plan by their stamps, on the graph's clock.
 
     Raises:
         RunError: the controller and recorder are not there, or no passage was recorded.
@@ -100,7 +104,7 @@ def run_rig_series(cfg: RigConfig, plan: SeriesPlan, report_dir: Path, say: Call
     use_profile(os.environ)
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = SeriesNode(cfg, plan, context)
+    node = SeriesNode(cfg, plan, context, sim_time)
     executor = make_executor(context)
     executor.add_node(node)
     bags: list[str] = []
@@ -134,8 +138,7 @@ def run_rig_series(cfg: RigConfig, plan: SeriesPlan, report_dir: Path, say: Call
     done = SeriesPlan(plan.series_id, plan.steps[:len(bags)])
     return {'series_id': plan.series_id, 'graph_starts': 0, 'clock': 'rig',
             'passages': passage_rows(done, [Path(b) for b in bags], report), 'wall_s': time.monotonic() - started,
-            'report': str(report.markdown), 'summary_csv': str(report.directory / 'summary.csv'),
-            'reproduced': sum(r['reproduced'] for r in report.runs)}
+            **report_keys(report)}
 
 
 def _next_accepted(node: SeriesNode, executor: Any, say: Callable[[str], None], deadline: float) -> LoadPassage:

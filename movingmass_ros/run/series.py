@@ -75,9 +75,13 @@ def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockste
     return {'series_id': plan.series_id, 'graph_starts': 1, 'clock': run['clock'],
             'passages': passage_rows(plan, bags, report), 'ticks': run['ticks'], 'missed_ticks': run['missed_ticks'],
             'simulated_s': scenario.duration_s, 'graph_wall_s': run['wall_s'], 'wall_s': time.monotonic() - started,
-            'runs_root': str(root), 'report': str(report.markdown),
-            'summary_csv': str(report.directory / 'summary.csv'),
-            'reproduced': sum(r['reproduced'] for r in report.runs)}, report
+            'runs_root': str(root), **report_keys(report)}, report
+
+
+def report_keys(report: Report) -> dict[str, Any]:
+    """What `movingmass series --json` says of the series' report: its files and how many passages replayed."""
+    return {'report': str(report.markdown), 'summary_csv': str(report.directory / 'summary.csv'),
+            'reproduced': sum(r['reproduced'] for r in report.runs)}
 
 
 def passage_rows(plan: SeriesPlan, bags: list[Path], report: Report) -> list[dict[str, Any]]:
