@@ -49,7 +49,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from movingmass_ros import __version__, params
 from movingmass_ros.errors import BagError
-from movingmass_ros.io.bag import RUN_METADATA, BagWriter, header_tick, typestore
+from movingmass_ros.io.bag import RUN_METADATA, BagWriter, header_stamp_ns, header_tick, typestore
 from movingmass_ros.nodes.common import (
     COMMAND,
     DEFLECTION,
@@ -298,8 +298,11 @@ class RecorderNode(Node):
 
     def _passage_events(self, topic: str, data: bytes, log_ns: int) -> None:
         """Passage split: a first gate pulse triggers (ending the bag of a load still being recorded), the
-        passage it leads to opens the bag (its name needs the mass and measured speed), exit + settle ends it."""
-        self._end_passage_if_over(log_ns)
+        passage it leads to opens the bag (its name needs the mass and measured speed), exit + settle ends it:
+        judged on a tick's sample stamp for the ticked topics, so a tick's sample, state, command and status
+        stay in one bag (by receive time the next tick's /clock can come before this tick's command)."""
+        stamp = header_stamp_ns(data) if topic in TICKED else None
+        self._end_passage_if_over(stamp if stamp else log_ns)
         if topic == GATE_PULSE:
             if deserialize_message(data, GatePulse).gate == GatePulse.GATE_FIRST:
                 if self.bag_dir is not None:
