@@ -145,7 +145,6 @@ class BagWriter:
             raise BagError(f'{self.directory} exists already, not overwriting') from None
         except OSError as err:
             raise BagError(f'cannot create the bag {self.directory}: {err.strerror}') from None
-        self._size_at_close = 0
         self._writer = Writer(self._file, compression=CompressionType.NONE)
         self._writer.start(profile='ros2', library='movingmass_ros')
         self._schemas: dict[str, int] = {}
@@ -201,19 +200,13 @@ class BagWriter:
 
     @property
     def bytes_written(self) -> int:
-        """Bytes in the file so far; its final size once closed (the recorder's status reads it from the
-        executor's thread while the writer thread may be closing the bag)."""
-        try:
-            return self._file.tell()
-        except ValueError:                  # closed meanwhile
-            return self._size_at_close
+        return self._file.tell()
 
     def close(self) -> Path:
         """Write the summary and metadata.yaml; the bag directory."""
         if not self.closed:
             self.closed = True
             self._writer.finish()
-            self._size_at_close = self._file.tell()
             self._file.close()
             topics = [(t.name, t.msgtype, t.qos, t.rihs01, t.count) for t in self.topics.values()]
             write_metadata(self.directory, topics, self.first_ns or 0, self.last_ns)

@@ -17,6 +17,7 @@ copies into its diagnostics).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import queue
 import subprocess
@@ -130,6 +131,8 @@ class _Writer(threading.Thread):
         self.error = ''
         self.dropped = 0
         self.closed_paths: list[Path] = []
+        self.written = (0, 0)             # (messages, bytes) of the open bag, set by this thread: the status
+                                          # must not touch a file this thread may be closing
 
     def put(self, item: tuple[Any, ...]) -> None:
         """Queue an item; a message is dropped (and counted) when the queue is full, a control item
@@ -148,6 +151,7 @@ class _Writer(threading.Thread):
                 item = self.queue.get(timeout=self.flush_period / 2)
             except queue.Empty:
                 self._flush()
+                self._count()
                 continue
             if item[0] == 'stop':
                 self._close()
@@ -161,6 +165,12 @@ class _Writer(threading.Thread):
                 self.failed = True
                 self.error = f'{err.strerror}: {self.bag.directory if self.bag else item[1]}'
                 self.dropped += 1
+            self._count()
+
+    def _count(self) -> None:
+        bag = self.bag
+        with contextlib.suppress(OSError, ValueError):   # a broken file: the last counts stand (its error is reported)
+            self.written = (bag.message_count, bag.bytes_written) if bag is not None else (0, 0)
 
     def _open(self, directory: Path, metadata: dict[str, str]) -> None:
         self._close()
@@ -349,9 +359,7 @@ class RecorderNode(Node):
         msg = RecorderStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.bag_path = str(self.bag_dir) if self.bag_dir is not None else ''
-        bag = w.bag
-        msg.messages_written = bag.message_count if bag is not None else 0
-        msg.bytes_written = bag.bytes_written if bag is not None else 0
+        msg.messages_written, msg.bytes_written = w.written
         msg.messages_dropped = w.dropped
         msg.ok = not w.failed
         msg.error = w.error
