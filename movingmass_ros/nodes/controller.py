@@ -125,7 +125,8 @@ class ControllerNode(Node):
         self.mass_source = ctl.mass_source
         self.identify_u_prev = 0.0                   # the voltage of the tick before the identifier's last
         self.pairs: dict[int, dict[str, Any]] = {}   # ti/tv: a tick's sample and voltage, whichever came first
-        self.last_sample_s: float | None = None    # stamp of the last sample answered in preview
+        self.last_sample_s: float | None = None    # stamp of the last sample (any mode: a series switches to
+                                                   # preview between samples and plans from the tick after it)
         if self.law.ti_refused:
             self.get_logger().error(f'{self.law.ti_refused}: 0 V instead of the time-invariant law')
         self.length = cfg.beam.length_m
@@ -140,6 +141,8 @@ class ControllerNode(Node):
         self.series: SeriesCursor | None = None     # a series plan: each accepted passage runs its step's mode
         self.series_until_s: float | None = None    # the running step's control ends after this sample time
         self.expect_series = settings['expect_series']
+        self.next_mode: str | None = None           # a mode set since the last tick began
+        self.tick_begun = -1                        # the last tick whose first message came
         self.failures = Failures(self)
         self.started_s = now_s(self)
         self.default_mass = settings['default_mass_kg']
@@ -177,11 +180,7 @@ class ControllerNode(Node):
 
     def on_parameter(self, name: str, value: Any) -> None:
         if name == 'controller.mode':
-            was, self.mode = self.mode, value
-            if value == 'preview' and was != 'preview':
-                self.preview = self._preview_law(self.preview.design)   # its filter starts from the next sample
-            else:
-                self.law.set_mode(value if value != 'preview' else 'none')
+            self.next_mode = value                 # from the next tick on (_begin_tick)
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
             self.law.post_passage = value
@@ -288,15 +287,28 @@ class ControllerNode(Node):
                                f'{step.speed_m_s:g} m/s, repeat {step.repeat})')
         self._set_mode(step.control)
 
-    def _series_end(self, t_s: float) -> None:
-        """The tick at t_s is past the running step's passage: no control until the next."""
+    def _begin_tick(self, tick: int, t_s: float) -> None:
+        """The first message of a tick (its sample or its state, whichever came first): a series step that is
+        over ends, and a mode set since the last tick starts, so both messages of a tick see one mode (a mode
+        set between a tick's sample and its state left the tick unanswered: none answers on the state,
+        preview on the sample)."""
+        if tick <= self.tick_begun:
+            return
+        self.tick_begun = tick
         if self.series_until_s is not None and t_s > self.series_until_s:
             self.series_until_s = None
             self._set_mode('none')
+        if self.next_mode is None:
+            return
+        was, self.mode, self.next_mode = self.mode, self.next_mode, None
+        if self.mode == 'preview' and was != 'preview':
+            self.preview = self._preview_law(self.preview.design)   # its filter starts from this sample
+        else:
+            self.law.set_mode(self.mode if self.mode != 'preview' else 'none')
 
     def _set_mode(self, mode: str) -> None:
         """Change controller.mode as `ros2 param set` does (the parameter says what runs)."""
-        if mode != self.mode:
+        if mode != (self.next_mode or self.mode):
             self.set_parameters([Parameter('controller.mode', Parameter.Type.STRING, mode)])
 
     def on_recorder(self, msg: RecorderStatus) -> None:
@@ -319,7 +331,8 @@ class ControllerNode(Node):
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
             return
-        self._series_end(t)
+        self._begin_tick(msg.tick, t)
+        self.last_sample_s = t
         w, valid = np.asarray(msg.deflection, dtype=float), list(msg.valid)
         if self.mode != 'preview':
             self._pair(msg.tick, sample=(t, w, valid))
@@ -327,7 +340,6 @@ class ControllerNode(Node):
         self.last_state_s = now
         self.stats.arrival(msg.tick, now, t)
         self._forget(t)
-        self.last_sample_s = t
         self._check_confirmed()
         cmd = self.preview.step(t, w, valid, self._announced(), wait=self.wait_for_plans)
         self._report_late_plan(t, cmd.reason)
@@ -401,9 +413,10 @@ class ControllerNode(Node):
 
     def on_state(self, msg: ModalState) -> None:
         if self.mode == 'preview':
-            # a series step ends on whichever of a tick's state and sample comes first (the HMAC only then)
-            if self.series_until_s is not None and not self.auth.problem(MODAL_STATE, msg):
-                self._series_end(seconds(msg.header.stamp))
+            # a tick may begin with its state (the HMAC only when that changes anything)
+            if (self.series_until_s is not None or self.next_mode is not None) \
+                    and not self.auth.problem(MODAL_STATE, msg):
+                self._begin_tick(msg.tick, seconds(msg.header.stamp))
             if self.mode == 'preview':
                 return                             # preview runs on the samples (on_sample)
         started = time.perf_counter()
@@ -416,7 +429,9 @@ class ControllerNode(Node):
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
             return
-        self._series_end(t)
+        self._begin_tick(msg.tick, t)
+        if self.mode == 'preview':
+            return                                 # preview from this tick on: its sample is answered
         self.last_state_s = now
         self.stats.arrival(msg.tick, self.last_state_s, t)
         estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,
