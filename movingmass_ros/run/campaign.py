@@ -52,11 +52,15 @@ class Outcome:
 
 @dataclass(frozen=True)
 class Case:
+    """A row of the campaign. ``realtime``: its runs keep the 66.7 Hz wall clock (what it measures is timing:
+    a stream that stops, a killed process, a loaded CPU); else lockstep, which a loaded machine only slows."""
+
     name: str
     fault: str
     injected: str
     expected: str
     run: Callable[[Context], Outcome]
+    realtime: bool = False
 
 
 @dataclass
@@ -92,6 +96,7 @@ class Context:
         if abs(self.cfg.controller.period_s - T) > 1e-12:
             raise ValueError(f'the campaign is written for a {T} s period, not {self.cfg.controller.period_s}')
         self.runs = 0
+        self.realtime = False                      # the clock of the case being run (Case.realtime)
 
     def next_dir(self, name: str) -> Path:
         self.runs += 1
@@ -99,7 +104,7 @@ class Context:
         d.mkdir(parents=True, exist_ok=True)
         return d
 
-    def run(self, name: str, doc: Mapping[str, Any], *, control: str = 'tv', lockstep: bool = True,
+    def run(self, name: str, doc: Mapping[str, Any], *, control: str = 'tv',
             single_process: bool = True, overrides: Mapping[str, Any] | None = None,
             settings: Mapping[str, Mapping[str, Any]] | None = None,
             hook: Callable[[Any, Any], None] | None = None, record_root: Path | None = None) -> Recorded:
@@ -110,7 +115,7 @@ class Context:
         # Every case's controller reads the one gain schedule of the configuration (2 s of design each else).
         settings = {**(settings or {})}
         settings.setdefault('controller', {'schedule_cache': str(self.work / 'schedule_cache')})
-        result = run_graph(cfg, scenario, lockstep=lockstep, single_process=single_process, run_dir=d / 'run',
+        result = run_graph(cfg, scenario, lockstep=not self.realtime, single_process=single_process, run_dir=d / 'run',
                            domain=self.domains(), timeout_s=300.0, record_root=root, hook=hook,
                            settings=settings)
         return _read(result)
@@ -225,7 +230,7 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
 
     def run(ctx: Context) -> Outcome:
         fault = {'kind': 'stop', 'start_s': FAULT_AT, 'duration_s': ticks * T if math.isfinite(ticks) else math.inf}
-        rec = ctx.run('sensor_stop', _load(faults={'sensors': [fault]}), lockstep=False, single_process=False)
+        rec = ctx.run('sensor_stop', _load(faults={'sensors': [fault]}), single_process=False)
         k0 = round(FAULT_AT / T)
         last = max((k for k in rec.deflection if k < k0), default=None)
         missing = [k for k in range(k0, k0 + int(ticks) if math.isfinite(ticks) else k0 + 1)
@@ -332,7 +337,7 @@ def _controller_killed(ctx: Context) -> Outcome:
     """Real time, a process per node: SIGKILL the controller mid-passage, start it again at once."""
     events: dict[str, float] = {}
     speed, entry = _SLOW_SPEED, _SLOW_ENTRY
-    rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
+    rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5),
                   single_process=False, hook=_kill_and_restart('controller', events))
     killed_ns = events.get('killed', 0)
     timeout = 0.05 + 0.03                                  # watchdog_timeout_s + ramp_time_s
@@ -379,7 +384,7 @@ def _shaker_restarted(ctx: Context) -> Outcome:
     events: dict[str, float] = {}
     timeout = 0.05                                          # shaker_driver watchdog_timeout_s
     speed, entry = _SLOW_SPEED, _SLOW_ENTRY
-    rec = ctx.run('shaker_restarted', _load(speed=speed, entry=entry, after=0.5), lockstep=False,
+    rec = ctx.run('shaker_restarted', _load(speed=speed, entry=entry, after=0.5),
                   single_process=False, hook=_kill_and_restart('shaker_driver', events))
     killed_ns = events.get('killed', 0)
     after = [(ns, st) for ns, st in rec.status if ns > killed_ns]
@@ -503,7 +508,7 @@ def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any]
 
     def run(ctx: Context) -> Outcome:
         hook = injector()
-        rec = ctx.run('hostile', _load(after=0.5), control=control, lockstep=False, single_process=False, hook=hook)
+        rec = ctx.run('hostile', _load(after=0.5), control=control, single_process=False, hook=hook)
         if getattr(hook, 'tick', None) is None:
             return Outcome('the bad message was never sent (publisher not matched)', False)
         from movingmass_ros.auth import Authenticator, load_key
@@ -619,7 +624,7 @@ def _use_sim_time_case(ctx: Context) -> Outcome:
     from rclpy.parameter import Parameter
 
     setter = _ParameterSetter('shaker_driver', Parameter('use_sim_time', Parameter.Type.BOOL, True))
-    rec = ctx.run('hostile_use_sim_time', _load(after=0.5), lockstep=False, single_process=False, hook=setter)
+    rec = ctx.run('hostile_use_sim_time', _load(after=0.5), single_process=False, hook=setter)
     if setter.tick is None:
         return Outcome('the parameter service was never reached', False)
     from movingmass_ros.auth import Authenticator, load_key
@@ -666,7 +671,7 @@ def _recorder_killed(ctx: Context) -> Outcome:
             processes.kill('recorder')
             events['tick'] = observer.plant_tick
 
-    rec = ctx.run('recorder_killed', _FIVE_SECONDS, single_process=False, lockstep=False, hook=hook)
+    rec = ctx.run('recorder_killed', _FIVE_SECONDS, single_process=False, hook=hook)
     bag = rec.result['bag']
     counts = recover(Path(bag))
     kept = [m.msg.tick for m in read_bag(Path(bag), ['/beam/deflection'])]
@@ -694,7 +699,7 @@ def _recorder_disk_full(ctx: Context) -> Outcome:
             _limit_file_size(processes.pid('recorder'), size)
             events['size'] = size
 
-    rec = ctx.run('recorder_disk_full', _FIVE_SECONDS, single_process=False, lockstep=False, hook=hook)
+    rec = ctx.run('recorder_disk_full', _FIVE_SECONDS, single_process=False, hook=hook)
     faults = rec.result['faults']
     ok = rec.result['missed_ticks'] == 0 and 'File too large' in rec.result['recorder_error'] \
         and any(f.startswith('recorder: File too large') for f in faults)
@@ -743,7 +748,7 @@ def _cpu_loaded(ctx: Context) -> Outcome:
     statuses (the age of each command when it arrived), since this process, which observes the run, is
     one of those the spinners starve."""
     with cpu_load(2):
-        rec = ctx.run('cpu_loaded', _FIVE_SECONDS, lockstep=False, single_process=False)
+        rec = ctx.run('cpu_loaded', _FIVE_SECONDS, single_process=False)
     stamps = sorted(rec.deflection)
     gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
     ages = np.array([st.command_age for _ns, st in rec.status if math.isfinite(st.command_age)])
@@ -772,14 +777,14 @@ CASES: tuple[Case, ...] = (
     Case('sensor-error-forever', 'every sensor reports an error code, for ever', 'fault `error` (invalid, NaN)',
          'state invalid: 0 V within 2 ticks, to the end', _sensor_case('error', math.inf, [], degrade=False)),
     Case('sensor-stop-1', 'the deflection stream stops, 1 tick', 'fault `stop`, real time',
-         'the gap is bridged by interpolation, control goes on', _stop_case(1)),
+         'the gap is bridged by interpolation, control goes on', _stop_case(1), realtime=True),
     Case('sensor-stop-10', 'the deflection stream stops, 10 ticks', 'fault `stop`, real time',
          'controller: no state for 30 ms, 0 V within 2 ticks (beyond the last sample\'s pipeline latency); control '
          'again after the filter re-settles',
-         _stop_case(10)),
+         _stop_case(10), realtime=True),
     Case('sensor-stop-forever', 'the deflection stream stops for ever', 'fault `stop`, real time',
          '0 V within 2 ticks (beyond the last sample\'s pipeline latency), every tick to the end',
-         _stop_case(math.inf)),
+         _stop_case(math.inf), realtime=True),
     Case('gate-drop-first', 'gate 1 pulse missing', 'fault `drop_first`',
          'rejected ("gate 2 without gate 1"); the fallback law (ti), no tv time base',
          _gate_case('drop_first', reject='gate 2 without gate 1')),
@@ -799,37 +804,38 @@ CASES: tuple[Case, ...] = (
     Case('controller-killed', 'the controller is killed mid-passage, restarted', 'SIGKILL, real time, then a new '
          'process (schedule from the cache)', 'watchdog 0 V within timeout + ramp; the new controller commands '
          'again while the load is on the beam, without a jump (tv once the latched passage arrives)',
-         _controller_killed),
+         _controller_killed, realtime=True),
     Case('shaker-restarted', 'the shaker driver is killed mid-passage, restarted', 'SIGKILL, real time, then a '
          'new process', 'the new driver applies none of the latched (old) commands, only fresh ones; no jump',
-         _shaker_restarted),
+         _shaker_restarted, realtime=True),
     Case('hostile-passage-speed-zero', 'a passage announced with speed 0', 'LoadPassage (signed) speed 0, '
          'mid-passage', 'refused by the controller (it crashed on a division by zero); control goes on',
          _hostile_case(_passage_injector(lambda m, _o: (setattr(m, 'speed', 0.0), setattr(m, 'passage_id', 9))),
-                       _refused_by('refused_messages', 'the passage'))),
+                       _refused_by('refused_messages', 'the passage')), realtime=True),
     Case('hostile-passage-past', 'a passage whose entry is in the past', 'LoadPassage (signed), entry 0.37 s ago, '
          'decided then', 'refused (a wrong time base before); control goes on', _hostile_case(_passage_injector(
              lambda m, o: (setattr(m, 'passage_id', 9), _shift_passage(m, o.get_clock().now().nanoseconds * 1e-9
                                                                        - 0.37 - _seconds(m.entry_stamp)))),
-             _refused_by('refused_messages', 'the passage'))),
+             _refused_by('refused_messages', 'the passage')), realtime=True),
     Case('hostile-passage-reused-id', 'the real passage id announced again with other values', 'LoadPassage '
          '(signed), id 1, mass 0.261 kg', 'refused; the real passage keeps its values',
          _hostile_case(_passage_injector(lambda m, _o: setattr(m, 'mass', 0.261)),
-                       _refused_by('refused_messages', 'the passage'))),
+                       _refused_by('refused_messages', 'the passage')), realtime=True),
     Case('hostile-command-high-tick', 'a 4 V shaker command with a tick 105 ahead', 'ShakerCommand (signed) '
          'tick + 105, stamped now', 'refused (before: applied, then the real commands ignored 1.7 s)',
-         _hostile_case(_command_injector(True, 105), _refused_by('refused_commands', 'the command'))),
+         _hostile_case(_command_injector(True, 105), _refused_by('refused_commands', 'the command')), realtime=True),
     Case('hostile-command-unauthenticated', 'a 4 V shaker command from another process', 'ShakerCommand without '
          'the key (ros2 topic pub), the next tick', 'refused: only the controller\'s commands are applied',
-         _hostile_case(_command_injector(False, 1), _refused_by('refused_commands', 'the command'))),
+         _hostile_case(_command_injector(False, 1), _refused_by('refused_commands', 'the command')), realtime=True),
     Case('hostile-sample-high-tick', 'a deflection sample with tick 10^12', 'BeamDeflection (signed), tick 10^12',
          'refused (before: no modal state for the rest of the run)', _hostile_case(
-             _sample_injector, _refused_by('refused_samples', 'the sample'))),
+             _sample_injector, _refused_by('refused_samples', 'the sample')), realtime=True),
     Case('hostile-pulse-before-load', 'a stray gate pulse with the load\'s sequence number', 'GatePulse (signed) '
          '{gate 1, sequence 1} at 0.1 s', 'the real pulses still make the passage (before: rejected)',
-         _hostile_case(_pulse_injector, _pulse_defended)),
+         _hostile_case(_pulse_injector, _pulse_defended), realtime=True),
     Case('hostile-use-sim-time', '`ros2 param set /shaker_driver use_sim_time true`', 'parameter service, '
-         'mid-passage', 'refused with the reason (before: accepted, the watchdog froze)', _use_sim_time_case),
+         'mid-passage', 'refused with the reason (before: accepted, the watchdog froze)', _use_sim_time_case,
+         realtime=True),
     Case('config-missing', 'a key missing', '`beam.length_m` deleted from the parameter file',
          'the node refuses to start, one line naming the key', _config_case(
              lambda p: p['beam'].pop('length_m'), 'beam.length_m')),
@@ -851,14 +857,14 @@ CASES: tuple[Case, ...] = (
          'refuses, one line', _config_case(lambda p: p['shaker'].update(position_m=0.3), 'shaker.position_m',
                                            'controller')),
     Case('recorder-killed', 'the recorder is killed', 'SIGKILL at tick 150, real time', 'the loop runs on; '
-         '`bag recover` keeps all but at most the last 1 s', _recorder_killed),
+         '`bag recover` keeps all but at most the last 1 s', _recorder_killed, realtime=True),
     Case('recorder-disk-full', 'the disk fills up', 'RLIMIT_FSIZE on the recorder at tick 60, real time',
-         'reported on the diagnostics and in the log; the loop runs on', _recorder_disk_full),
+         'reported on the diagnostics and in the log; the loop runs on', _recorder_disk_full, realtime=True),
     Case('recorder-unwritable', 'the bag directory cannot be created', 'runs root below a regular file',
          'reported; the loop runs on', _recorder_unwritable),
     Case('cpu-loaded', 'both cores busy with other work', 'two spinning processes during a real-time run',
          'SCHED_FIFO control path: every command at the shaker within its 50 ms watchdog, no sample lost '
-         '(where FIFO is not allowed: the late commands counted)', _cpu_loaded),
+         '(where FIFO is not allowed: the late commands counted)', _cpu_loaded, realtime=True),
 )
 
 
@@ -872,6 +878,7 @@ def run_campaign(work: Path, domains: Callable[[], int], names: Sequence[str] | 
     ctx = Context(work, domains)
     out = {}
     for i, case in enumerate(chosen):
+        ctx.realtime = case.realtime
         try:
             out[case.name] = case.run(ctx)
         except Exception as err:  # a case that crashes is a finding of the campaign, not its end
