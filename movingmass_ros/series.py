@@ -25,13 +25,14 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from movingmass_ros.core.beam import Load
-from movingmass_ros.core.plant import Scenario, gate_lead_s
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import CONTROLS, RigConfig
 from movingmass_ros.yaml_file import read_yaml
+
+if TYPE_CHECKING:
+    from movingmass_ros.core.plant import Scenario
 
 SERIES_KEYS = ('series_id', 'series_index', 'series_count', 'series_mass_kg', 'series_speed_m_s', 'series_control',
                'series_repeat', 'series_note')
@@ -91,6 +92,11 @@ class SeriesPlan:
         """The simulated loads of the plan, one after the other: each load's first gate pulse comes
         ``simulation.t_before_s`` after the start (the first) or after the bag of the one before closed
         (exit + ``settle_s``), plus ``pre_trigger_s`` and a margin, so no two passages share a bag."""
+        # The plant model (scipy.linalg: 0.5 s of start-up) only where a plan is simulated, not in the
+        # recorder and the controller, which read plans.
+        from movingmass_ros.core.beam import Load
+        from movingmass_ros.core.plant import Scenario, gate_lead_s
+
         loads, ready = [], cfg.simulation.t_before_s
         for step in self.steps:
             entry = ready + gate_lead_s(cfg, step.speed_m_s)
