@@ -26,7 +26,7 @@ lint: setup
 	$(VENV)/bin/ruff check movingmass_ros test bench launch tools
 
 test: setup lint
-	$(PY) -m pytest -m "not hardware" $(PYTEST_ARGS)
+	tools/test.sh $(PYTEST_ARGS)
 
 demo: setup
 	$(PY) tools/demo.py

@@ -1,6 +1,8 @@
 """Test-wide environment: DDS stays on loopback, every test that starts nodes gets its own domain."""
 
+import fcntl
 import itertools
+import json
 import os
 import sys
 import tempfile
@@ -13,6 +15,9 @@ from movingmass_ros.dds import use_profile
 # Before anything imports rclpy: no DDS traffic may leave loopback on these machines.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 200 + 1))
+# pytest-xdist workers (make test runs two) take turns in one sequence of domains: gw0 the even, gw1 the odd.
+_WORKER = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[2:])
+_WORKERS = int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
 os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='movingmass-roslog-'))
 # sim-runs of the session share their gain schedules (keyed by the configuration's hash): 2 s each else.
 os.environ.setdefault('MOVINGMASS_TEST_SCHEDULE_CACHE', tempfile.mkdtemp(prefix='movingmass-schedules-'))
@@ -26,8 +31,9 @@ _domains = itertools.count()
 
 
 def _next_domain() -> int:
-    """A DDS domain id no other test of this session uses (1..232, the range Fast DDS's default port map allows)."""
-    return (_BASE_DOMAIN + 7 * next(_domains)) % 232 + 1
+    """A DDS domain id no other test of this session uses, in any worker (1..232, the range Fast DDS's default
+    port map allows; stride 7 is prime to 232, so 232 runs pass before one comes back)."""
+    return (_BASE_DOMAIN + 7 * (next(_domains) * _WORKERS + _WORKER)) % 232 + 1
 
 
 def _child_env(domain: int) -> dict[str, str]:
@@ -61,16 +67,44 @@ def module_ros_env() -> dict[str, str]:
     return _child_env(_next_domain())
 
 
+def pytest_collection_modifyitems(items):
+    """The modules marked slow first (pytest-xdist hands out whole files in this order, see tools/test.sh):
+    the longest work starts first and the short files fill in, so neither worker waits for the other."""
+    slow = {item.path for item in items if item.get_closest_marker('slow')}
+    items.sort(key=lambda item: item.path not in slow)
+
+
+def _made_once(tmp_path_factory, name: str, make):
+    """A session fixture's value made once for every xdist worker of the run: the first to ask makes it
+    (``make(directory)``, JSON-able) under a lock, the others read it from the workers' shared base directory."""
+    base = tmp_path_factory.getbasetemp()
+    if 'PYTEST_XDIST_WORKER' in os.environ:
+        base = base.parent                   # pytest-N/, the parent of every worker's popen-gwK/
+    done = base / f'{name}.json'
+    with (base / f'{name}.lock').open('w') as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if done.exists():
+            return json.loads(done.read_text())
+        value = make(base / name)
+        done.write_text(json.dumps(value))
+        return value
+
+
 @pytest.fixture(scope='session')
 def recorded_runs(tmp_path_factory) -> dict[str, dict]:
-    """Recorded sim-runs (one process per node, lockstep) of 0.509 kg at 0.55 m/s under no control,
-    time-invariant, time-varying and preview control: mode -> sim-run's JSON result (its 'bag' is the bag)."""
+    """Recorded sim-runs (lockstep) of 0.509 kg at 0.55 m/s under no control, time-invariant, time-varying
+    and preview control: mode -> sim-run's JSON result (its 'bag' is the bag). Made once per make test,
+    whichever worker asks first. The nodes share one process (a third of the CPU of a process each, and
+    test_sim_run shows both give the same run); the series tests record with a process per node."""
     from cli_runs import sim_run
 
-    env = _child_env(_next_domain())
-    root = tmp_path_factory.mktemp('recorded') / 'runs'
-    runs = {c: sim_run(env, root, '--mass', '0.509', '--speed', '0.55', '--control', c)
-            for c in ('none', 'ti', 'tv', 'preview')}
-    for run in runs.values():
-        assert run['recorder_error'] == '' and run['missed_ticks'] == 0
-    return runs
+    def record(directory: Path) -> dict[str, dict]:
+        env = _child_env(_next_domain())
+        runs = {c: sim_run(env, directory / 'runs', '--mass', '0.509', '--speed', '0.55', '--control', c,
+                        '--single-process')
+                for c in ('none', 'ti', 'tv', 'preview')}
+        for run in runs.values():
+            assert run['recorder_error'] == '' and run['missed_ticks'] == 0
+        return runs
+
+    return _made_once(tmp_path_factory, 'recorded_runs', record)

@@ -12,6 +12,8 @@ from cli_runs import movingmass  # test/conftest.py puts test/support on the pat
 from movingmass_ros.analysis.tables import PAPER
 from movingmass_ros.io.bag import read_bag
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope='module')
 def report(recorded_runs, tmp_path_factory):
@@ -65,12 +67,14 @@ def test_a_path_that_is_not_a_bag_is_named(tmp_path):
 
 @pytest.fixture(scope='module')
 def repeated(module_ros_env, tmp_path_factory):
-    """Two no-control and two preview runs of one load, each with its own sensor noise."""
+    """Two no-control and two preview runs of one load, each with its own sensor noise (no series plan:
+    grouped by the measured speed). The nodes of each share one process."""
     from cli_runs import sim_run
 
     root = tmp_path_factory.mktemp('repeated') / 'runs'
     runs = [sim_run(module_ros_env, root, '--mass', '0.261', '--speed', '0.55', '--control', control, '--set',
-                    'simulation.sensor_noise_m=2e-6', '--set', f'simulation.seed={seed}')
+                    'simulation.sensor_noise_m=2e-6', '--set', f'simulation.seed={seed}',
+                    '--single-process')
             for control in ('none', 'preview') for seed in (1, 2)]
     return root, runs
 

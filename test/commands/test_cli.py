@@ -8,6 +8,8 @@ import pytest
 
 from movingmass_ros.analysis.tables import PAPER
 
+pytestmark = pytest.mark.slow
+
 PARAM_KEYS = {'L', 'rhoA', 'EI', 'zeta', 'n_modes', 'x_sensors', 'x_a', 'k_a', 'c_a', 'alpha', 'beta', 'gamma',
               'Q', 'R', 'F', 'dt', 'u_max', 't_after'}
 
@@ -20,19 +22,24 @@ def _cli(*args, check=True):
     return res
 
 
-def test_help_lists_every_subcommand_and_each_has_help():
-    from movingmass_ros.cli import build_parser
+def test_help_lists_every_subcommand_and_each_has_help(capsys):
+    """`movingmass --help` and `movingmass sim-run --help` as processes; every subcommand's help through
+    cli.main in this process (the same parser, without an interpreter start per subcommand)."""
+    from movingmass_ros.cli import build_parser, main
 
     (sub,) = [a for a in build_parser()._actions if a.dest == 'command']
     out = _cli('--help').stdout
     assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
                                 'bag', 'faults', 'params', 'sweep', 'export', 'series'}
+    assert _cli('sim-run', '--help').stdout.startswith('usage: movingmass sim-run')
     for cmd in sub.choices:
         assert cmd in out
-        text = _cli(cmd, '--help').stdout
-        assert text.startswith(f'usage: movingmass {cmd}') and len(text.splitlines()) > 5, cmd
-    for cmd in ('simulate', 'table', 'gains', 'stability', 'sim-run'):
-        assert '--params' in _cli(cmd, '--help').stdout
+        with pytest.raises(SystemExit) as done:
+            main([cmd, '--help'])
+        text = capsys.readouterr().out
+        assert done.value.code == 0 and text.startswith(f'usage: movingmass {cmd}') and len(text.splitlines()) > 5, cmd
+        if cmd in ('simulate', 'table', 'gains', 'stability', 'sim-run'):
+            assert '--params' in text, cmd
 
 
 def test_simulate_json_has_the_documented_keys_and_is_deterministic():

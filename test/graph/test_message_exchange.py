@@ -20,6 +20,7 @@ TICKS = 200
 PERIOD_S = 0.015
 
 
+@pytest.mark.realtime
 def test_every_message_arrives_intact_at_66_hz(ros_env, ros_domain):
     assert len(MESSAGE_TYPES) >= 10, MESSAGE_TYPES
     context = rclpy.Context()

@@ -11,7 +11,7 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import gains_for, simulate
 from movingmass_ros.run.graph import run_graph
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
 def test_lockstep_graph_matches_the_offline_simulator(sim_run):
@@ -34,6 +34,7 @@ def test_lockstep_graph_matches_the_offline_simulator(sim_run):
     assert sorted(graph, key=lambda c: graph[c]['peak_deflection']['0.25']) == rank
 
 
+@pytest.mark.realtime
 def test_realtime_preview_run_meets_the_preview_targets(sim_run):
     """Real time, a process per node, 1 um sensor noise: the controller runs the preview law on the samples
     while the load is on the beam, every tick answered, and the run meets the preview targets (0.25 m
@@ -54,6 +55,7 @@ def test_realtime_preview_run_meets_the_preview_targets(sim_run):
     assert out['peak_voltage'] <= 3.2
 
 
+@pytest.mark.realtime
 def test_realtime_run_keeps_66_7_hz_on_every_periodic_topic(sim_run, tmp_path):
     scenario = tmp_path / 'ten_seconds.yaml'
     scenario.write_text('loads:\n  - {mass_kg: 0.509, speed_m_s: 0.55, entry_s: 0.5}\nt_after_s: 8.4\n')

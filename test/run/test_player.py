@@ -7,7 +7,7 @@ import time
 
 import pytest
 import rclpy
-from cli_runs import movingmass  # test/conftest.py puts test/support on the path
+from cli_runs import movingmass, sim_run  # test/conftest.py puts test/support on the path
 from movingmass_interfaces.msg import ModalState
 from rosgraph_msgs.msg import Clock
 
@@ -15,9 +15,18 @@ from movingmass_ros.io.bag import read_bag, run_metadata
 from movingmass_ros.nodes.common import MODAL_STATE, STREAM_QOS
 
 
+@pytest.fixture(scope='module')
+def tv_bag(module_ros_env, tmp_path_factory):
+    """A recorded time-varying run of its own (the session's recorded_runs are made in make test's first phase,
+    this test runs in the second)."""
+    return sim_run(module_ros_env, tmp_path_factory.mktemp('play') / 'runs', '--mass', '0.509', '--speed', '0.55',
+                   '--control', 'tv', '--single-process')['bag']
+
+
 @pytest.mark.integration
-def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(recorded_runs, ros_env, tmp_path):
-    bag = recorded_runs['tv']['bag']
+@pytest.mark.realtime       # --rate 4 is wall-clock: a machine busy with other tests plays it slower
+def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(tv_bag, ros_env, tmp_path):
+    bag = tv_bag
     params = tmp_path / 'recorded_params.yaml'
     params.write_text(run_metadata(bag)['parameters_yaml'])
     recorded = {m.msg.tick: m.msg for m in read_bag(bag, ['/beam/modal_state'])}

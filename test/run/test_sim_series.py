@@ -12,7 +12,7 @@ from cli_runs import movingmass  # test/conftest.py puts test/support on the pat
 from movingmass_ros.analysis.replay import load_run
 from movingmass_ros.analysis.report import SUMMARY_COLUMNS
 
-pytestmark = pytest.mark.integration
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
 @pytest.fixture(scope='module')
@@ -44,7 +44,10 @@ def test_one_graph_start_and_a_bag_per_passage(series):
 
 def test_controller_runs_the_step_control_only_for_its_passage(series):
     """No control up to the announcement of the passage and from preview_settle_s after its exit; the
-    step's control in between, as the recorded commands say (and replay follows)."""
+    step's control from before the load enters the beam to its exit, as the recorded commands say (and
+    replay follows). The switch comes with the announcement, which travels beside the ticks (gates,
+    light_gate, controller): on a loaded machine it lands 1-3 ticks after its decision, still 3 or more
+    ticks before the entry (6 ticks after the decision at 0.55 m/s)."""
     for p in series['passages']:
         run = load_run(p['bag'])
         decided, passage = run.passages[0]
@@ -52,7 +55,7 @@ def test_controller_runs_the_step_control_only_for_its_passage(series):
         before = run.t <= decided
         after = run.t > passage.exit_s + run.cfg.controller.preview_settle_s + run.cfg.controller.period_s
         assert set(requested[before]) <= {'none'} and set(requested[after]) <= {'none'}
-        during = (run.t > decided + run.cfg.controller.period_s) & (run.t < passage.exit_s)
+        during = (run.t >= passage.entry_s - 3 * run.cfg.controller.period_s) & (run.t < passage.exit_s)
         assert set(requested[during]) == {p['control']}
         if p['control'] == 'none':
             assert np.nanmax(np.abs(run.u_command)) == 0.0
