@@ -63,3 +63,8 @@ if ! stamp_ok package "$pkg_hash"; then
       -e . >>"$LOG" 2>&1 || fail "pip could not install movingmass_ros (log: $LOG)"
   stamp_set package "$pkg_hash"
 fi
+
+# 5. byte-compile the package (every node process imports ~40 of its modules; where the environment sets
+#    PYTHONDONTWRITEBYTECODE, nothing else would, and each process would compile them again: 0.25 s each).
+#    Up-to-date files are skipped, so this costs ~0.1 s when nothing changed.
+"$VENV/bin/python" -m compileall -q movingmass_ros >>"$LOG" 2>&1 || fail "byte-compiling movingmass_ros failed (log: $LOG)"

@@ -101,16 +101,23 @@ def test_loads_off_the_beam_contribute_nothing(cfg):
 
 
 def _penalty_contact(model, load, t_end, k_contact):
-    """The moving mass as its own degree of freedom on a stiff contact spring: no dM, dD, dK terms."""
-    n, m, _v, g = model.n, load.mass_kg, load.speed_m_s, model.beam.gravity_m_s2
+    """The moving mass as its own degree of freedom on a stiff contact spring: no dM, dD, dK terms.
+    The contact is critically damped (on the relative velocity y' - d/dt(psi^T q)): undamped it rings at
+    sqrt(k/m) = 2e4 rad/s for the whole passage and the solver must follow it (30 s here; damped 8 s, and
+    the two references agree to 8e-9 of the peak: the damper acts only on the relative motion, which
+    vanishes in the permanent-contact limit)."""
+    n, m, v, g = model.n, load.mass_kg, load.speed_m_s, model.beam.gravity_m_s2
+    c_contact = 2.0 * np.sqrt(k_contact * m)
     Minv = np.linalg.inv(model.M)
     Kb, Db = model.K + model.K_a, model.D + model.D_a
 
     def rhs(t, s):
         q, qd, y, yd = s[:n], s[n:2 * n], s[2 * n], s[2 * n + 1]
         x = load.position(t)
-        psi = model.psi(x) if 0 <= x <= model.length else np.zeros(n)
-        f = k_contact * (y - psi @ q)  # contact force on the beam, up when the mass sits below the beam line
+        on = 0 <= x <= model.length
+        psi, dpsi = (model.psi(x), model.dpsi(x)) if on else (np.zeros(n), np.zeros(n))
+        # contact force on the beam, up when the mass sits below the beam line (spring and damper)
+        f = k_contact * (y - psi @ q) + c_contact * (yd - psi @ qd - v * dpsi @ q)
         qdd = Minv @ (-Kb @ q - Db @ qd + psi * f)
         ydd = -g - f / m
         return np.concatenate([qd, qdd, [yd, ydd]])

@@ -23,7 +23,7 @@ ALL_TOPICS = {*TICKED, '/clock', '/controller/diagnostics', '/gate/pulse', '/loa
 
 @pytest.fixture(scope='module')
 def runs(recorded_runs):
-    """0.509 kg at 0.55 m/s, one process per node, recorded (test/conftest.py)."""
+    """0.509 kg at 0.55 m/s, recorded (test/conftest.py)."""
     return recorded_runs
 
 

@@ -41,8 +41,10 @@ def test_colcon_builds_both_packages(tmp_path):
     base_python = shutil.which('python3', path=env.get('PATH', '')) or sys.executable
     _run([base_python, '-m', 'venv', str(venv)], env=env)
     req = TOP / 'requirements'
-    _run([str(venv / 'bin' / 'pip'), 'install', '-q', '-r', str(req / 'build.txt'), '-r', str(req / 'ros.txt'),
-          '-r', str(req / 'python.txt'), '-r', str(req / 'colcon.txt'), '-c', str(req / 'constraints.txt')], env=env)
+    # --no-compile: byte-compiling the wheels is a third of the install (69 s -> 46 s); the test imports little
+    _run([str(venv / 'bin' / 'pip'), 'install', '-q', '--no-compile', '-r', str(req / 'build.txt'),
+          '-r', str(req / 'ros.txt'), '-r', str(req / 'python.txt'), '-r', str(req / 'colcon.txt'),
+          '-c', str(req / 'constraints.txt')], env=env)
     _run(['bash', str(TOP / 'tools' / 'fix_prefix.sh'), str(venv)], env=env)
 
     env.update(PATH=f'{venv / "bin"}:{env["PATH"]}', VIRTUAL_ENV=str(venv), AMENT_PREFIX_PATH=str(venv),
