@@ -88,6 +88,7 @@ def test_a_lockstep_launch_runs_its_passage_and_ends_by_itself(ros_env, tmp_path
     assert any(c.mode == 2 for c in commands.values())       # tv while the load was on the beam
 
 
+@pytest.mark.realtime      # 0 late commands: a real-time launch, make test's second phase
 @pytest.mark.parametrize('interrupts', [1, 2], ids=['ctrl-c', 'ctrl-c-twice'])
 def test_ten_param_sets_mid_run_leave_no_late_command_and_ctrl_c_stops_everything(ros_env, tmp_path, interrupts):
     scenario = tmp_path / 'four.yaml'
