@@ -24,7 +24,7 @@ def tv_bag(module_ros_env, tmp_path_factory):
 
 
 @pytest.mark.integration
-@pytest.mark.realtime       # --rate 4 is wall-clock: a machine busy with other tests plays it slower
+@pytest.mark.realtime       # --rate 2 is wall-clock: a machine busy with other tests plays it slower
 def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(tv_bag, ros_env, tmp_path):
     bag = tv_bag
     params = tmp_path / 'recorded_params.yaml'
@@ -48,7 +48,7 @@ def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(
             executor.spin_once(timeout_sec=0.05)
         assert estimator.poll() is None, estimator.stderr.read()
         player = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.cli', 'play', bag, '--topics',
-                                   '/beam/deflection', '--rate', '4', '--wait-for', '/beam/deflection=1',
+                                   '/beam/deflection', '--rate', '2', '--wait-for', '/beam/deflection=1',
                                    '--wait-for', '/clock', '--json'],
                                   env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         last_log_ns = max(deflection_log_ns)
@@ -67,7 +67,9 @@ def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(
     assert player.returncode == 0, err
     result = json.loads(out)
     assert result['topics'] == {'/beam/deflection': len(recorded)} and result['unacknowledged'] == []
-    assert result['recorded_s'] / result['wall_s'] == pytest.approx(4.0, rel=0.25)
+    # 2.5 s recorded, 1.2 s played: at --rate 4 (0.6 s) a stall of ~0.3 s (cause not found) gave 2.7x
+    # in one fresh-clone make test (the other runs 3.9-4.0x)
+    assert result['recorded_s'] / result['wall_s'] == pytest.approx(2.0, rel=0.25)
     assert sorted(states) == sorted(recorded)
     for tick, msg in recorded.items():         # the same filter on the same samples: the same numbers
         assert list(states[tick].q) == list(msg.q) and list(states[tick].q_dot) == list(msg.q_dot), tick
