@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 TOP = Path(__file__).resolve().parents[2]
-pytestmark = pytest.mark.slow
+# A build, not a hang: 166 s alone, 210-230 s beside the other worker, over the default 300 s once on a slow
+# hour of this machine (pip downloads every wheel again)
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 
 def _tracked_files() -> list[str]:
