@@ -160,11 +160,11 @@ def _load(mass: float = MASS, speed: float = SPEED, entry: float = ENTRY, after:
 _FIVE_SECONDS = _load(speed=0.3, after=2.4)
 
 
-def _trace(rec: Recorded, realtime: bool, fault: tuple[float, float] | None, entry: float = ENTRY,
+def _trace(rec: Recorded, fault: tuple[float, float] | None, entry: float = ENTRY,
            speed: float = SPEED) -> dict[str, Any]:
     """The applied voltage over time (s from tick 0) for a figure: every shaker status, in real time
-    placed by its receive time, in lockstep by its tick."""
-    if realtime and rec.deflection_log:
+    placed by its receive time, in lockstep by its tick (the clock the run had)."""
+    if rec.result['clock'] == 'realtime' and rec.deflection_log:
         k0 = min(rec.deflection_log)
         origin = rec.deflection_log[k0] - k0 * T * 1e9
         points = [((ns - origin) * 1e-9, st.voltage) for ns, st in rec.status if ns >= origin]  # from tick 0
@@ -202,7 +202,7 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
                         f'valid {valid}, 0 V ticks {len(zero)}, modes {sorted({rec.mode(k) for k in during})}')
             return Outcome(measured, ok and back is not None,
                            {'zero_ticks': len(zero), 'back_after_ticks': None if back is None else back - k1,
-                            'trace': _trace(rec, False, (k0 * T, k1 * T))})
+                            'trace': _trace(rec, (k0 * T, k1 * T))})
         first_zero = next((k for k in during if rec.command[k].voltage == 0.0 and rec.mode(k) == 'none'), None)
         to_zero = None if first_zero is None else first_zero - k0
         all_zero = len(zero) == len(during)
@@ -218,7 +218,7 @@ def _sensor_case(kind: str, ticks: float, sensors: Sequence[int], degrade: bool)
             text += ' until the end of the run'
         return Outcome(text, ok, {'ticks_to_zero': to_zero, 'resumed_after_ticks':
                                   None if resumed is None else resumed - k1,
-                                  'trace': _trace(rec, False, (k0 * T, k1 * T))})
+                                  'trace': _trace(rec, (k0 * T, k1 * T))})
 
     return run
 
@@ -246,7 +246,7 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
             text = (f'{len(missing)} sample lost; {"0 V commanded once, " if stale else ""}the next state is valid '
                     f'(gap bridged) and tv goes on' if ok else f'missing {missing}, stale {len(stale)}')
             return Outcome(text, ok, {'missing': len(missing), 'stale_commands': len(stale),
-                                      'trace': _trace(rec, True, (FAULT_AT, FAULT_AT + ticks * T))})
+                                      'trace': _trace(rec, (FAULT_AT, FAULT_AT + ticks * T))})
         # The controller can only know of the gap once the last sample's state has reached it: the pipeline's
         # latency of that sample (the shaker driver's age of its command bounds it) is not the controller's.
         latency = min((st.command_age for _ns, st in rec.status if st.tick == last and math.isfinite(st.command_age)
@@ -263,7 +263,7 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
         if resumed is not None:
             text += f'; control again {resumed - k0 - int(ticks)} ticks after the samples return'
         return Outcome(text, ok, {'zero_after_s': zero_after, 'stale_commands': len(stale),
-                                  'trace': _trace(rec, True, (FAULT_AT, FAULT_AT + ticks * T))})
+                                  'trace': _trace(rec, (FAULT_AT, FAULT_AT + ticks * T))})
 
     return run
 
@@ -369,7 +369,7 @@ def _controller_killed(ctx: Context) -> Outcome:
     if rec.deflection_log and killed_ns:
         k0 = min(rec.deflection_log)
         killed_s = (killed_ns - rec.deflection_log[k0]) * 1e-9 + k0 * T
-    trace = _trace(rec, True, (killed_s, (back or 0) * T) if killed_s is not None else None, entry, speed)
+    trace = _trace(rec, (killed_s, (back or 0) * T) if killed_s is not None else None, entry, speed)
     if trace['spans'][0][2] == 'fault':
         trace['spans'][0] = (*trace['spans'][0][:2], 'controller down')
     return Outcome(text, ok, {'to_zero_s': to_zero, 'back_tick': back, 'max_step_v': step,
