@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 
 from movingmass_ros import params
-from movingmass_ros.core.shaker import FAULT_LATE
+from movingmass_ros.core.shaker import FAULT_LATE, OK
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
 from movingmass_ros.params import RigConfig
@@ -314,7 +314,13 @@ def _schedule_case(mass: float, overrides: Mapping[str, Any], reason: str) -> Ca
 
 # ---- a node killed and restarted ------------------------------------------------------------
 
-_SLOW_SPEED, _SLOW_ENTRY = 0.16, 1.0   # t_f 3.75 s: a restarted process (2.3-2.7 s to start) is up while on the beam
+_SLOW_SPEED, _SLOW_ENTRY = 0.16, 1.0   # t_f 3.75 s: a restarted shaker driver (~1 s to start) is up while on the beam
+# A restarted controller takes 2.0-2.4 s here to command again (imports, its preview design, discovery, the
+# other five nodes busy beside it) and took 3.8 s on a CI machine: its passage is 0.1 m/s (t_f 6 s), below
+# the gates' 0.15 m/s, so that run lowers their bound; entry at 1.8 s puts the first gate at 0.3 s. The kill
+# comes 1 s after the entry (the load at 0.1 m, the command some 40 mV), which leaves 5 s for the restart.
+_RESTART_SPEED, _RESTART_ENTRY, _RESTART_OVERRIDES = 0.1, 1.8, {'light_gates.min_speed_m_s': 0.08}
+_RESTART_AFTER_ENTRY_S = 1.0
 
 
 def _kill_and_restart(name: str, events: dict[str, float], at_s: float = 1.0) -> Callable[[Any, Any], None]:
@@ -336,17 +342,25 @@ def _largest_applied_step(rec: Recorded) -> float:
 def _controller_killed(ctx: Context) -> Outcome:
     """Real time, a process per node: SIGKILL the controller mid-passage, start it again at once."""
     events: dict[str, float] = {}
-    speed, entry = _SLOW_SPEED, _SLOW_ENTRY
-    rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5),
-                  single_process=False, hook=_kill_and_restart('controller', events))
+    speed, entry = _RESTART_SPEED, _RESTART_ENTRY
+    kill = _kill_and_restart('controller', events, at_s=entry + _RESTART_AFTER_ENTRY_S)
+    rec = ctx.run('controller_killed', _load(speed=speed, entry=entry, after=0.5), overrides=_RESTART_OVERRIDES,
+                  single_process=False, hook=kill)
     killed_ns = events.get('killed', 0)
     timeout = 0.05 + 0.03                                  # watchdog_timeout_s + ramp_time_s
-    last_ok = max((ns for ns, st in rec.status if st.watchdog == 0 and ns < killed_ns), default=None)
-    zero_ns = min((ns for ns, st in rec.status if ns > killed_ns and st.voltage == 0.0), default=None)
-    to_zero = (zero_ns - last_ok) / 1e9 if zero_ns is not None and last_ok is not None else None
-    before = max((c.tick for ns, c in rec.command_log if ns <= killed_ns), default=-1)
-    # The new process first answers the estimator's latched history (older ticks: the shaker ignores them).
-    back = min((c.tick for ns, c in rec.command_log if ns > killed_ns and c.tick > before), default=None)
+    # Measured on the shaker driver's statuses, in their order (the recorder's receive times lag on a loaded
+    # machine, so a command of the old process may be logged well after the kill): the watchdog's 0 V after the
+    # last command applied, then the first command applied again, which only the new process can send.
+    after_kill = [i for i, (ns, st) in enumerate(rec.status) if ns > killed_ns and st.voltage == 0.0
+                  and st.watchdog != OK]
+    zero = after_kill[0] if after_kill else None
+    last_ok = max((i for i in range(zero or 0) if rec.status[i][1].watchdog == OK), default=None)
+    to_zero = (rec.status[zero][0] - rec.status[last_ok][0]) / 1e9 if zero is not None and last_ok is not None \
+        else None
+    again = next((i for i in range(zero, len(rec.status)) if rec.status[i][1].watchdog == OK
+                  and not rec.status[i][1].faults & FAULT_LATE), None) if zero is not None else None
+    back = rec.status[again][1].tick if again is not None else None
+    restart = f'{(rec.status[again][0] - killed_ns) * 1e-9:.2f} s after the kill' if again is not None else 'never'
     exit_tick = (entry + 0.6 / speed) / T
     step = _largest_applied_step(rec)
     limit = ctx.cfg.shaker.voltage_limit_v
@@ -357,12 +371,12 @@ def _controller_killed(ctx: Context) -> Outcome:
     tv_again = next((k for k in sorted(rec.command) if back is not None and back <= k < exit_tick
                      and rec.mode(k) == 'tv'), None)
     text = (f'watchdog: 0 V {to_zero * 1e3:.0f} ms after the last command (timeout + ramp {timeout * 1e3:.0f} ms); '
-            f'restarted controller commands again from tick {back} (law {rec.mode(back)}), '
+            f'restarted controller commands again from tick {back}, {restart} (law {rec.mode(back)}), '
             + (f'tv from tick {tv_again}' if tv_again is not None else 'the latched passage came too late for tv')
             + f' (load on the beam until tick {exit_tick:.0f}); largest step of '
             f'the applied voltage {step:.3f} V '
             f'(limit {limit:g} V), no saturation' if ok else
-            f'to_zero {to_zero}, back {back} ({rec.command[back].reason if back in rec.command else "-"}, '
+            f'to_zero {to_zero}, back {back} {restart} ({rec.command[back].reason if back in rec.command else "-"}, '
             f'{rec.mode(back) if back is not None else "-"}), steps {step:.3f}, '
             f'commands {len(rec.command_log)}, statuses {len(rec.status)}')
     killed_s = None
@@ -801,9 +815,10 @@ CASES: tuple[Case, ...] = (
          'estimator.max_deflection_m 0.05', 'the guard predicts the scheduled loop unstable: tv refused, ti',
          _schedule_case(8.0, {'controller.schedule_masses_kg': [0.25, 0.55, 4.0, 8.0],
                               'estimator.max_deflection_m': 0.05}, 'predicted unstable')),
-    Case('controller-killed', 'the controller is killed mid-passage, restarted', 'SIGKILL, real time, then a new '
-         'process (schedule from the cache)', 'watchdog 0 V within timeout + ramp; the new controller commands '
-         'again while the load is on the beam, without a jump (tv once the latched passage arrives)',
+    Case('controller-killed', 'the controller is killed mid-passage, restarted', 'SIGKILL 1 s after entry, real '
+         'time, 0.1 m/s, then a new process (schedule from the cache)', 'watchdog 0 V within timeout + ramp; the new '
+         'controller commands again while the load is on the beam, without a jump (tv once the latched passage '
+         'arrives)',
          _controller_killed, realtime=True),
     Case('shaker-restarted', 'the shaker driver is killed mid-passage, restarted', 'SIGKILL, real time, then a '
          'new process', 'the new driver applies none of the latched (old) commands, only fresh ones; no jump',
