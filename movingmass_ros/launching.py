@@ -23,7 +23,7 @@ from launch.launch_context import LaunchContext
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from launch import LaunchDescription
+from launch import LaunchDescription, logging
 from movingmass_ros.graph import GraphNode
 
 PACKAGE = 'movingmass_ros'
@@ -72,8 +72,26 @@ def flag(context: LaunchContext, name: str) -> bool:
     return text == 'true'
 
 
+LOST_EXIT_STATUS = 255
+"""The code launch reports for a child whose status it lost: on Python 3.11 asyncio's child watcher logs
+"Unknown child process pid N, will report returncode 255" when something else reaped the child first, as
+``Popen.send_signal`` does (it polls) when launch forwards a SIGINT to a node that has just exited. Our
+nodes never exit with 255 (0, or 2 for a refused configuration)."""
+
+
 def _end_launch_on_exit(name: str) -> Callable[[Any, LaunchContext], list[Shutdown]]:
-    def on_exit(event: Any, _context: LaunchContext) -> list[Shutdown]:
+    """The handler of node ``name``'s exit: any exit ends the launch, a non-zero code with an error.
+
+    Once the launch is shutting down (Ctrl-C, or another node's exit), nothing is added: the nodes are
+    stopping anyway, and a second Shutdown makes launch signal processes that are exiting by themselves.
+    A code of :data:`LOST_EXIT_STATUS` then is launch's loss, not the node's: logged, not an error."""
+    def on_exit(event: Any, context: LaunchContext) -> list[Any]:
+        if context.is_shutdown and event.returncode in (0, LOST_EXIT_STATUS):
+            if event.returncode == LOST_EXIT_STATUS:
+                logging.get_logger('launch').warning(
+                    f'{name}: launch lost its exit status while shutting down (reported {LOST_EXIT_STATUS}, '
+                    f'"Unknown child process"); see its own log for how it ended')
+            return []
         if event.returncode != 0:
             raise RuntimeError(f'required node {name} exited with code {event.returncode}: ending the launch')
         return [Shutdown(reason=f'{name} exited (code 0)')]

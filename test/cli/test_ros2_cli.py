@@ -11,6 +11,7 @@ import shutil
 import signal
 import subprocess
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -53,13 +54,27 @@ def _ros2(env, *args, timeout=120):
     return subprocess.run(['ros2', *args], env=env, capture_output=True, text=True, timeout=timeout, check=False)
 
 
+@contextmanager
 def _launch(env, tmp_path, *args):
-    """`ros2 launch movingmass_ros sim.launch.py ARGS` in its own process group, output to a file."""
+    """`ros2 launch movingmass_ros sim.launch.py ARGS` as from an operator's terminal: its own process
+    group, standard input a terminal (launch then leaves Ctrl-C to the group, as at a rig's terminal;
+    without one it forwards SIGINT itself), output to a file. Yields the process and the log; a launch
+    still running at the end is killed."""
     log = tmp_path / 'launch.log'
-    with log.open('w') as out:
-        proc = subprocess.Popen(['ros2', 'launch', 'movingmass_ros', 'sim.launch.py', *args], env=env, stdout=out,
-                                stderr=subprocess.STDOUT, start_new_session=True)
-    return proc, log
+    terminal, tty = os.openpty()
+    try:
+        with log.open('w') as out:
+            proc = subprocess.Popen(['ros2', 'launch', 'movingmass_ros', 'sim.launch.py', *args], env=env,
+                                    stdin=tty, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+        os.close(tty)
+        try:
+            yield proc, log
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    finally:
+        os.close(terminal)
 
 
 def _wait_for(log: Path, text: str, proc, timeout_s=120.0):
@@ -71,15 +86,27 @@ def _wait_for(log: Path, text: str, proc, timeout_s=120.0):
         time.sleep(0.1)                 # polling a file the launch writes, not waiting for discovery
 
 
+def _cpu_times() -> list[int]:
+    """The machine's CPU time so far by kind (/proc/stat: user nice system idle iowait irq softirq steal)."""
+    return [int(v) for v in Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:9]]
+
+
+def _stolen(before: list[int]) -> str:
+    """The share of CPU time the hypervisor took from this machine since ``before`` (steal), for a failure
+    message: a virtual machine's stalls of tens of ms stop SCHED_FIFO processes too."""
+    spent = [b - a for a, b in zip(before, _cpu_times(), strict=True)]
+    return f'{100 * spent[7] / max(1, sum(spent)):.0f} % of the CPU time during the run was stolen by the host'
+
+
 def _bag(root: Path) -> Path:
     (bag,) = [p for p in root.iterdir() if p.is_dir()]
     return bag
 
 
 def test_a_lockstep_launch_runs_its_passage_and_ends_by_itself(ros_env, tmp_path):
-    proc, log = _launch(ros_env, tmp_path, 'mass:=0.509', 'speed:=0.55', 'control:=tv',
-                        f'runs_root:={tmp_path / "runs"}')
-    assert proc.wait(timeout=300) == 0, log.read_text()[-3000:]
+    with _launch(ros_env, tmp_path, 'mass:=0.509', 'speed:=0.55', 'control:=tv',
+                 f'runs_root:={tmp_path / "runs"}') as (proc, log):
+        assert proc.wait(timeout=300) == 0, log.read_text()[-3000:]
     text = log.read_text()
     assert not [bad for bad in BAD_OUTPUT if bad in text], text[-3000:]
     commands = {m.msg.tick: m.msg for m in read_bag(_bag(tmp_path / 'runs'), ['/shaker/command'])}
@@ -88,21 +115,24 @@ def test_a_lockstep_launch_runs_its_passage_and_ends_by_itself(ros_env, tmp_path
     assert any(c.mode == 2 for c in commands.values())       # tv while the load was on the beam
 
 
+# Twelve loads at 0.2 m/s, 3.5 s apart (43 s): ten `ros2 param set` one after the other, as an operator
+# types them, took 21-24 s on this machine (an interpreter and a node each), all while the plant runs;
+# Ctrl-C follows the last one, so the launch runs no longer than the calls take.
+TWELVE_LOADS = 'loads:\n' + ''.join(f'  - {{mass_kg: {0.509 if k % 2 == 0 else 0.261}, speed_m_s: 0.2, '
+                                     f'entry_s: {1.0 + 3.5 * k}}}\n' for k in range(12))
+
+
 @pytest.mark.realtime      # 0 late commands: a real-time launch, make test's second phase
 @pytest.mark.parametrize('interrupts', [1, 2], ids=['ctrl-c', 'ctrl-c-twice'])
 def test_ten_param_sets_mid_run_leave_no_late_command_and_ctrl_c_stops_everything(ros_env, tmp_path, interrupts):
-    scenario = tmp_path / 'four.yaml'
-    scenario.write_text('loads:\n' + ''.join(f'  - {{mass_kg: {m}, speed_m_s: 0.2, entry_s: {e}}}\n' for m, e in
-                                             [(0.509, 1.0), (0.261, 4.5), (0.509, 8.0), (0.261, 11.5)]))
-    proc, log = _launch(ros_env, tmp_path, f'scenario:={scenario}', 'control:=tv', 'clock_mode:=realtime',
-                        'stay_up:=true', f'runs_root:={tmp_path / "runs"}')
-    try:
+    scenario = tmp_path / 'twelve.yaml'
+    scenario.write_text(TWELVE_LOADS)
+    cpu = _cpu_times()
+    with _launch(ros_env, tmp_path, f'scenario:={scenario}', 'control:=tv', 'clock_mode:=realtime',
+                 'stay_up:=true', f'runs_root:={tmp_path / "runs"}') as (proc, log):
         _wait_for(log, 'passage 1:', proc)
-        setters = [subprocess.Popen(['ros2', 'param', 'set', '/controller', 'controller.mode', mode], env=ros_env,
-                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-                   for mode in ['ti', 'tv'] * 5]
-        results = [(s.wait(timeout=120), s.stdout.read()) for s in setters]
-        assert all(rc == 0 and 'successful' in out for rc, out in results), results
+        results = [_ros2(ros_env, 'param', 'set', '/controller', 'controller.mode', mode) for mode in ['ti', 'tv'] * 5]
+        assert all(r.returncode == 0 and 'successful' in r.stdout for r in results), results
         refused = _ros2(ros_env, 'param', 'set', '/controller', 'controller.mode', 'off')   # YAML 1.1: a boolean
         assert 'YAML 1.1' in refused.stdout + refused.stderr, refused
         assert proc.poll() is None, log.read_text()[-3000:]
@@ -110,22 +140,22 @@ def test_ten_param_sets_mid_run_leave_no_late_command_and_ctrl_c_stops_everythin
             os.killpg(proc.pid, signal.SIGINT)
             time.sleep(0.05)
         assert proc.wait(timeout=30) == 0, log.read_text()[-3000:]
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
     text = log.read_text()
     assert not [bad for bad in BAD_OUTPUT if bad in text], text[-3000:]
     assert text.count('process has finished cleanly') == 6, text[-3000:]
-    assert text.count('mode -> ') == 10
+    running = text.split('scenario done')[0]                   # Ctrl-C mid-run, or stay_up after the scenario
+    stolen = _stolen(cpu)
+    assert running.count('mode -> ') == 10, f'the ten mode changes did not all come while the plant ran; {stolen}'
     statuses = [m.msg for m in read_bag(_bag(tmp_path / 'runs'), ['/shaker/status'])]
-    assert statuses and not [s.tick for s in statuses if s.faults & FAULT_LATE_COMMAND]
+    late = [s.tick for s in statuses if s.faults & FAULT_LATE_COMMAND]
+    assert statuses and not late, f'late commands at ticks {late}; {stolen}'
 
 
 def test_a_node_that_refuses_to_start_ends_the_launch_with_an_error(ros_env, tmp_path):
     scenario = tmp_path / 'bad.yaml'
     scenario.write_text('loads:\n  - {mass_kg: 0.3, speed_m_s: -1.0, entry_s: 1.0}\n')
-    proc, log = _launch(ros_env, tmp_path, f'scenario:={scenario}', f'runs_root:={tmp_path / "runs"}')
-    assert proc.wait(timeout=120) == 1, log.read_text()[-3000:]
+    with _launch(ros_env, tmp_path, f'scenario:={scenario}', f'runs_root:={tmp_path / "runs"}') as (proc, log):
+        assert proc.wait(timeout=120) == 1, log.read_text()[-3000:]
     text = log.read_text()
     assert 'loads[0].speed_m_s = -1.0: expected > 0' in text
     assert 'required node sim_plant exited with code 2' in text
