@@ -34,8 +34,9 @@ def test_rosbags_decodes_every_message_and_every_tick_is_there(runs):
         by_topic.setdefault(m.topic, []).append(m)
     assert set(by_topic) == ALL_TOPICS
     K = run['ticks']
-    for topic in TICKED:
-        assert [m.msg.tick for m in by_topic[topic]] == list(range(K)), topic
+    for topic in TICKED:       # in order, none lost; a tick twice only when the lockstep plant resent it
+        ticks = [m.msg.tick for m in by_topic[topic]]
+        assert ticks == sorted(ticks) and sorted(set(ticks)) == list(range(K)), topic
     assert len(by_topic['/clock']) >= K
     duration = K * 0.015
     diagnostics = len(by_topic['/controller/diagnostics'])
@@ -128,8 +129,14 @@ def test_passage_split_writes_one_bag_per_load(ros_env, tmp_path):
     assert '0.509kg_0.550mps_tv' in first and '0.261kg_0.300mps_tv' in second
     for bag, exit_s in ((first, 0.5 + 0.6 / 0.55), (second, 4.0 + 0.6 / 0.3)):
         messages = list(read_bag(bag))
-        ticks = [m.msg.tick for m in messages if m.topic == '/beam/deflection']
-        assert ticks == list(range(ticks[0], ticks[-1] + 1))
+        samples = [m.msg for m in messages if m.topic == '/beam/deflection']
+        ticks = sorted({msg.tick for msg in samples})
+        assert ticks == list(range(ticks[0], ticks[-1] + 1))           # every tick, in one bag
+        # A tick twice only as the lockstep plant's resend (no answer in sim_plant.resend_s, a loaded machine):
+        # the same sample again.
+        first_of = {}
+        for msg in samples:
+            assert list(first_of.setdefault(msg.tick, msg).deflection) == list(msg.deflection)
         assert sum(m.topic == '/load/passage' for m in messages) == 1
         pulse = next(m.msg for m in messages if m.topic == '/gate/pulse' and m.msg.gate == 0)
         trigger_s = pulse.header.stamp.sec + 1e-9 * pulse.header.stamp.nanosec
