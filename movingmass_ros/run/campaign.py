@@ -334,6 +334,11 @@ def _kill_and_restart(name: str, events: dict[str, float], at_s: float = 1.0) ->
     return hook
 
 
+def _applied(status: Any) -> bool:
+    """Whether the shaker driver applied the command a status answers (watchdog OK, not refused as late)."""
+    return status.watchdog == OK and not status.faults & FAULT_LATE
+
+
 def _largest_applied_step(rec: Recorded) -> float:
     """The largest change of the applied voltage between two consecutive shaker statuses, V."""
     return max((abs(b.voltage - a.voltage) for (_n1, a), (_n2, b) in itertools.pairwise(rec.status)), default=0.0)
@@ -351,14 +356,13 @@ def _controller_killed(ctx: Context) -> Outcome:
     # Measured on the shaker driver's statuses, in their order (the recorder's receive times lag on a loaded
     # machine, so a command of the old process may be logged well after the kill): the watchdog's 0 V after the
     # last command applied, then the first command applied again, which only the new process can send.
-    after_kill = [i for i, (ns, st) in enumerate(rec.status) if ns > killed_ns and st.voltage == 0.0
-                  and st.watchdog != OK]
-    zero = after_kill[0] if after_kill else None
-    last_ok = max((i for i in range(zero or 0) if rec.status[i][1].watchdog == OK), default=None)
-    to_zero = (rec.status[zero][0] - rec.status[last_ok][0]) / 1e9 if zero is not None and last_ok is not None \
-        else None
-    again = next((i for i in range(zero, len(rec.status)) if rec.status[i][1].watchdog == OK
-                  and not rec.status[i][1].faults & FAULT_LATE), None) if zero is not None else None
+    zero = next((i for i, (ns, st) in enumerate(rec.status) if ns > killed_ns and st.voltage == 0.0
+                 and st.watchdog != OK), None)
+    last_ok = next((i for i in reversed(range(zero)) if rec.status[i][1].watchdog == OK), None) \
+        if zero is not None else None
+    to_zero = (rec.status[zero][0] - rec.status[last_ok][0]) / 1e9 if last_ok is not None else None
+    again = next((i for i in range(zero, len(rec.status)) if _applied(rec.status[i][1])), None) \
+        if zero is not None else None
     back = rec.status[again][1].tick if again is not None else None
     restart = f'{(rec.status[again][0] - killed_ns) * 1e-9:.2f} s after the kill' if again is not None else 'never'
     exit_tick = (entry + 0.6 / speed) / T
@@ -402,7 +406,7 @@ def _shaker_restarted(ctx: Context) -> Outcome:
                   single_process=False, hook=_kill_and_restart('shaker_driver', events))
     killed_ns = events.get('killed', 0)
     after = [(ns, st) for ns, st in rec.status if ns > killed_ns]
-    applied = [(ns, st) for ns, st in after if st.watchdog == 0 and not st.faults & FAULT_LATE]
+    applied = [(ns, st) for ns, st in after if _applied(st)]
     ages = [st.command_age for _ns, st in applied]            # the command's age when the driver applied it
     refused = sum(1 for _ns, st in after if st.faults & FAULT_LATE)    # answered as late, not applied
     back = min((st.tick for _ns, st in applied), default=None)
@@ -503,7 +507,7 @@ def _served(rec: Recorded, after_tick: int, auth: Any) -> tuple[float, str]:
     commanded: dict[int, set[float]] = {}
     for c in commands:
         commanded.setdefault(c.tick, set()).add(c.voltage)
-    applied = [st for _ns, st in rec.status if st.watchdog == 0 and not st.faults & FAULT_LATE]
+    applied = [st for _ns, st in rec.status if _applied(st)]
     stray = [st for st in applied if st.voltage not in commanded.get(st.tick, set())]
     applied_ticks = {st.tick for st in applied}
     real_samples = _authentic(auth, DEFLECTION, rec.deflection.values())
