@@ -82,6 +82,14 @@ class RecordedRun:
     def scenario(self) -> dict[str, Any]:
         return yaml.safe_load(self.metadata.get('scenario_yaml') or '') or {}
 
+    @property
+    def commanded(self) -> slice:
+        """The ticks from the first to the last recorded command. A passage bag is cut by the recorder's
+        clock: its first or last sample may come without its command (another topic's message reached the
+        recorder first); those edge ticks lie outside."""
+        recorded = np.nonzero(np.isfinite(self.u_command))[0]
+        return slice(recorded[0], recorded[-1] + 1) if recorded.size else slice(0, 0)
+
     def passages_by(self, t_s: float) -> list[tuple[float, Passage]]:
         """(time decided, passage) of the passages decided by t_s."""
         return [(t_d, p) for t_d, p in self.passages if t_d <= t_s + 1e-9]
@@ -273,11 +281,7 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
         return float(np.max(np.abs(a[both] - b[both]), initial=0.0))
 
     state_diff = max(diff(q, run.q), diff(qdot, run.qdot))
-    # A passage bag is cut by the recorder's clock: its first or last sample may come without its command
-    # (another topic's message reached the recorder first); those edge ticks are not compared.
-    recorded = np.nonzero(np.isfinite(run.u_command))[0]
-    inner = slice(recorded[0], recorded[-1] + 1) if recorded.size else slice(0, 0)
-    command_diff = diff(u[inner], run.u_command[inner])
+    command_diff = diff(u[run.commanded], run.u_command[run.commanded])     # edge ticks without a command not compared
     return ReplayResult(run, cfg, q, qdot, u, state_diff, command_diff, run_metrics(run, baseline), compute)
 
 

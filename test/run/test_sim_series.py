@@ -51,11 +51,13 @@ def test_controller_runs_the_step_control_only_for_its_passage(series):
     for p in series['passages']:
         run = load_run(p['bag'])
         decided, passage = run.passages[0]
-        requested = np.array(run.requested)
-        before = run.t <= decided
-        after = run.t > passage.exit_s + run.cfg.controller.preview_settle_s + run.cfg.controller.period_s
+        span = run.commanded           # a bag's edge tick may come without its command (RecordedRun.commanded)
+        requested, t = np.array(run.requested)[span], run.t[span]
+        assert span.stop - span.start >= len(run.t) - 2
+        before = t <= decided
+        after = t > passage.exit_s + run.cfg.controller.preview_settle_s + run.cfg.controller.period_s
         assert set(requested[before]) <= {'none'} and set(requested[after]) <= {'none'}
-        during = (run.t >= passage.entry_s - 3 * run.cfg.controller.period_s) & (run.t < passage.exit_s)
+        during = (t >= passage.entry_s - 3 * run.cfg.controller.period_s) & (t < passage.exit_s)
         assert set(requested[during]) == {p['control']}
         if p['control'] == 'none':
             assert np.nanmax(np.abs(run.u_command)) == 0.0
