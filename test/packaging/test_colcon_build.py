@@ -1,17 +1,19 @@
-"""The source tree builds with colcon, as on a rig, into its own workspace and venv."""
+"""The source tree builds with colcon, as on a rig: its own workspace, colcon from a venv of its own, ROS 2
+from an underlay on the paths."""
 
 import importlib.metadata
 import os
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
 import pytest
 
 TOP = Path(__file__).resolve().parents[2]
-# A build, not a hang: 166 s alone, 210-230 s beside the other worker, over the default 300 s once on a slow
-# hour of this machine (pip downloads every wheel again)
+# A build, not a hang: 109 s alone (the cmake build of the interfaces most of it), more beside the other worker
+# and on a slow hour of the package index
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 
@@ -36,21 +38,22 @@ def test_colcon_builds_both_packages(tmp_path):
         (src / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(TOP / rel, src / rel)
 
+    # As on a rig: ROS 2 is an underlay that a sourced setup file puts on the paths (here the project venv's
+    # ROS wheels stand in for /opt/ros/jazzy, reached through PYTHONPATH, so none of its .pth hooks run), and
+    # colcon is installed apart from it (a venv of its own: 20 s instead of 50-95 s for every wheel again).
+    underlay = Path(sys.prefix)
+    site = Path(sysconfig.get_paths()['purelib'])
     venv = tmp_path / 'colcon-venv'
-    # A venv of its own: the ROS wheels (standing in for /opt/ros/jazzy) and colcon.
-    env = {k: v for k, v in os.environ.items() if not k.startswith(('_ROS_WHEELS', 'VIRTUAL_ENV'))}
-    env.pop('LD_LIBRARY_PATH', None)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(('_ROS_WHEELS', 'VIRTUAL_ENV', 'PYTHON'))}
     base_python = shutil.which('python3', path=env.get('PATH', '')) or sys.executable
     _run([base_python, '-m', 'venv', str(venv)], env=env)
     req = TOP / 'requirements'
-    # --no-compile: byte-compiling the wheels is a third of the install (69 s -> 46 s); the test imports little
     _run([str(venv / 'bin' / 'pip'), 'install', '-q', '--no-compile', '-r', str(req / 'build.txt'),
-          '-r', str(req / 'ros.txt'), '-r', str(req / 'python.txt'), '-r', str(req / 'colcon.txt'),
-          '-c', str(req / 'constraints.txt')], env=env)
-    _run(['bash', str(TOP / 'tools' / 'fix_prefix.sh'), str(venv)], env=env)
-
-    env.update(PATH=f'{venv / "bin"}:{env["PATH"]}', VIRTUAL_ENV=str(venv), AMENT_PREFIX_PATH=str(venv),
-               CMAKE_PREFIX_PATH=str(venv), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+          '-r', str(req / 'colcon.txt'), '-c', str(req / 'constraints.txt')], env=env)
+    libs = [str(underlay / 'lib'), *(str(d) for d in sorted(site.glob('ros_*.libs')))]
+    env.update(PATH=f'{venv / "bin"}:{env["PATH"]}', VIRTUAL_ENV=str(venv), PYTHONPATH=str(site),
+               LD_LIBRARY_PATH=':'.join(libs), AMENT_PREFIX_PATH=str(underlay), CMAKE_PREFIX_PATH=str(underlay),
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     _run([str(venv / 'bin' / 'colcon'), 'build', '--base-paths', 'src/movingmass_ros',
           'src/movingmass_ros/movingmass_interfaces', '--cmake-args', '-DBUILD_TESTING=OFF'], cwd=ws, env=env)
 
@@ -63,8 +66,11 @@ def test_colcon_builds_both_packages(tmp_path):
 
     # The installed CLI runs from the overlay and finds its config through the ament index.
     cli = 'install/movingmass_ros/lib/movingmass_ros/movingmass'
+    # Both packages come from the overlay, not from the underlay (the project venv also holds them).
     probe = ('import movingmass_interfaces.msg as m, movingmass_ros.paths as p; '
-             'print(m.ShakerCommand.MODE_TV, p.default_config())')
+             'print(m.ShakerCommand.MODE_TV, p.default_config(), m.__file__, p.__file__)')
     res = _run(['sh', '-c', f'. install/setup.sh && {cli} --version && python -c "{probe}"'], cwd=ws, env=env)
     assert 'movingmass 0.' in res.stdout
     assert str(share / 'config' / 'rig.yaml') in res.stdout
+    modules = res.stdout.split()[-2:]
+    assert all(m.startswith(str(ws / 'install')) for m in modules), modules
