@@ -1,6 +1,7 @@
 """The recorder in the running graph: bags of real runs, read back by rosbags and by mcap; the
 passage split; replay of the recorded run. (Crash safety and write failures: the fault campaign.)"""
 
+import itertools
 import json
 from pathlib import Path
 
@@ -118,6 +119,18 @@ def test_replay_catches_a_changed_gain(runs, module_ros_env):
 # A killed recorder, a full disk and an unwritable root: the fault campaign (test/run/test_campaign.py).
 
 
+def _every_tick_once(samples: list) -> list[int]:
+    """The ticks of a bag's samples, checked to be every tick from the first to the last, in order. A tick
+    twice only as the lockstep plant's resend (no answer in sim_plant.resend_s, a loaded machine): the
+    same sample again, right after it."""
+    ticks = [msg.tick for msg in samples]
+    assert all(b in (a, a + 1) for a, b in itertools.pairwise(ticks)), ticks
+    for a, b in itertools.pairwise(samples):
+        if a.tick == b.tick:
+            assert list(a.deflection) == list(b.deflection), a.tick
+    return sorted(set(ticks))
+
+
 def test_passage_split_writes_one_bag_per_load(ros_env, tmp_path):
     """Each bag runs from pre_trigger_s (0.5 s) before its first gate pulse to settle_s (1 s) after its exit."""
     scenario = tmp_path / 'two_loads.yaml'
@@ -129,14 +142,7 @@ def test_passage_split_writes_one_bag_per_load(ros_env, tmp_path):
     assert '0.509kg_0.550mps_tv' in first and '0.261kg_0.300mps_tv' in second
     for bag, exit_s in ((first, 0.5 + 0.6 / 0.55), (second, 4.0 + 0.6 / 0.3)):
         messages = list(read_bag(bag))
-        samples = [m.msg for m in messages if m.topic == '/beam/deflection']
-        ticks = sorted({msg.tick for msg in samples})
-        assert ticks == list(range(ticks[0], ticks[-1] + 1))           # every tick, in one bag
-        # A tick twice only as the lockstep plant's resend (no answer in sim_plant.resend_s, a loaded machine):
-        # the same sample again.
-        first_of = {}
-        for msg in samples:
-            assert list(first_of.setdefault(msg.tick, msg).deflection) == list(msg.deflection)
+        ticks = _every_tick_once([m.msg for m in messages if m.topic == '/beam/deflection'])
         assert sum(m.topic == '/load/passage' for m in messages) == 1
         pulse = next(m.msg for m in messages if m.topic == '/gate/pulse' and m.msg.gate == 0)
         trigger_s = pulse.header.stamp.sec + 1e-9 * pulse.header.stamp.nanosec
@@ -151,6 +157,6 @@ def test_passage_split_ends_a_bag_early_when_the_next_load_reaches_the_gates(ros
                         '  - {mass_kg: 0.261, speed_m_s: 0.3, entry_s: 3.0}\nt_after_s: 1.5\n')
     out = sim_run(ros_env, tmp_path / 'runs', '--scenario', scenario, '--split', 'passage', '--single-process')
     first, second = sorted(out['bags'], key=lambda b: '0.261kg' in b)
-    ticks = {bag: [m.msg.tick for m in read_bag(bag, ['/beam/deflection'])] for bag in (first, second)}
+    ticks = {bag: _every_tick_once([m.msg for m in read_bag(bag, ['/beam/deflection'])]) for bag in (first, second)}
     assert ticks[first][0] == 0 and ticks[second][0] == ticks[first][-1] + 1     # back to back: nothing lost
     assert ticks[first][-1] * 0.015 < 0.5 + 0.6 / 0.55 + 1.0
