@@ -40,7 +40,7 @@ def test_colcon_builds_both_packages(tmp_path):
 
     # As on a rig: ROS 2 is an underlay that a sourced setup file puts on the paths (here the project venv's
     # ROS wheels stand in for /opt/ros/jazzy, reached through PYTHONPATH, so none of its .pth hooks run), and
-    # colcon is installed apart from it (a venv of its own: 20 s instead of 50-95 s for every wheel again).
+    # colcon is installed apart from it (a venv of its own).
     underlay = Path(sys.prefix)
     site = Path(sysconfig.get_paths()['purelib'])
     venv = tmp_path / 'colcon-venv'
@@ -48,8 +48,9 @@ def test_colcon_builds_both_packages(tmp_path):
     base_python = shutil.which('python3', path=env.get('PATH', '')) or sys.executable
     _run([base_python, '-m', 'venv', str(venv)], env=env)
     req = TOP / 'requirements'
-    _run([str(venv / 'bin' / 'pip'), 'install', '-q', '--no-compile', '-r', str(req / 'build.txt'),
-          '-r', str(req / 'colcon.txt'), '-c', str(req / 'constraints.txt')], env=env)
+    _run([str(underlay / 'bin' / 'uv'), 'pip', 'install', '--python', str(venv / 'bin' / 'python'), '--native-tls',
+          '-q', '-r', str(req / 'build.txt'), '-r', str(req / 'colcon.txt'), '-c', str(req / 'constraints.txt')],
+         env=env)     # uv: make setup installs it (requirements/setup.txt)
     libs = [str(underlay / 'lib'), *(str(d) for d in sorted(site.glob('ros_*.libs')))]
     env.update(PATH=f'{venv / "bin"}:{env["PATH"]}', VIRTUAL_ENV=str(venv), PYTHONPATH=str(site),
                LD_LIBRARY_PATH=':'.join(libs), AMENT_PREFIX_PATH=str(underlay), CMAKE_PREFIX_PATH=str(underlay),
