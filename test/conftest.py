@@ -9,6 +9,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from _pytest.runner import runtestprotocol  # the test protocol, as pytest-rerunfailures calls it
 
 from movingmass_ros.dds import use_profile
 
@@ -23,8 +24,9 @@ os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='movingmass-roslog-
 os.environ.setdefault('MOVINGMASS_TEST_SCHEDULE_CACHE', tempfile.mkdtemp(prefix='movingmass-schedules-'))
 use_profile(os.environ)      # as every process of the package: config/fastdds.xml
 
-# Shared helpers of the tests (sample messages, the talker process).
+# Shared helpers of the tests (sample messages, the talker process, the host's steal).
 sys.path.insert(0, str(Path(__file__).parent / 'support'))
+from host_cpu import cpu_times, stolen_share  # noqa: E402  (test/support, just put on the path)
 
 _BASE_DOMAIN = int(os.environ['ROS_DOMAIN_ID'])
 _domains = itertools.count()
@@ -72,6 +74,51 @@ def pytest_collection_modifyitems(items):
     the longest work starts first and the short files fill in, so neither worker waits for the other."""
     slow = {item.path for item in items if item.get_closest_marker('slow')}
     items.sort(key=lambda item: item.path not in slow)
+
+
+RERUN_STEAL = 0.05
+"""A real-time test that fails while the host took at least this share of the CPU time (steal) runs once
+more. Idle, the host takes 0-3 % here; every real-time failure on this machine without a cause in the
+package came with 12-41 % (docs/roscli.md). A defect fails the second run too; the first is reported."""
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Run a ``realtime`` test; once more if it failed while the host stole RERUN_STEAL or more of the CPU."""
+    if item.get_closest_marker('realtime') is None:
+        return None
+    item.ihook.pytest_runtest_logstart(nodeid=item.nodeid, location=item.location)
+    before = cpu_times()
+    reports = runtestprotocol(item, nextitem=nextitem, log=False)
+    stolen = stolen_share(before)
+    if any(r.failed for r in reports) and stolen >= RERUN_STEAL:
+        for r in reports:
+            if r.failed:
+                r.outcome = 'rerun'
+                r.sections.append(('host', f'{100 * stolen:.0f} % of the CPU time stolen by the host: run again'))
+            item.ihook.pytest_runtest_logreport(report=r)
+        reports = runtestprotocol(item, nextitem=nextitem, log=False)
+    for r in reports:
+        item.ihook.pytest_runtest_logreport(report=r)
+    item.ihook.pytest_runtest_logfinish(nodeid=item.nodeid, location=item.location)
+    return True
+
+
+def pytest_report_teststatus(report):
+    if report.outcome == 'rerun':
+        return 'rerun', 'R', ('RERUN', {'yellow': True})
+    return None
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Each real-time test that ran again: what its first run measured, and the host's steal."""
+    reruns = terminalreporter.stats.get('rerun', [])
+    if reruns:
+        terminalreporter.section('real-time tests run again after a host stall')
+        for r in reruns:
+            host = dict(r.sections).get('host', '')
+            first = next((line for line in r.longreprtext.splitlines() if line.startswith('E ')), '')
+            terminalreporter.line(f'{r.nodeid}: {host}; first run: {first[1:].strip()[:300]}')
 
 
 def _made_once(tmp_path_factory, name: str, make):

@@ -87,10 +87,14 @@ class Recorded:
 
 
 class Context:
-    """Runs cases: a scratch directory, and a fresh DDS domain per run from ``domains()``."""
+    """Runs cases: a scratch directory, and a fresh DDS domain per run from ``domains()``. Every case's
+    controller reads the one gain schedule of the configuration from ``schedule_cache`` (default: in
+    ``work``; 2 s of design each else)."""
 
-    def __init__(self, work: Path, domains: Callable[[], int], cfg: RigConfig | None = None) -> None:
+    def __init__(self, work: Path, domains: Callable[[], int], cfg: RigConfig | None = None,
+                 schedule_cache: Path | None = None) -> None:
         self.work = work
+        self.schedule_cache = schedule_cache if schedule_cache is not None else work / 'schedule_cache'
         self.domains = domains
         self.cfg = cfg if cfg is not None else params.load()
         if abs(self.cfg.controller.period_s - T) > 1e-12:
@@ -112,9 +116,8 @@ class Context:
         scenario = scenario_from_dict(doc, cfg, name)
         d = self.next_dir(name)
         root = record_root if record_root is not None else d / 'runs'
-        # Every case's controller reads the one gain schedule of the configuration (2 s of design each else).
         settings = {**(settings or {})}
-        settings.setdefault('controller', {'schedule_cache': str(self.work / 'schedule_cache')})
+        settings.setdefault('controller', {'schedule_cache': str(self.schedule_cache)})
         result = run_graph(cfg, scenario, lockstep=not self.realtime, single_process=single_process, run_dir=d / 'run',
                            domain=self.domains(), timeout_s=300.0, record_root=root, hook=hook,
                            settings=settings)
@@ -888,13 +891,14 @@ CASES: tuple[Case, ...] = (
 
 
 def run_campaign(work: Path, domains: Callable[[], int], names: Sequence[str] | None = None,
-                 progress: Callable[[int, int], None] | None = None) -> dict[str, Outcome]:
-    """Run the cases (all, or those named) in order; their outcomes by name."""
+                 progress: Callable[[int, int], None] | None = None,
+                 schedule_cache: Path | None = None) -> dict[str, Outcome]:
+    """Run the cases (all, or those named) in order; their outcomes by name (``Context`` for the rest)."""
     chosen = [c for c in CASES if names is None or c.name in names]
     unknown = set(names or ()) - {c.name for c in CASES}
     if unknown:
         raise ConfigError(f'unknown case {sorted(unknown)[0]!r}: expected one of {", ".join(c.name for c in CASES)}')
-    ctx = Context(work, domains)
+    ctx = Context(work, domains, schedule_cache=schedule_cache)
     out = {}
     for i, case in enumerate(chosen):
         ctx.realtime = case.realtime

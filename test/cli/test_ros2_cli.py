@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+from host_cpu import cpu_times, stolen_share  # test/conftest.py puts test/support on the path
 
 from movingmass_ros.io.bag import read_bag
 
@@ -86,16 +87,9 @@ def _wait_for(log: Path, text: str, proc, timeout_s=120.0):
         time.sleep(0.1)                 # polling a file the launch writes, not waiting for discovery
 
 
-def _cpu_times() -> list[int]:
-    """The machine's CPU time so far by kind (/proc/stat: user nice system idle iowait irq softirq steal)."""
-    return [int(v) for v in Path('/proc/stat').read_text().split('\n', 1)[0].split()[1:9]]
-
-
 def _stolen(before: list[int]) -> str:
-    """The share of CPU time the hypervisor took from this machine since ``before`` (steal), for a failure
-    message: a virtual machine's stalls of tens of ms stop SCHED_FIFO processes too."""
-    spent = [b - a for a, b in zip(before, _cpu_times(), strict=True)]
-    return f'{100 * spent[7] / max(1, sum(spent)):.0f} % of the CPU time during the run was stolen by the host'
+    """The host's steal since ``before``, for a failure message."""
+    return f'{100 * stolen_share(before):.0f} % of the CPU time during the run was stolen by the host'
 
 
 def _bag(root: Path) -> Path:
@@ -127,7 +121,7 @@ TWELVE_LOADS = 'loads:\n' + ''.join(f'  - {{mass_kg: {0.509 if k % 2 == 0 else 0
 def test_ten_param_sets_mid_run_leave_no_late_command_and_ctrl_c_stops_everything(ros_env, tmp_path, interrupts):
     scenario = tmp_path / 'twelve.yaml'
     scenario.write_text(TWELVE_LOADS)
-    cpu = _cpu_times()
+    cpu = cpu_times()
     with _launch(ros_env, tmp_path, f'scenario:={scenario}', 'control:=tv', 'clock_mode:=realtime',
                  'stay_up:=true', f'runs_root:={tmp_path / "runs"}') as (proc, log):
         _wait_for(log, 'passage 1:', proc)

@@ -19,8 +19,15 @@ def lockstep_outcomes(tmp_path_factory, next_domain):
 
 
 @pytest.fixture(scope='module')
-def realtime_outcomes(tmp_path_factory, next_domain):
-    return run_campaign(tmp_path_factory.mktemp('faults_realtime'), next_domain, [c.name for c in REALTIME])
+def realtime_outcomes():
+    """The real-time outcomes measured so far in this module, by case (the figures test draws them)."""
+    return {}
+
+
+@pytest.fixture(scope='module')
+def schedule_cache(tmp_path_factory):
+    """The real-time cases' one gain schedule (the configuration's)."""
+    return tmp_path_factory.mktemp('faults_schedule')
 
 
 @pytest.mark.integration
@@ -33,8 +40,11 @@ def test_the_loop_meets_the_expectation_of_each_fault(lockstep_outcomes, case):
 @pytest.mark.integration
 @pytest.mark.realtime
 @pytest.mark.parametrize('case', REALTIME, ids=[c.name for c in REALTIME])
-def test_the_loop_meets_the_expectation_of_each_fault_in_real_time(realtime_outcomes, case):
-    outcome = realtime_outcomes[case.name]
+def test_the_loop_meets_the_expectation_of_each_fault_in_real_time(realtime_outcomes, schedule_cache, next_domain,
+                                                                   tmp_path, case):
+    """Each case in its own test call, so that a run after a host stall (conftest) measures it again."""
+    outcome = realtime_outcomes[case.name] = run_campaign(tmp_path, next_domain, [case.name],
+                                                          schedule_cache=schedule_cache)[case.name]
     assert outcome.ok, f'{case.fault}: expected {case.expected}; measured {outcome.measured}'
 
 
@@ -45,7 +55,11 @@ def test_the_campaign_draws_what_the_shaker_got(lockstep_outcomes, tmp_path):
 
 
 @pytest.mark.realtime
-def test_the_campaign_draws_the_real_time_cases(realtime_outcomes, tmp_path):
+def test_the_campaign_draws_the_real_time_cases(realtime_outcomes, schedule_cache, next_domain, tmp_path):
+    drawn = ('sensor-stop-10', 'controller-killed', 'sensor-stop-forever')
+    missing = [name for name in drawn if name not in realtime_outcomes]      # -k without their tests
+    if missing:
+        realtime_outcomes.update(run_campaign(tmp_path / 'runs', next_domain, missing, schedule_cache=schedule_cache))
     paths = figures(realtime_outcomes, tmp_path)
     assert {'sensor-stop-10', 'controller-killed'} <= set(paths)
     assert all(p.stat().st_size > 10_000 for p in paths.values())
