@@ -128,11 +128,22 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     executor.add_node(node)
     for las in lasers:
         las.start()
+    step_m = distance_m(step, 0.02) - distance_m(rest, 0.02)
+
+    def at_the_end(m: BeamDeflection) -> bool:
+        """The state the scripts end in: sensor 0 at the step, sensor 1 valid again, sensor 2 stale."""
+        return m.valid[0] and abs(m.deflection[0] - step_m) < 1e-7 and m.valid[1] and not m.valid[2]
+
+    def ended() -> bool:
+        """20 ticks in the end state, after 2 s of the scripts' time. On a loaded machine the driver may
+        publish the lasers' backlog late: the end is told by what the messages say, not by when they came."""
+        return Timeline.now() >= 2.0 and len(got) >= 20 and all(at_the_end(m) for _, m in got[-20:])
+
     started = time.monotonic()
     proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.nodes.sensor_driver', '--ros-args',
                              '--params-file', str(path)], env=ros_env, stderr=subprocess.PIPE)
     try:
-        while time.monotonic() - started < 25 and (not got or got[-1][0] - Timeline.start < 2.0):
+        while time.monotonic() - started < 25 and not ended():
             executor.spin_once(timeout_sec=0.05)
             assert proc.poll() is None, proc.stderr.read().decode()
     finally:
@@ -146,11 +157,12 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     msgs = [m for _, m in got]
     assert msgs and all(list(m.sensor_position) == [0.15, 0.25, 0.35] for m in msgs)
     assert not any(m.valid[0] for m in msgs[:10])                      # taring first
-    step_m = distance_m(step, 0.02) - distance_m(rest, 0.02)
     s0 = [m.deflection[0] for m in msgs if m.valid[0]]
     assert s0, 'sensor 0 never valid'
     assert min(abs(d) for d in s0) < 1e-7                               # at rest after the tare
-    assert max(abs(d - step_m) for d in s0[-20:]) < 1e-7                # the step, exact after the lost byte
+    assert ended(), f'not 20 ticks at the step (sensor 0), valid (1) and stale (2) within 25 s: {msgs[-1]}'
+    first = next(i for i, d in enumerate(s0) if abs(d - step_m) < 1e-7)
+    assert max(abs(d - step_m) for d in s0[first:]) < 1e-7              # the step, exact, the lost byte's tick too
     counts = [m.sample_count[0] for m in msgs if m.valid[0]]
     assert np.median(counts) > 20                                       # ~37 samples per 15 ms tick
     flags1 = [m.valid[1] for m in msgs]
