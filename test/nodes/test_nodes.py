@@ -297,11 +297,10 @@ def test_shaker_driver_applies_only_the_controllers_commands_and_never_adopts_a_
     node = ShakerDriverNode(context=context)
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
-    now = node.get_clock().now().nanoseconds * 1e-9
-
     def command(tick, voltage, age=0.004):
+        """Stamped ``age`` s before now (when made: a loaded machine adds no age)."""
         cmd = ShakerCommand(tick=tick, voltage=voltage)
-        cmd.header.stamp = to_time(now - age)
+        cmd.header.stamp = to_time(node.get_clock().now().nanoseconds * 1e-9 - age)
         return cmd
 
     node.on_command(sign(COMMAND, command(100, 0.5)))
@@ -309,8 +308,7 @@ def test_shaker_driver_applies_only_the_controllers_commands_and_never_adopts_a_
     node.on_command(sign(COMMAND, command(100 + 105, 4.0)))     # finding: tick ~ now + 105, 4 V applied
     node.on_command(sign(COMMAND, command(10**12, 4.0)))
     node.on_command(sign(COMMAND, command(10**12 + 1, 4.0, age=1.0)))   # late: answered, tick not adopted
-    future = command(101, 4.0)
-    future.header.stamp = to_time(now + 1.0)
+    future = command(101, 4.0, age=-1.0)
     node.on_command(sign(COMMAND, future))                      # stamped ahead of the clock
     assert [s.voltage for s in sent] == [0.5, 0.5] and sent[1].faults == ShakerStatus.FAULT_LATE_COMMAND
     assert node.intake.refused == 4 and node.tick == 100
@@ -408,18 +406,17 @@ def test_shaker_driver_follows_the_real_stream_after_a_late_command_and_a_stale_
     node = ShakerDriverNode(context=context)
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
-    now = node.get_clock().now().nanoseconds * 1e-9
-
-    def command(tick, voltage, stamp, stale=False):
+    def command(tick, voltage, age_s, stale=False):
+        """A command stamped age_s before now (ages, not times: a loaded machine adds none to them)."""
         cmd = ShakerCommand(tick=tick, voltage=voltage, stale=stale)
-        cmd.header.stamp = to_time(stamp)
+        cmd.header.stamp = to_time(node.get_clock().now().nanoseconds * 1e-9 - age_s)
         return sign(COMMAND, cmd)
 
-    node.on_command(command(136, 0.4, now - 0.004))                   # on time
+    node.on_command(command(136, 0.4, 0.004))                         # on time
     time.sleep(0.1)                                                    # the loop stalls
-    node.on_command(command(137, 0.5, now + 0.011))                   # 89 ms old: answered, not applied
-    node.on_command(command(137, 0.0, now + 0.1, stale=True))          # 0 V for want of a state, sent now
-    node.on_command(command(146, 0.7, now + 0.146))                    # the real stream, 9 ticks on
+    node.on_command(command(137, 0.5, 0.089))                         # 89 ms old: answered, not applied
+    node.on_command(command(137, 0.0, 0.0, stale=True))                # 0 V for want of a state, sent now
+    node.on_command(command(146, 0.7, 0.004))                         # the real stream, 9 ticks on
     assert [s.voltage for s in sent] == [0.4, 0.0, 0.0, 0.7] and node.intake.refused == 0   # (watchdog: 0 V by then)
     node.destroy_node()
 
