@@ -12,15 +12,6 @@
   - leaseDuration 10 s (default 20 s): a killed process's endpoints are dropped after 10 s of
     silence, 40 announcement periods.
 
-  And every data writer's heartbeatPeriod 0.1 s (default 3 s). A latched (transient local) sample
-  reaches a reader that joins late (a restarted controller: the light gate's passage, the series
-  plan) when the writer's heartbeat makes the reader ask for it; the sample the writer sends at the
-  match is lost if it arrives before the reader knows the writer. With the default, a controller
-  killed and restarted mid-passage got the passage 2.3 s after it commanded again in 2 of 3 runs
-  (both at the writer's next periodic heartbeat) and ran the time-invariant law meanwhile; with
-  0.1 s, 0-0.23 s in 4 of 4 (`movingmass faults --only controller-killed`). A writer sends periodic
-  heartbeats only while a reader has not acknowledged a sample: little traffic.
-
   And one transport setting: every endpoint receives on UDPv4 loopback (defaultUnicastLocatorList
   127.0.0.1), never through Fast DDS's shared-memory transport. With ROS_AUTOMATIC_DISCOVERY_RANGE=
   LOCALHOST, rmw_fastrtps (Jazzy) replaces the profile's transports with UDPv4-on-loopback plus shared
@@ -45,10 +36,5 @@
         </builtin>
       </rtps>
     </participant>
-    <data_writer profile_name="movingmass_ros_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
-      </times>
-    </data_writer>
   </profiles>
 </dds>
