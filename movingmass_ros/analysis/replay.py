@@ -281,7 +281,8 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
         return float(np.max(np.abs(a[both] - b[both]), initial=0.0))
 
     state_diff = max(diff(q, run.q), diff(qdot, run.qdot))
-    command_diff = diff(u[run.commanded], run.u_command[run.commanded])     # edge ticks without a command not compared
+    span = run.commanded                     # edge ticks without a command are not compared
+    command_diff = diff(u[span], run.u_command[span])
     return ReplayResult(run, cfg, q, qdot, u, state_diff, command_diff, run_metrics(run, baseline), compute)
 
 
