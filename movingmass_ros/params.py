@@ -207,8 +207,9 @@ SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
 # choices, not physics: each has a default.
 NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
     'sim_plant': (
-        ParamSpec('clock_mode', str, '', 'lockstep: publish /clock and advance one tick per shaker status; '
-                  'realtime: a wall-clock timer at the control period', default='lockstep',
+        ParamSpec('clock_mode', str, '', 'lockstep: publish /clock and advance one tick per shaker status (and '
+                  'light-gate answer to a gate-2 pulse); realtime: a wall-clock timer at the control period',
+                  default='lockstep',
                   choices=('lockstep', 'realtime')),
         ParamSpec('scenario_file', str, '', 'YAML scenario of loads (movingmass_ros/scenario.py); empty: one load of '
                   'loads.masses_kg[0] at loads.speeds_m_s[0]', default=''),

@@ -10,9 +10,14 @@ the simulated sensors' offset, noise and resolution (/beam/deflection), the nois
 Clock modes (``clock_mode``):
 
 - ``lockstep``: publishes /clock = t_k and the tick's messages, then advances one period only when
-  the shaker status of tick k arrives. Without an answer it republishes the tick after ``resend_s``
+  the shaker status of tick k arrives and, for a tick with a gate-2 pulse, the light gate's answer to
+  it on /load/passage (a passage or a rejection, decided at the pulse's stamp; when a light gate
+  publishes there): a gate node slower than the loop would otherwise announce the load ticks late, and
+  the run would depend on the machine's load (seen: a preview passage whose plan came after the entry,
+  on a loaded machine). Without an answer it republishes the tick after ``resend_s``
   (wall time; /clock is best effort, the first messages may meet unmatched subscribers), and after
-  ``tick_timeout_s`` advances anyway with the last voltage received: a missed tick. Deterministic,
+  ``tick_timeout_s`` advances anyway with the last voltage received (or without the gate's answer):
+  a missed tick. Deterministic,
   and as fast as the graph answers.
 - ``realtime``: a wall-clock timer at the control period, the last applied voltage held. The beam does
   not wait for a late timer (a busy machine): the ticks that have come due are integrated with the
@@ -33,7 +38,7 @@ import time
 from typing import Any
 
 import numpy as np
-from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, ShakerStatus
+from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, LoadPassage, ShakerStatus
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -47,6 +52,7 @@ from movingmass_ros.nodes.common import (
     EVENT_QOS,
     GATE_PULSE,
     MASS,
+    PASSAGE,
     START,
     STATUS,
     STREAM_QOS,
@@ -55,6 +61,7 @@ from movingmass_ros.nodes.common import (
     declare_rig,
     declare_settings,
     run,
+    seconds,
     to_time,
 )
 from movingmass_ros.nodes.intake import Intake
@@ -122,6 +129,9 @@ class SimPlantNode(Node):
         self.pub_clock = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.status_sub = self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS)
+        self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
+        self.passage_sub = (self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
+                            if self.lockstep else None)
         self.start_signal = not settings['wait_for_start']
         if settings['wait_for_start']:
             self.create_subscription(Empty, START, self.on_start, EVENT_QOS)
@@ -138,6 +148,8 @@ class SimPlantNode(Node):
         self.sequence = [0, 0]
         self.outbox: list[tuple[object, object]] = []
         self.sent_at = 0.0
+        self.answered = False            # lockstep: the shaker status of tick k has come
+        self.gate_answers: set[int] = set()   # lockstep: stamps (ns) of the tick's gate-2 pulses not answered yet
         self.last_sent = 0.0
         self.missed = 0                  # lockstep: ticks advanced without a shaker status
         self.late = 0                    # realtime: ticks published a period or more after their time
@@ -201,7 +213,8 @@ class SimPlantNode(Node):
             return
         if now - self.sent_at > self.timeout:
             self.missed += 1
-            self.get_logger().warning(f'tick {self.k}: no shaker status in {self.timeout:g} s: missed, holding '
+            lacking = 'shaker status' if not self.answered else f'light-gate answer to the gate-2 pulse on {PASSAGE}'
+            self.get_logger().warning(f'tick {self.k}: no {lacking} in {self.timeout:g} s: missed, holding '
                                       f'{self.voltage:+.3f} V')
             self.advance()
         elif now - self.last_sent > self.resend:
@@ -214,6 +227,17 @@ class SimPlantNode(Node):
             return
         self.voltage = msg.voltage
         if self.lockstep and self.state == 'running' and msg.tick == self.k:
+            self.answered = True
+            self._advance_if_answered()
+
+    def on_passage(self, msg: LoadPassage) -> None:
+        """Lockstep: the light gate's answer to a gate pulse (stamped with the pulse's time)."""
+        if self.passage_intake.authentic(msg):
+            self.gate_answers.discard(round(seconds(msg.header.stamp) * 1e9))
+            self._advance_if_answered()
+
+    def _advance_if_answered(self) -> None:
+        if self.state == 'running' and self.answered and not self.gate_answers:
             self.advance()
 
     def on_realtime_tick(self) -> None:
@@ -263,6 +287,7 @@ class SimPlantNode(Node):
         t = self.plant.t[self.k]
         stamp = to_time(self.t0 + t)
         out: list[tuple[object, object]] = []
+        self.gate_answers = set()
         if self.pub_clock is not None:
             out.append((self.pub_clock, Clock(clock=stamp)))
         while self.next_event < len(self.events) and self.events[self.next_event][0] <= t + 1e-12:
@@ -277,12 +302,15 @@ class SimPlantNode(Node):
                 pulse = GatePulse(gate=index, sequence=self.sequence[index])
                 pulse.header.stamp = to_time(self.t0 + t_event)
                 out.append((self.pub_gate, self.auth.sign(GATE_PULSE, pulse)))
+                if index == 1 and self.passage_sub is not None and self.passage_sub.get_publisher_count() > 0:
+                    self.gate_answers.add(round(seconds(pulse.header.stamp) * 1e9))
         w_true = self.plant.C_sensors @ self.x
         out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
         w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))
         if publish:
             out.append((self.pub_w, self.auth.sign(DEFLECTION, self._sample(stamp, w, valid))))
         self.outbox = out
+        self.answered = False
         self.sent_at = time.monotonic()
         self.send(out)
 

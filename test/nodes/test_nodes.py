@@ -186,6 +186,39 @@ def test_realtime_plant_publishes_the_ticks_a_late_timer_skipped_in_order(contex
 
 
 
+def test_lockstep_plant_waits_for_the_light_gates_answer_to_a_gate_2_pulse(context, sign):
+    """Lockstep: the tick with a gate-2 pulse advances only once the light gate has answered it on
+    /load/passage, so a slow gate node cannot announce the load ticks late (machine load would change
+    the run)."""
+    plant = SimPlantNode(context=context, parameter_overrides=[Parameter('clock_mode', value='lockstep')])
+    gate = LightGateNode(context=context)
+    deadline = time.monotonic() + 30
+    while plant.passage_sub.get_publisher_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)         # the graph cache fills from discovery: nothing to wait on in rclpy
+    assert plant.passage_sub.get_publisher_count() == 1
+    pulses: list[GatePulse] = []
+    plant.pub_gate.publish = pulses.append
+    plant.state = 'running'
+    plant.publish_tick()
+    while not any(p.gate == 1 for p in pulses):
+        plant.on_status(sign(STATUS, ShakerStatus(tick=plant.k, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
+        assert plant.k < plant.plant.n_ticks // 2, 'no gate-2 pulse in the scenario'
+    tick = plant.k
+    plant.on_status(sign(STATUS, ShakerStatus(tick=tick, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
+    assert plant.k == tick, 'advanced before the light gate answered the gate-2 pulse'
+    for pulse in pulses:
+        gate.on_pulse(pulse)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(plant)
+    deadline = time.monotonic() + 30
+    while plant.k == tick and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    executor.remove_node(plant)
+    assert plant.k == tick + 1 and plant.missed == 0
+    gate.destroy_node()
+    plant.destroy_node()
+
+
 def test_shaker_driver_answers_a_late_command_without_applying_it(context, sign):
     """A command older than the watchdog timeout (a loop running late, a latched backlog) gets a status
     that says so, with the output held; the core's fault bits are the message's."""
