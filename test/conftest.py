@@ -26,7 +26,8 @@ use_profile(os.environ)      # as every process of the package: config/fastdds.x
 
 # Shared helpers of the tests (sample messages, the talker process, the host's steal).
 sys.path.insert(0, str(Path(__file__).parent / 'support'))
-from host_cpu import cpu_times, stolen_share  # noqa: E402  (test/support, just put on the path)
+from hang_watch import HangWatch  # noqa: E402  (test/support, just put on the path)
+from host_cpu import cpu_times, stolen_share  # noqa: E402
 
 _BASE_DOMAIN = int(os.environ['ROS_DOMAIN_ID'])
 _domains = itertools.count()
@@ -74,6 +75,10 @@ def pytest_collection_modifyitems(items):
     the longest work starts first and the short files fill in, so neither worker waits for the other."""
     slow = {item.path for item in items if item.get_closest_marker('slow')}
     items.sort(key=lambda item: item.path not in slow)
+
+
+def pytest_configure(config):
+    config.pluginmanager.register(HangWatch(config), 'hang_watch')
 
 
 RERUN_STEAL = 0.05
