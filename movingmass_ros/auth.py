@@ -17,6 +17,7 @@ per run. An empty ``security.key_file`` turns authentication off (a bench test t
 
 from __future__ import annotations
 
+import array
 import contextlib
 import dataclasses
 import hashlib
@@ -26,6 +27,8 @@ import secrets
 import struct
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from movingmass_ros.errors import ConfigError
 
@@ -60,38 +63,64 @@ def load_key(path: str) -> bytes | None:
     return key
 
 
-def _field_names(value: Any) -> list[str] | None:
-    """The fields of a message in definition order: an rclpy message, or a rosbags one (a bag read
-    back); None for anything else."""
-    if hasattr(value, 'get_fields_and_field_types'):
-        return list(value.get_fields_and_field_types())
-    if dataclasses.is_dataclass(value):
+_DOUBLE = struct.Struct('<d')
+_FIELDS: dict[type, tuple[tuple[str, bytes], ...] | None] = {}
+"""Per message class: its fields but ``auth`` (name, encoded name), in definition order (None: not a message)."""
+
+
+def _field_names(cls: type) -> tuple[tuple[str, bytes], ...] | None:
+    """The fields but ``auth`` of an rclpy message class or a rosbags one (a bag read back), in definition
+    order (each also encoded); None for anything else. Computed once per class."""
+    try:
+        return _FIELDS[cls]
+    except KeyError:
+        pass
+    if hasattr(cls, 'get_fields_and_field_types'):
+        names: list[str] | None = list(cls.get_fields_and_field_types())
+    elif dataclasses.is_dataclass(cls):
         # rosbags adds the type name and the constants (upper case, as rosidl requires of constants)
-        return [f.name for f in dataclasses.fields(value) if f.name != '__msgtype__' and not f.name.isupper()]
+        names = [f.name for f in dataclasses.fields(cls) if f.name != '__msgtype__' and not f.name.isupper()]
+    else:
+        names = None
+    _FIELDS[cls] = None if names is None else tuple((n, n.encode()) for n in names if n != 'auth')
+    return _FIELDS[cls]
+
+
+def _floats(value: Any) -> bytes | None:
+    """The items of a float array (array.array 'd'/'f', numpy), each packed as '<d' and joined by NUL,
+    as :func:`_encode` would part by part; None for any other sequence."""
+    if (value.typecode in 'df') if isinstance(value, array.array) else (
+            isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind == 'f'):
+        return b'\0'.join(map(_DOUBLE.pack, value))
     return None
 
 
 def _encode(value: Any, out: list[bytes]) -> None:
-    """A canonical byte form of a message field (independent of CDR padding, which is not deterministic)."""
-    names = _field_names(value)
+    """A canonical byte form of a message field (independent of CDR padding, which is not deterministic).
+    The parts are joined by NUL bytes; the form is fixed (bags signed before must still check)."""
+    names = _field_names(type(value))
     if names is not None:
-        for name in names:
-            if name != 'auth':
-                out.append(name.encode())
-                _encode(getattr(value, name), out)
+        for name, encoded in names:
+            out.append(encoded)
+            _encode(getattr(value, name), out)
     elif isinstance(value, bool):
         out.append(b'T' if value else b'F')
     elif isinstance(value, int):
         out.append(b'i%d;' % value)
     elif isinstance(value, float):
-        out.append(struct.pack('<d', value))
+        out.append(_DOUBLE.pack(value))
     elif isinstance(value, str):
         data = value.encode()
         out.append(b's%d:' % len(data) + data)
     else:                                   # sequences and arrays (array.array, numpy, list)
-        items = list(value)
-        out.append(b'[%d' % len(items))
-        for item in items:
+        out.append(b'[%d' % len(value))
+        if len(value) == 0:
+            return
+        packed = _floats(value)
+        if packed is not None:
+            out.append(packed)
+            return
+        for item in value:
             _encode(item.item() if hasattr(item, 'item') else item, out)
 
 

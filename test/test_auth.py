@@ -4,7 +4,7 @@ import stat
 import threading
 
 import pytest
-from movingmass_interfaces.msg import BeamDeflection, LoadPassage, ShakerCommand
+from movingmass_interfaces.msg import BeamDeflection, LoadPassage, ModalState, ShakerCommand
 
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.errors import ConfigError
@@ -82,3 +82,36 @@ def test_a_message_read_back_from_a_bag_checks_like_the_one_published(tmp_path):
     cmd = auth.sign('/shaker/command', ShakerCommand(tick=2, voltage=-0.0, gain=[float('nan'), 1.0], mode=2))
     back = store.deserialize_cdr(serialize_message(cmd), 'movingmass_interfaces/msg/ShakerCommand')
     assert auth.problem('/shaker/command', back) == ''        # constants (MODE_TV, ...) are not fields
+
+
+def _tagged_messages():
+    w = BeamDeflection(tick=2**40 + 3, sensor_position=[0.15, 0.25, 0.35], deflection=[-1e-3, float('nan'), 2.5e-300],
+                       valid=[True, False, True], sample_count=[1, 0, 65535])
+    w.header.stamp.sec, w.header.stamp.nanosec, w.header.frame_id = 5, 999_999_999, 'beam \u00fc'
+    return [
+        ('/beam/deflection', w, '8bafe9ef97a0d31566af094afdb01eb4'),
+        ('/beam/modal_state', ModalState(tick=9, q=[1.0, -0.0, float('inf')], q_dot=[2.0, 3.0, -4.0],
+                                         sensor_index=[0, 2], status='ok'), 'a2011d4d1c9a916595f6f8a61af9ff32'),
+        ('/shaker/command', ShakerCommand(tick=2, voltage=-0.0, gain=[float('nan'), 1.0], mode=2),
+         '8196a135eba5dbc273aafde9e8c908fd'),
+        ('/load/passage', LoadPassage(passage_id=3, speed=0.3, valid=False, reason='gate 2 without gate 1',
+                                      mass=float('nan')), 'b11b950bbb4e71d70ff1ca212fa08b7c'),
+        ('/beam/modal_state', ModalState(tick=1), '26f600863d4397bc7349140e0fd36a8b'),
+    ]
+
+
+@pytest.mark.parametrize('index', range(5))
+def test_the_tag_is_the_one_recorded_bags_carry(index):
+    """The byte form a tag covers never changes: the tags below were computed by the first implementation
+    (field by field, one part per array item), so a bag signed by any version still checks; also for the
+    message rosbags decodes from the CDR (numpy arrays where rclpy has array.array)."""
+    from rclpy.serialization import serialize_message
+
+    from movingmass_ros.io.bag import typestore
+
+    topic, msg, tag = _tagged_messages()[index]
+    auth = Authenticator(bytes(range(32)))
+    assert bytes(auth.sign(topic, msg).auth).hex() == tag
+    if getattr(msg, 'q', [1.0]):   # (rosbags and Fast CDR disagree on an empty float64[] before other fields)
+        back = typestore().deserialize_cdr(serialize_message(msg), f'movingmass_interfaces/msg/{type(msg).__name__}')
+        assert auth.problem(topic, back) == ''
