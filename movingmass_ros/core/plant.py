@@ -52,6 +52,34 @@ def gate_lead_s(cfg: RigConfig, speed_m_s: float) -> float:
     return (g.spacing_m + g.distance_to_beam_m) / speed_m_s
 
 
+_KEY_S = 1e-9
+"""Time quantum of an interval key, s: far above the rounding of a tick time, far below a map's change."""
+
+
+def interval_keys(loads: Sequence[Load], length_m: float, t0: Array, t1: Array) -> list[tuple[float, ...]]:
+    """A key per interval [t0[k], t1[k]] that is equal for two intervals only if their maps are equal:
+    the beam's matrices A(t), b(t) depend on the loads on it and their positions only, so an interval
+    without a load is keyed by its length, one with a single load by that load's mass and speed and the
+    interval's start and length relative to the load's entry (a series passes the same load many times,
+    one tick phase apart: :meth:`movingmass_ros.series.SeriesPlan.scenario`), and one with several loads
+    by its own index (computed alone)."""
+    t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+    on = np.array([(t1 > ld.entry_s) & (t0 < ld.exit_s(length_m)) for ld in loads]).reshape(len(loads), t0.size)
+    count = on.sum(axis=0)
+    which = on.argmax(axis=0)
+    lengths = np.round((t1 - t0) / _KEY_S)
+    keys: list[tuple[float, ...]] = []
+    for k in range(t0.size):
+        if count[k] == 0:
+            keys.append((lengths[k],))
+        elif count[k] == 1:
+            ld = loads[which[k]]
+            keys.append((ld.mass_kg, ld.speed_m_s, round((t0[k] - ld.entry_s) / _KEY_S), lengths[k]))
+        else:
+            keys.append((-1.0, float(k)))
+    return keys
+
+
 class SampledPlant:
     """The truth plant of ``cfg`` (``simulation.n_modes`` modes) over a scenario, tick by tick.
 
@@ -84,12 +112,10 @@ class SampledPlant:
         return self.t.size
 
     def _maps(self, t0: Array, t1: Array, max_step: float) -> SampledMaps:
-        loads, L = self.scenario.loads, self.model.length
-        loaded = np.zeros(t0.size, dtype=bool)
-        for ld in loads:
-            loaded |= (t1 > ld.entry_s) & (t0 < ld.exit_s(L))
-        breaks = event_times(loads, L)
-        model = self.model
+        """The maps of every interval, each computed once per :func:`interval_keys` key: intervals with
+        the same key get the same map (shifted in time)."""
+        loads, model = self.scenario.loads, self.model
+        breaks = event_times(loads, model.length)
 
         def A_fn(t: Array) -> Array:
             return model.state_matrices(loads, t)[0]
@@ -97,18 +123,10 @@ class SampledPlant:
         def b_fn(t: Array) -> Array:
             return model.state_matrices(loads, t)[1]
 
-        # One representative per interval length for the unloaded intervals: they share A = A_0, b = 0.
-        idx = np.nonzero(loaded)[0]
-        lengths = np.round((t1 - t0) / 1e-12).astype(np.int64)
-        first_unloaded = {}
-        for i in np.nonzero(~loaded)[0]:
-            first_unloaded.setdefault(lengths[i], i)
-        representative = {length: idx.size + r for r, length in enumerate(first_unloaded)}
-        idx = np.append(idx, list(first_unloaded.values())).astype(int)
+        first: dict[tuple[float, ...], int] = {}
+        rep = np.array([first.setdefault(key, k) for k, key in enumerate(interval_keys(loads, model.length, t0, t1))])
+        idx, src = np.unique(rep, return_inverse=True)     # the intervals computed; which one each interval copies
         part = sampled_maps(A_fn, model.B, b_fn, t0[idx], t1[idx], max_step, breaks)
-        # Spread back over all intervals; the unloaded ones copy their representative, shifted in time.
-        src = np.array([representative[lengths[i]] if not loaded[i] else 0 for i in range(t0.size)], dtype=int)
-        src[np.nonzero(loaded)[0]] = np.arange(np.count_nonzero(loaded))
         starts = np.searchsorted(part.piece_owner, np.arange(idx.size))
         counts = np.bincount(part.piece_owner, minlength=idx.size)
         pieces = np.concatenate([starts[s] + np.arange(counts[s]) for s in src])
