@@ -17,6 +17,7 @@ schema), so a bag recorded with an older version of a message still reads, with 
 
 from __future__ import annotations
 
+import functools
 import io
 import struct
 import time
@@ -61,6 +62,21 @@ def typestore() -> Typestore:
     for path in sorted(msg_directory().glob('*.msg')):
         types.update(get_types_from_msg(path.read_text(), f'{MSG_PACKAGE}/msg/{path.stem}'))
     store.register(types)
+    return store
+
+
+_ours = functools.lru_cache(maxsize=1)(typestore)
+"""The typestore of this package's messages, built once (bags whose connections carry no definition)."""
+
+
+@functools.lru_cache(maxsize=8)
+def _carrying(definitions: tuple[tuple[str, str], ...]) -> Typestore:
+    """A typestore of ROS 2 Jazzy plus the (type, .msg definition) pairs a bag carries. One per set of
+    definitions: the bags of one recorder carry the same, and rosbags parses each definition and compiles
+    each type's decoder once per store (0.35 s of the 0.43 s of reading one passage bag of the demo)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for msgtype, data in definitions:
+        store.register(get_types_from_msg(data, msgtype))
     return store
 
 
@@ -358,13 +374,10 @@ def _read(directory: Path, topics: Sequence[str] | None) -> Iterator[tuple[Types
 
     try:
         with Reader(Path(directory)) as reader:
-            own, ours = get_typestore(Stores.ROS2_JAZZY), typestore()
-            store_of = {}
-            for c in reader.connections:
-                carried = c.msgdef.format == MessageDefinitionFormat.MSG and bool(c.msgdef.data)
-                if carried:
-                    own.register(get_types_from_msg(c.msgdef.data, c.msgtype))
-                store_of[c.id] = own if carried else ours
+            carried = {c.id for c in reader.connections
+                       if c.msgdef.format == MessageDefinitionFormat.MSG and bool(c.msgdef.data)}
+            own = _carrying(tuple(sorted({(c.msgtype, c.msgdef.data) for c in reader.connections if c.id in carried})))
+            store_of = {c.id: own if c.id in carried else _ours() for c in reader.connections}
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for conn, log_ns, raw in reader.messages(connections=conns):
                 yield store_of[conn.id], RawMessage(conn.topic, conn.msgtype, log_ns, bytes(raw))
