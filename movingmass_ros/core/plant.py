@@ -66,7 +66,7 @@ def interval_keys(loads: Sequence[Load], length_m: float, t0: Array, t1: Array) 
     t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
     on = np.array([(t1 > ld.entry_s) & (t0 < ld.exit_s(length_m)) for ld in loads]).reshape(len(loads), t0.size)
     count = on.sum(axis=0)
-    which = on.argmax(axis=0)
+    which = on.argmax(axis=0) if loads else count
     lengths = np.round((t1 - t0) / _KEY_S)
     keys: list[tuple[float, ...]] = []
     for k in range(t0.size):
