@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import io
+import logging
 import struct
 import time
 from collections.abc import Iterator, Mapping, Sequence
@@ -64,6 +65,8 @@ def typestore() -> Typestore:
     store.register(types)
     return store
 
+
+_log = logging.getLogger(__name__)
 
 _ours = functools.lru_cache(maxsize=1)(typestore)
 """The typestore of this package's messages, built once (bags whose connections carry no definition)."""
@@ -355,13 +358,30 @@ def read_raw(directory: Path, topics: Sequence[str] | None = None) -> Iterator[R
 
 def read_bag(directory: Path, topics: Sequence[str] | None = None) -> Iterator[BagMessage]:
     """The messages of a bag in log-time order, each decoded with the definition the bag carries for
-    its type (this package's types for a topic that carries none).
+    its type (this package's types for a topic that carries none). A message that cannot be decoded is
+    left out, and how many per topic is logged as a warning with the first error (seen: rosbags 0.11
+    refuses a float64[] that is empty with fields after it, which this package's nodes never publish
+    but a foreign publisher's recorded message may have); the bag itself is not changed.
 
     Raises:
         BagError: not a readable rosbag2 bag.
     """
-    for store, m in _read(directory, topics):
-        yield BagMessage(m.topic, m.msgtype, m.log_ns, store.deserialize_cdr(m.data, m.msgtype))
+    from rosbags.serde import SerdeError
+
+    undecodable: dict[str, tuple[int, str]] = {}
+    try:
+        for store, m in _read(directory, topics):
+            try:
+                msg = store.deserialize_cdr(m.data, m.msgtype)
+            except (SerdeError, struct.error, ValueError, IndexError) as err:
+                count, first = undecodable.get(m.topic, (0, f'{type(err).__name__}: {err}'))
+                undecodable[m.topic] = (count + 1, first)
+                continue
+            yield BagMessage(m.topic, m.msgtype, m.log_ns, msg)
+    finally:
+        for topic, (count, first) in undecodable.items():
+            _log.warning(f'{directory}: {count} message(s) on {topic} cannot be decoded and are left out '
+                         f'(first: {first})')
 
 
 def _read(directory: Path, topics: Sequence[str] | None) -> Iterator[tuple[Typestore, RawMessage]]:

@@ -186,3 +186,25 @@ def test_typestore_knows_every_message_of_the_package():
     store = typestore()
     for name in MESSAGE_TYPES:
         assert f'movingmass_interfaces/msg/{name}' in store.fielddefs
+
+
+def test_a_message_rosbags_cannot_decode_is_left_out_and_named(tmp_path, caplog):
+    """A foreign publisher's ShakerCommand with an empty gain array (rosbags refuses that CDR) between two
+    good samples: the samples are read, the command is left out with a warning naming its topic."""
+    from movingmass_interfaces.msg import BeamDeflection, ShakerCommand
+
+    path = tmp_path / 'foreign'
+    bag = BagWriter(path)
+    bag.add_topic('/beam/deflection', 'movingmass_interfaces/msg/BeamDeflection', QOS)
+    bag.add_topic('/shaker/command', 'movingmass_interfaces/msg/ShakerCommand', QOS)
+    def sample_of(tick):
+        return BeamDeflection(tick=tick, sensor_position=[0.25], deflection=[1e-4], valid=[True], sample_count=[1])
+
+    for k, (topic, msg) in enumerate([('/beam/deflection', sample_of(1)), ('/shaker/command', ShakerCommand(tick=1)),
+                                      ('/beam/deflection', sample_of(2))]):
+        bag.write(topic, serialize_message(msg), log_ns=k)
+    bag.close()
+    with caplog.at_level('WARNING', logger='movingmass_ros.io.bag'):
+        read = [(m.topic, m.msg.tick) for m in read_bag(path)]
+    assert read == [('/beam/deflection', 1), ('/beam/deflection', 2)]
+    assert '1 message(s) on /shaker/command cannot be decoded and are left out' in caplog.text
