@@ -27,6 +27,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+# movingmass_ros first: importing it sets OPENBLAS_NUM_THREADS=1, which OpenBLAS reads once, when numpy
+# loads it. With numpy first, every BLAS call here ran on two spinning threads: the two-process sweep took
+# 21-43 s instead of 5.6-5.8 s, its single-process run 19.9 s of CPU in 9.2 s of wall time (now 10.9 s).
+import movingmass_ros  # noqa: F401
+
+# isort: split
 import numpy as np
 from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.py`
 
