@@ -112,6 +112,6 @@ def test_the_tag_is_the_one_recorded_bags_carry(index):
     topic, msg, tag = _tagged_messages()[index]
     auth = Authenticator(bytes(range(32)))
     assert bytes(auth.sign(topic, msg).auth).hex() == tag
-    if getattr(msg, 'q', [1.0]):   # (rosbags and Fast CDR disagree on an empty float64[] before other fields)
+    if getattr(msg, 'q', [1.0]):   # (rosbags misreads an empty float64[] with fields after it: test/io/test_bag.py)
         back = typestore().deserialize_cdr(serialize_message(msg), f'movingmass_interfaces/msg/{type(msg).__name__}')
         assert auth.problem(topic, back) == ''

@@ -174,6 +174,11 @@ def seconds(stamp: Time) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def stamp_ns(stamp: Time) -> int:
+    """A ROS time in integer ns (exact: to tell two stamps equal)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def now_s(node: Node) -> float:
     """The node's clock (ROS time: /clock with use_sim_time, else the system clock), s."""
     return node.get_clock().now().nanoseconds * 1e-9

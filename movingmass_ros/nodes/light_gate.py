@@ -34,6 +34,7 @@ from movingmass_ros.nodes.common import (
     now_s,
     run,
     seconds,
+    stamp_ns,
     to_time,
 )
 from movingmass_ros.nodes.intake import Failures, Intake
@@ -84,7 +85,7 @@ class LightGateNode(Node):
         if not self.pulse_intake.authentic(msg):
             return
         t = seconds(msg.header.stamp)
-        key = (msg.gate, msg.sequence, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        key = (msg.gate, msg.sequence, stamp_ns(msg.header.stamp))
         if key in self.seen:  # a resent tick repeats its pulses
             return
         if t - now_s(self) > _MAX_LEAD_S:

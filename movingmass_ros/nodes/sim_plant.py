@@ -60,6 +60,7 @@ from movingmass_ros.nodes.common import (
     declare_rig,
     declare_settings,
     run,
+    stamp_ns,
     to_time,
 )
 from movingmass_ros.nodes.intake import Intake
@@ -69,11 +70,6 @@ from movingmass_ros.scenario import load_scenario
 
 _WATCH_S = 0.01  # wall period of the lockstep watchdog and of the start check
 _DELIVER_S = 5.0  # s a finished plant waits for its subscribers to acknowledge the last samples
-
-
-def _ns(stamp: Any) -> int:
-    """A builtin_interfaces/Time in integer ns (exact, to match a pulse's stamp with its answer's)."""
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _or(value: float, default: float) -> float:
@@ -236,7 +232,7 @@ class SimPlantNode(Node):
     def on_passage(self, msg: LoadPassage) -> None:
         """Lockstep: the light gate's answer to a gate pulse (stamped with the pulse's time)."""
         if self.passage_intake.authentic(msg):
-            self.gate_answers.discard(_ns(msg.header.stamp))
+            self.gate_answers.discard(stamp_ns(msg.header.stamp))
             self._advance_if_answered()
 
     def _advance_if_answered(self) -> None:
@@ -306,7 +302,7 @@ class SimPlantNode(Node):
                 pulse.header.stamp = to_time(self.t0 + t_event)
                 out.append((self.pub_gate, self.auth.sign(GATE_PULSE, pulse)))
                 if index == 1 and self.passage_sub is not None and self.passage_sub.get_publisher_count() > 0:
-                    self.gate_answers.add(_ns(pulse.header.stamp))
+                    self.gate_answers.add(stamp_ns(pulse.header.stamp))
         w_true = self.plant.C_sensors @ self.x
         out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
         w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))

@@ -29,6 +29,7 @@ def test_a_repeated_load_one_tick_phase_apart_reuses_its_maps_and_they_match_its
         ours, own = getattr(both.maps, name)[: on.size][on], getattr(m, name)[on]
         np.testing.assert_allclose(ours, own, rtol=0, atol=1e-10 * np.max(np.abs(own)), err_msg=name)
 
+
 def test_a_series_scenario_enters_every_load_a_whole_number_of_periods_after_the_first():
     cfg = params.load()
     plan = SeriesPlan.grid([0.261, 0.509], [0.3, 0.55], ['none', 'tv'], 2, 'x')
