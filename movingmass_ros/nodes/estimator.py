@@ -43,6 +43,7 @@ class EstimatorNode(Node):
         cfg = declare_rig(self)
         self.core = ModalEstimator.from_config(cfg)
         self.positions = np.array(cfg.sensors.positions_m)
+        self.layout = tuple(cfg.sensors.positions_m)
         self.auth = authenticator(cfg)
         self.intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
         self.failures = Failures(self)
@@ -65,7 +66,8 @@ class EstimatorNode(Node):
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
             return
-        if n != self.positions.size or not np.allclose(msg.sensor_position, self.positions):
+        if tuple(msg.sensor_position) != self.layout and (   # exact match (the usual case): 1 us, allclose 18
+                n != self.positions.size or not np.allclose(msg.sensor_position, self.positions)):
             est = ModalEstimate(np.full(self.core.n, np.nan), np.full(self.core.n, np.nan), False, (),
                                 f'sensor layout {list(msg.sensor_position)} m differs from the configured '
                                 f'{self.positions.tolist()} m')
