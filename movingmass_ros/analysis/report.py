@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -36,6 +36,7 @@ from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.stability import applied_gain_poles, ti_poles
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import MCAP_NAME
+from movingmass_ros.parallel import default_jobs, parallel_map
 from movingmass_ros.params import state_names
 
 Array = NDArray[np.float64]
@@ -301,24 +302,36 @@ def _pole_figure(case: LoadCase, out: Path) -> Path | None:
                                   f'v = {case.speed_m_s:g} m/s: {verdict}')
 
 
-def _run_rows(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
-    """Every run replayed, with its metrics (relative to the load's first no-control run)."""
+def _schedules(runs: Sequence[RecordedRun]) -> dict[str, GainSchedule]:
+    """The gain schedule of each configuration among ``runs`` (runs with the same parameters share one)."""
+    schedules: dict[str, GainSchedule] = {}
+    for run in runs:
+        digest = run.cfg.schedule_digest()
+        if digest not in schedules:
+            schedules[digest] = GainSchedule.build(run.cfg)
+    return schedules
+
+
+def _run_rows(case: LoadCase, schedules: Mapping[str, GainSchedule]) -> list[dict[str, Any]]:
+    """Every run of a load replayed, with its metrics (relative to the load's first no-control run)."""
     rows = []
-    schedules: dict[str, GainSchedule] = {}     # runs with the same parameters share one
-    for case in cases:
-        base = case.first('none')
-        for mode, run in [(m, r) for m in MODES for r in case.runs.get(m, [])]:
-            digest = run.cfg.schedule_digest()
-            if digest not in schedules:
-                schedules[digest] = GainSchedule.build(run.cfg)
-            result = replay(run, schedule=schedules[digest], baseline=base if mode != 'none' else None)
-            rows.append({**result.metrics, 'bag': str(run.path), 'mode': mode, 'mass_kg': case.mass_kg,
-                         'speed_m_s': case.speed_m_s, 'run_id': run.metadata.get('run_id', ''),
-                         'git_revision': run.metadata.get('git_revision', ''),
-                         'schedule_hash': run.metadata.get('schedule_hash', ''),
-                         'replay_max_difference_v': result.max_command_difference,
-                         'reproduced': result.reproduces(REPLAY_TOLERANCE_V)})
+    base = case.first('none')
+    for mode, run in [(m, r) for m in MODES for r in case.runs.get(m, [])]:
+        result = replay(run, schedule=schedules[run.cfg.schedule_digest()], baseline=base if mode != 'none' else None)
+        rows.append({**result.metrics, 'bag': str(run.path), 'mode': mode, 'mass_kg': case.mass_kg,
+                     'speed_m_s': case.speed_m_s, 'run_id': run.metadata.get('run_id', ''),
+                     'git_revision': run.metadata.get('git_revision', ''),
+                     'schedule_hash': run.metadata.get('schedule_hash', ''),
+                     'replay_max_difference_v': result.max_command_difference,
+                     'reproduced': result.reproduces(REPLAY_TOLERANCE_V)})
     return rows
+
+
+def _case_work(work: tuple[LoadCase, Path, Mapping[str, GainSchedule]]
+               ) -> tuple[list[dict[str, Any]], list[Path], Path | None]:
+    """One load's share of the report (a worker's task): its runs replayed, its figures drawn."""
+    case, out, schedules = work
+    return _run_rows(case, schedules), _case_figures(case, out), _pole_figure(case, out)
 
 
 def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: dict[str, list[Path]],
@@ -385,14 +398,17 @@ def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: d
 
 
 def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | None = None,
-                 speed_tolerance: float = SPEED_TOLERANCE, compare: Sequence[Path | str] = ()) -> Report:
+                 speed_tolerance: float = SPEED_TOLERANCE, compare: Sequence[Path | str] = (),
+                 jobs: int | None = None) -> Report:
     """Read the bags, write ``out``/report.md, ``out``/summary.csv and the figures; with ``compare``
-    (another series' bags) also ``out``/compare.csv and its section.
+    (another series' bags) also ``out``/compare.csv and its section. Each load's runs are replayed and
+    drawn on ``jobs`` processes (default: one per core).
 
     Raises:
         BagError: a path is not a bag, or no bag has a load of known mass and speed.
     """
     bags = find_bags(paths)
+    jobs = default_jobs() if jobs is None else jobs
     steps = len(bags) + 3
     done = 0
 
@@ -403,7 +419,7 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
             progress(done, steps, detail)
 
     loaded = []
-    for bag in bags:
+    for bag in bags:            # here: a run holds rosbags' message classes, which cannot come back from a worker
         loaded.append(load_run(bag))
         step(f'read {bag.name}')
     cases, notes = group(loaded, speed_tolerance)
@@ -417,17 +433,18 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     compared = compare_rows(summary, series_summary(compare, speed_tolerance)) if compare else None
     if compared is not None:
         write_summary(compared, out / 'compare.csv', COMPARE_COLUMNS)
-    runs = _run_rows(cases)
-    step('replayed every run')
+    schedules = _schedules(loaded)
+    runs: list[dict[str, Any]] = []
     figures: dict[str, list[Path]] = {'deflection': [], 'voltage': [], 'poles': []}
-    for case in cases:
-        for fig in _case_figures(case, out):
+    for case_runs, case_figures, pole in parallel_map(_case_work, [(c, out, schedules) for c in cases], jobs):
+        runs += case_runs
+        for fig in case_figures:
             figures[fig.stem.split('_')[0]].append(fig)
-        pole = _pole_figure(case, out)
         if pole is not None:
             figures['poles'].append(pole)
-    step('deflection, voltage and pole figures')
+    step('replayed every run; deflection, voltage and pole figures')
     figures['gains'] = _gain_figures(cases, out)
+    step('gain figures')
     markdown = out / 'report.md'
     markdown.write_text(_markdown(rows, runs, figures, position, notes, out, summary, compared,
                                   ', '.join(map(str, compare))))

@@ -19,10 +19,8 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
@@ -33,6 +31,7 @@ from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for, simulate
 from movingmass_ros.errors import ConfigError
+from movingmass_ros.parallel import parallel_map
 from movingmass_ros.params import RigConfig
 
 STABLE_TAIL_S = 0.1
@@ -186,7 +185,8 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
     rows: list[dict[str, Any]] = []
     simulated = 0.0
     done = 0
-    for group, (group_rows, group_s) in zip(work, _map(cfg, work, jobs), strict=True):
+    results = parallel_map(_run_one, [(cfg, g) for g in work], jobs)
+    for group, (group_rows, group_s) in zip(work, results, strict=True):
         rows += group_rows
         simulated += group_s
         done += group.passages()
@@ -195,11 +195,3 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
     positions = tuple(f'{x:g}' for x in cfg.sensors.positions_m)
     return SweepResult(rows, simulated, time.monotonic() - start, positions, tuple(n for n, _v in grid.sets),
                        {'passages': total, 'jobs': jobs})
-
-
-def _map(cfg: RigConfig, work: Sequence[Group], jobs: int) -> Iterator[tuple[list[dict[str, Any]], float]]:
-    if jobs <= 1 or len(work) <= 1:
-        yield from (run_group(cfg, g) for g in work)
-        return
-    with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=get_context('fork')) as pool:
-        yield from pool.map(_run_one, [(cfg, g) for g in work])

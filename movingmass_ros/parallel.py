@@ -1,0 +1,47 @@
+"""Independent pieces of work spread over forked worker processes, the results in input order."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from typing import Any, TypeVar
+
+T = TypeVar('T')
+R = TypeVar('R')
+
+_ITEMS: Sequence[Any] = ()
+"""The items of the running map: the forked workers inherit them, so they need not pickle."""
+
+
+def default_jobs() -> int:
+    """One worker per core."""
+    return os.cpu_count() or 1
+
+
+def _call(task: tuple[Callable[[Any], Any], int]) -> Any:
+    fn, index = task
+    return fn(_ITEMS[index])
+
+
+def parallel_map(fn: Callable[[T], R], items: Iterable[T], jobs: int) -> Iterator[R]:
+    """``fn`` of every item on ``jobs`` processes (1, or a single item: in this process), yielded in the
+    items' order as each becomes available.
+
+    The workers are forked: they start at once with what this process has imported (a spawned worker
+    would import numpy, scipy and matplotlib again, about a second each) and inherit the items (runs
+    read from bags hold rosbags' generated message classes, which do not pickle). ``fn`` must be a
+    module-level function and its results must pickle. Not reentrant: a worker runs its items here.
+    """
+    global _ITEMS
+    work = list(items)
+    if jobs <= 1 or len(work) <= 1:
+        yield from map(fn, work)
+        return
+    _ITEMS = work
+    try:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(work)), mp_context=get_context('fork')) as pool:
+            yield from pool.map(_call, [(fn, i) for i in range(len(work))])
+    finally:
+        _ITEMS = ()
