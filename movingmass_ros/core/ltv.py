@@ -28,6 +28,8 @@ from numpy.typing import NDArray
 Array = NDArray[np.float64]
 MatrixFn = Callable[[Array], Array]
 """times (T,) -> matrices (T, N, N)"""
+SystemFn = Callable[[Array], tuple[Array, Array]]
+"""times (T,) -> (A (T, N, N), b (T, N)) of dx/dt = A x + B u + b"""
 
 C1, C2 = 0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0  # Gauss nodes of a step
 B1, B2 = 0.25 + np.sqrt(3.0) / 6.0, 0.25 - np.sqrt(3.0) / 6.0  # weights of the two exponentials
@@ -68,8 +70,9 @@ def split_pieces(t0: Array, t1: Array, max_step: float, breaks: Array) -> tuple[
 class SampledMaps:
     """x(t1[k]) = Phi[k] x(t0[k]) + Gamma[k] u + g[k] for u held over [t0[k], t1[k]].
 
-    ``piece_t`` (P,), ``piece_owner`` (P,) and ``piece_map`` (P, N, N + 2) give the state at every
-    piece end: x(piece_t[p]) = piece_map[p] @ [x(t0[k]); u; 1] with k = piece_owner[p].
+    ``piece_t`` (P,), ``piece_owner`` (P,) and ``piece_of`` (P,) give the state at every piece end:
+    x(piece_t[p]) = piece_maps[piece_of[p]] @ [x(t0[k]); u; 1] with k = piece_owner[p] (intervals with
+    equal maps share their pieces' maps).
     """
 
     t0: Array
@@ -79,17 +82,29 @@ class SampledMaps:
     g: Array
     piece_t: Array
     piece_owner: Array
-    piece_map: Array
+    piece_maps: Array
+    piece_of: Array
+
+    def piece_states(self, x0: Array, u: Array) -> Array:
+        """The state at every piece end (P, N), from each interval's start state x0 (K, N) and input u (K,)."""
+        aug = np.concatenate([x0, u[:, None], np.ones((u.size, 1))], axis=1)
+        out = np.empty((self.piece_of.size, x0.shape[1]))
+        for lo in range(0, out.shape[0], _CHUNK):
+            part = slice(lo, lo + _CHUNK)
+            out[part] = np.einsum('pij,pj->pi', self.piece_maps[self.piece_of[part]], aug[self.piece_owner[part]])
+        return out
 
 
-def sampled_maps(A_fn: MatrixFn, B: Array, b_fn: Callable[[Array], Array], t0: Array, t1: Array,
-                 max_step: float, breaks: Array) -> SampledMaps:
+_CHUNK = 8192
+"""Pieces whose maps are gathered at a time: those of a whole series would take a quarter of a GB."""
+
+
+def sampled_maps(system_fn: SystemFn, B: Array, t0: Array, t1: Array, max_step: float, breaks: Array) -> SampledMaps:
     """The affine maps of dx/dt = A(t) x + B u + b(t) over the intervals [t0[k], t1[k]].
 
     Args:
-        A_fn: times (T,) -> A (T, N, N).
+        system_fn: times (T,) -> (A (T, N, N), forcing b (T, N)), both from one evaluation.
         B: input vector (N,).
-        b_fn: times (T,) -> forcing (T, N).
         t0, t1: interval starts and ends, s.
         max_step: longest piece, s.
         breaks: times where A has a kink (load entry and exit), s.
@@ -98,9 +113,8 @@ def sampled_maps(A_fn: MatrixFn, B: Array, b_fn: Callable[[Array], Array], t0: A
 
     def augmented(t: Array) -> Array:
         out = np.zeros((t.size, N + 2, N + 2))
-        out[:, :N, :N] = A_fn(t)
+        out[:, :N, :N], out[:, :N, N + 1] = system_fn(t)
         out[:, :N, N] = B
-        out[:, :N, N + 1] = b_fn(t)
         return out
 
     a, b, owner = split_pieces(t0, t1, max_step, breaks)
@@ -120,4 +134,4 @@ def sampled_maps(A_fn: MatrixFn, B: Array, b_fn: Callable[[Array], Array], t0: A
         total[active] = new
         kept[p] = new
     return SampledMaps(np.asarray(t0, float), np.asarray(t1, float), total[:, :, :N], total[:, :, N],
-                       total[:, :, N + 1], b, owner, kept)
+                       total[:, :, N + 1], b, owner, kept, np.arange(a.size))

@@ -117,23 +117,17 @@ class SampledPlant:
         loads, model = self.scenario.loads, self.model
         breaks = event_times(loads, model.length)
 
-        def A_fn(t: Array) -> Array:
-            return model.state_matrices(loads, t)[0]
-
-        def b_fn(t: Array) -> Array:
-            return model.state_matrices(loads, t)[1]
-
         first: dict[tuple[float, ...], int] = {}
         rep = np.array([first.setdefault(key, k) for k, key in enumerate(interval_keys(loads, model.length, t0, t1))])
         idx, src = np.unique(rep, return_inverse=True)     # the intervals computed; which one each interval copies
-        part = sampled_maps(A_fn, model.B, b_fn, t0[idx], t1[idx], max_step, breaks)
+        part = sampled_maps(lambda t: model.state_matrices(loads, t), model.B, t0[idx], t1[idx], max_step, breaks)
         starts = np.searchsorted(part.piece_owner, np.arange(idx.size))
         counts = np.bincount(part.piece_owner, minlength=idx.size)
         pieces = np.concatenate([starts[s] + np.arange(counts[s]) for s in src])
         owner = np.repeat(np.arange(t0.size), counts[src])
         shift = np.repeat(t0 - t0[idx][src], counts[src])
         return SampledMaps(t0, t1, part.Phi[src], part.Gamma[src], part.g[src],
-                           part.piece_t[pieces] + shift, owner, part.piece_map[pieces])
+                           part.piece_t[pieces] + shift, owner, part.piece_maps, part.piece_of[pieces])
 
     def step(self, k: int, x: Array, u: float, u_prev: float = 0.0) -> Array:
         """The state at t_{k+1} from the state at t_k, the voltage of tick k and (with a delay) the
@@ -144,11 +138,11 @@ class SampledPlant:
             k = 2 * k + 1
         return m.Phi[k] @ x + m.Gamma[k] * u + m.g[k]
 
-    def between_samples(self, x: Array, u: Array, C: Array) -> tuple[Array, Array]:
-        """Outputs C x at every piece end of every tick, from the tick states x (K, N) and inputs u (K,).
+    def between_samples(self, x: Array, u: Array) -> tuple[Array, Array]:
+        """The state at every piece end of every tick, from the tick states x (K, N) and inputs u (K,).
 
         Returns:
-            ``(t, y)``: times (P,) and outputs (P, rows of C).
+            ``(t, states)``: times (P,) and states (P, N); C @ state is an output between samples.
         """
         m = self.maps
         if self.delay > 0.0:       # the states at the interval starts and the voltage each interval gets
@@ -156,6 +150,4 @@ class SampledPlant:
             x_mid = np.einsum('kij,kj->ki', m.Phi[0::2], x) + m.Gamma[0::2] * u_prev[:, None] + m.g[0::2]
             x = np.stack([x, x_mid], axis=1).reshape(-1, x.shape[1])
             u = np.stack([u_prev, u], axis=1).ravel()
-        aug = np.concatenate([x, u[:, None], np.ones((u.size, 1))], axis=1)[m.piece_owner]
-        states = np.einsum('pij,pj->pi', m.piece_map, aug)
-        return m.piece_t, states @ C.T
+        return m.piece_t, m.piece_states(x, u)

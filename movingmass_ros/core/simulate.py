@@ -239,9 +239,10 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
                 if why:
                     reasons.append(why)
         x = plant.step(k, x, cmd.voltage, us[k - 1] if k > 0 else 0.0)
-    t_fine, w_fine = plant.between_samples(xs, us, plant.C_sensors)
+    t_fine, states = plant.between_samples(xs, us)
+    w_fine = states @ plant.C_sensors.T
     beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS))
-    peak_beam = float(np.max(np.abs(plant.between_samples(xs, us, beam)[1])))
+    peak_beam = float(np.max(np.abs(states @ beam.T)))
     L = cfg.beam.length_m
     on_beam = np.zeros(K, dtype=bool)
     for ld in scenario.loads:

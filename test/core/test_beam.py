@@ -150,8 +150,7 @@ def test_moving_mass_terms_match_an_independent_contact_model(cfg):
         model.load_matrices = patched
         try:
             grid = np.concatenate([[0.0], t])
-            maps = sampled_maps(lambda s: model.state_matrices([load], s)[0], model.B,
-                                lambda s: model.state_matrices([load], s)[1], grid[:-1], grid[1:], 1e-4,
+            maps = sampled_maps(lambda s: model.state_matrices([load], s), model.B, grid[:-1], grid[1:], 1e-4,
                                 event_times([load], 0.6))
             x, out = np.zeros(model.n_states), []
             for k in range(t.size):

@@ -11,8 +11,7 @@ from movingmass_ros.core.ltv import sampled_maps, split_pieces
 
 
 def _maps(model, loads, t0, t1, step):
-    return sampled_maps(lambda t: model.state_matrices(loads, t)[0], model.B,
-                        lambda t: model.state_matrices(loads, t)[1], t0, t1, step,
+    return sampled_maps(lambda t: model.state_matrices(loads, t), model.B, t0, t1, step,
                         event_times(loads, model.length))
 
 
