@@ -4,7 +4,7 @@ Integrates the truth plant (``simulation.n_modes`` modes) over a scenario of loa
 the shaker driver applies (/shaker/status, authenticated), each tick's voltage from
 ``controller.delay_s`` after the tick's sample on (before that the previous one: the command's way
 from sample to shaker), and publishes every tick: the sensor deflections with
-the simulated sensors' offset, noise and resolution (/beam/deflection, first), the noise-free ones
+the simulated sensors' offset, noise and resolution (/beam/deflection), the noise-free ones
 (/sim/deflection_true), and the gate pulses and masses due by then (/gate/pulse, /load/mass).
 
 Clock modes (``clock_mode``):
@@ -303,13 +303,11 @@ class SimPlantNode(Node):
                 out.append((self.pub_gate, self.auth.sign(GATE_PULSE, pulse)))
                 if index == 1 and self.passage_sub is not None and self.passage_sub.get_publisher_count() > 0:
                     self.gate_answers.add(stamp_ns(pulse.header.stamp))
-        # The sample first: the control path starts from it, and the noise-free copy (for the record and
-        # the truth peak) would delay it by its own publication (0.25 ms here, to the recorder).
         w_true = self.plant.C_sensors @ self.x
+        out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
         w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))
         if publish:
             out.append((self.pub_w, self.auth.sign(DEFLECTION, self._sample(stamp, w, valid))))
-        out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
         self.outbox = out
         self.answered = False
         self.sent_at = time.monotonic()
