@@ -44,7 +44,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               record_root: Path | None = None, split: str = 'session',
               hook: Callable[[Observer, Processes | None], None] | None = None,
               settings: Mapping[str, Mapping[str, Any]] | None = None,
-              compose: Sequence[str] = (), series: SeriesPlan | None = None) -> dict[str, Any]:
+              compose: Sequence[str] = (), series: SeriesPlan | None = None, streams: bool = True) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
@@ -54,10 +54,14 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     (movingmass_ros.nodes.container; the others a process each, unless ``single_process``). With a
     ``series`` plan (whose loads ``scenario`` should be: :meth:`SeriesPlan.scenario`) the observer
     publishes it, controller and recorder report ready once they have it, and every passage gets a bag.
+    ``streams`` False: this process does not take the samples and commands (:class:`Observer`), and the
+    metrics are the tick counts; for a recorded run, whose bags hold the rest.
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
     """
+    if not streams and (record_root is None or trace):
+        raise ValueError('run_graph: streams=False needs a recorded run without a trace (the bags are its record)')
     domain = pick_domain() if domain is None else domain
     files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
     if cfg.security.key_file:              # authenticated: a fresh key of this run's own (auth.load_key makes it)
@@ -72,8 +76,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     clock_readers = sum(node.sim_time for node in graph) + extra
     node_settings: dict[str, Any] = {
         'sim_plant': {'clock_mode': 'lockstep' if lockstep else 'realtime',
-                      # estimator + observer (+ recorder); light_gate (+ recorder)
-                      'expected_subscribers': [f'{DEFLECTION}={2 + extra}', f'{GATE_PULSE}={1 + extra}',
+                      # estimator (+ observer) (+ recorder); light_gate (+ recorder)
+                      'expected_subscribers': [f'{DEFLECTION}={1 + int(streams) + extra}', f'{GATE_PULSE}={1 + extra}',
                                                f'{MASS}={1 + extra}'] + ([f'{TRUTH}=1'] if recording else [])
                                               + ([f'/clock={clock_readers}'] if lockstep else []),
                       'wait_for_start': True},
@@ -93,7 +97,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     use_profile(os.environ)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
-    observer = Observer(context, authenticator(cfg))
+    observer = Observer(context, authenticator(cfg), streams)
     executor = make_executor(context)
     executor.add_node(observer)
     if series is not None:                 # latched: the nodes get it when they match

@@ -67,7 +67,7 @@ def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockste
         settings['controller'] = {'schedule_cache': schedule_cache}
     run = run_graph(cfg.updated({'controller.mode': 'none'}), scenario, lockstep=lockstep, record_root=root,
                     series=plan, settings=settings, progress=progress,
-                    timeout_s=max(600.0, 5.0 * scenario.duration_s))
+                    timeout_s=max(600.0, 5.0 * scenario.duration_s), streams=False)
     if run['recorder_error']:
         raise RunError(f'series {plan.series_id}: {run["recorder_error"]}')
     bags = series_bags(run['bags'], plan)

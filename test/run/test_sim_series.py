@@ -81,3 +81,13 @@ def test_report_summary_groups_the_repeats(series):
         assert float(r['min_pct']) <= float(r['mean_pct']) <= float(r['max_pct'])
         if r['control'] == 'none':
             assert abs(float(r['mean_pct']) - 100.0) < 1.0
+
+
+def test_a_run_that_keeps_no_streams_must_be_recorded():
+    """Without the observer's copy of the samples and commands, the bags are the run's only record."""
+    from movingmass_ros import params
+    from movingmass_ros.core.plant import Scenario
+    from movingmass_ros.run.graph import run_graph
+    cfg = params.load()
+    with pytest.raises(ValueError, match='streams=False needs a recorded run'):
+        run_graph(cfg, Scenario.single(cfg, 0.371, 0.55), streams=False)
