@@ -52,6 +52,7 @@ from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import pick_domain
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / 'test' / 'support'))   # for host_cpu (main)
 FLOOR_MESSAGES = 600       # 9 s at 66.7 Hz
 HOPS = 3                   # sim_plant -> estimator -> controller -> shaker_driver
 HOPS_COMPOSED = 1          # sim_plant -> the container (estimator, controller, shaker_driver)
@@ -387,7 +388,9 @@ def performance_md(r: dict[str, Any]) -> str:
     lines = ['# Performance', '',
              f"Measured by `make bench` (`bench/run.py`, results in `bench/results.json`) on this machine: "
              f"{r['machine']['cpus']} cores, Python {r['machine']['python']}. Each number beside its baseline from "
-             f"the same run. The real-time run kept a mean period of {r['realtime_period_ms']:.3f} ms.", '',
+             f"the same run. The real-time run kept a mean period of {r['realtime_period_ms']:.3f} ms. The host (this "
+             f"is a virtual machine) took {r['machine']['steal_pct']:.1f} % of the CPU time during the run (steal): "
+             "a busy host makes every number slower, so compare runs of similar steal.", '',
              '| what | measured | baseline (same run) | target | met |', '|---|---|---|---|---|']
     lines += [f'| {a} | {b_} | {c_} | {d} | {e} |' for a, b_, c_, d, e in rows]
     lines += ['', '## What bounds each number', '',
@@ -423,6 +426,8 @@ def main() -> None:
     parser.add_argument('--doc', default=str(HERE.parent / 'docs' / 'performance.md'),
                         help='Markdown table (default docs/performance.md)')
     args = parser.parse_args()
+    from host_cpu import cpu_times, stolen_share  # test/support: the steal as the real-time tests read it
+    before = cpu_times()
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     use_profile(os.environ)             # as every process of the package (the floor's two included)
     cfg = params.load()
@@ -455,7 +460,8 @@ def main() -> None:
     cli_s, cli_import_s = wall_s(SIMULATE_CLI), wall_s(SIMULATE_IMPORTS)
     say('simulation speed')
     results = {
-        'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform()},
+        'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform(),
+                    'steal_pct': 100.0 * stolen_share(before)},
         'tick_latency_ms': _stats_ms(latency), 'floor_latency_ms': _stats_ms(floor), 'hops': HOPS,
         'tick_latency_composed_ms': _stats_ms(latency_composed), 'hops_composed': HOPS_COMPOSED,
         'inprocess_floor_ms': _stats_ms(floor_in),
