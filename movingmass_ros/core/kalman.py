@@ -51,6 +51,9 @@ class LoadKalmanFilter:
         self.Qn[self.N:, self.N:] = est.kalman_force_noise_n**2 * np.eye(n)
         self.max_blind = est.max_bridged_ticks if max_blind_ticks is None else max_blind_ticks
         self.max_deflection = est.max_deflection_m
+        self._F = np.eye(self.N + n)                # the transition; predict sets its model blocks each tick
+        self._I = np.eye(self.N + n)
+        self._R_eye = [self.R * np.eye(m) for m in range(self.C.shape[0] + 1)]   # by the number of sensors used
         self.reset()
 
     def reset(self) -> None:
@@ -82,8 +85,7 @@ class LoadKalmanFilter:
 
     def predict(self, maps: DelayedMaps, u_prev: float, u: float) -> None:
         """Over one tick (the one-tick ``maps``), the shaker getting u_prev then u (V, as applied)."""
-        N = self.N
-        F = np.eye(N + self.n)
+        N, F = self.N, self._F
         F[:N, :N] = maps.Phi[0]
         F[:N, N:] = maps.E[0]
         self.chi = F @ self.chi
@@ -98,10 +100,10 @@ class LoadKalmanFilter:
         used = tuple(int(i) for i in np.nonzero(ok)[0])
         if used:
             C = self.C[ok]
-            S = C @ self.P @ C.T + self.R * np.eye(len(used))
+            S = C @ self.P @ C.T + self._R_eye[len(used)]
             gain = np.linalg.solve(S, C @ self.P).T
             self.chi = self.chi + gain @ (w[ok] - C @ self.chi)
-            IKC = np.eye(self.P.shape[0]) - gain @ C
+            IKC = self._I - gain @ C
             self.P = IKC @ self.P @ IKC.T + self.R * gain @ gain.T      # Joseph form: stays symmetric PSD
             self.blind = 0
             self.started = True
