@@ -101,6 +101,20 @@ def _talker(domain: int, count: int, period_s: float) -> None:
     rclpy.try_shutdown(context=context)
 
 
+def reference_ms() -> float:
+    """The host's speed now: a fixed pure-Python loop (best of 3), ms. The host's other load changes this
+    machine's speed without any steal showing (2026-12-21: the bench's sweep on one process took 2.4 s at
+    18:05 UTC, 3.3-3.5 s an hour later, same code, under 0.5 % steal); runs compare at similar values."""
+    best = float('inf')
+    for _ in range(3):
+        t0 = time.perf_counter()
+        total = 0
+        for i in range(1_000_000):
+            total += i * i % 7
+        best = min(best, time.perf_counter() - t0)
+    return best * 1e3
+
+
 def middleware_floor(domain: int, period_s: float) -> tuple[np.ndarray, float]:
     """One hop between two processes, with the nodes' executor and QoS: receive time - publish stamp (s),
     and the listener process's CPU time per message received (s: all its threads, DDS's included)."""
@@ -389,8 +403,10 @@ def performance_md(r: dict[str, Any]) -> str:
              f"Measured by `make bench` (`bench/run.py`, results in `bench/results.json`) on this machine: "
              f"{r['machine']['cpus']} cores, Python {r['machine']['python']}. Each number beside its baseline from "
              f"the same run. The real-time run kept a mean period of {r['realtime_period_ms']:.3f} ms. The host (this "
-             f"is a virtual machine) took {r['machine']['steal_pct']:.1f} % of the CPU time during the run (steal): "
-             "a busy host makes every number slower, so compare runs of similar steal.", '',
+             f"is a virtual machine) took {r['machine']['steal_pct']:.1f} % of the CPU time during the run (steal), "
+             f"and a fixed Python loop took {r['machine']['reference_ms']['start']:.0f} ms at its start, "
+             f"{r['machine']['reference_ms']['end']:.0f} ms at its end (bench/run.py `reference_ms`): a busy host "
+             "makes every number slower, so compare runs at similar values.", '',
              '| what | measured | baseline (same run) | target | met |', '|---|---|---|---|---|']
     lines += [f'| {a} | {b_} | {c_} | {d} | {e} |' for a, b_, c_, d, e in rows]
     lines += ['', '## What bounds each number', '',
@@ -427,7 +443,7 @@ def main() -> None:
                         help='Markdown table (default docs/performance.md)')
     args = parser.parse_args()
     from host_cpu import cpu_times, stolen_share  # test/support: the steal as the real-time tests read it
-    before = cpu_times()
+    before, speed_before = cpu_times(), reference_ms()
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     use_profile(os.environ)             # as every process of the package (the floor's two included)
     cfg = params.load()
@@ -461,7 +477,8 @@ def main() -> None:
     say('simulation speed')
     results = {
         'machine': {'cpus': os.cpu_count(), 'python': platform.python_version(), 'platform': platform.platform(),
-                    'steal_pct': 100.0 * stolen_share(before)},
+                    'steal_pct': 100.0 * stolen_share(before),
+                    'reference_ms': {'start': speed_before, 'end': reference_ms()}},
         'tick_latency_ms': _stats_ms(latency), 'floor_latency_ms': _stats_ms(floor), 'hops': HOPS,
         'tick_latency_composed_ms': _stats_ms(latency_composed), 'hops_composed': HOPS_COMPOSED,
         'inprocess_floor_ms': _stats_ms(floor_in),
