@@ -103,8 +103,8 @@ def _talker(domain: int, count: int, period_s: float) -> None:
 
 def reference_ms() -> float:
     """The host's speed now: a fixed pure-Python loop (best of 3), ms. The host's other load changes this
-    machine's speed without any steal showing (2026-12-21: the bench's sweep on one process took 2.4 s at
-    18:05 UTC, 3.3-3.5 s an hour later, same code, under 0.5 % steal); runs compare at similar values."""
+    machine's speed without any steal showing (2026-12-21: the demo's lockstep series took 26.3, 35.6 and
+    28.6 s in three runs of one code in a row, at 0.1-0.3 % steal); runs compare at similar values."""
     best = float('inf')
     for _ in range(3):
         t0 = time.perf_counter()
