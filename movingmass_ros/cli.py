@@ -13,18 +13,13 @@ import sys
 from collections.abc import Sequence
 
 from movingmass_ros import __version__
+from movingmass_ros.commands import COMMANDS
 from movingmass_ros.errors import MovingMassError
-
-COMMANDS = {'simulate': 'simulate', 'table': 'table', 'gains': 'gains', 'stability': 'stability',
-            'sim-run': 'sim_run', 'replay': 'replay', 'report': 'report', 'play': 'play', 'bag': 'bag',
-            'faults': 'faults', 'params': 'params_cmd', 'sweep': 'sweep', 'export': 'export',
-            'series': 'series'}
-"""Subcommand -> its module in movingmass_ros.commands (imported only when it is the command run:
-matplotlib, rclpy and the bag code cost seconds that `movingmass simulate` does not need)."""
 
 
 def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
-    """The parser; with ``argv`` naming a subcommand, only that subcommand's module is imported."""
+    """The parser; with ``argv`` naming a subcommand, that subcommand's (only its module is imported),
+    else the list of subcommands with their summaries (none imported)."""
     parser = argparse.ArgumentParser(
         prog='movingmass',
         description='Active vibration control of a beam under moving masses: simulate, synthesise '
@@ -32,8 +27,11 @@ def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND')
     first = next((a for a in argv or () if not a.startswith('-')), None)
-    for name in [first] if first in COMMANDS else COMMANDS:
-        importlib.import_module(f'movingmass_ros.commands.{COMMANDS[name]}').add_parser(sub)
+    if first in COMMANDS:       # only the module of the command run is imported
+        importlib.import_module(f'movingmass_ros.commands.{COMMANDS[first][0]}').add_parser(sub)
+    else:                       # the overview (--help, no or an unknown command): the summaries only
+        for name, (_module, text) in COMMANDS.items():
+            sub.add_parser(name, help=text)
     return parser
 
 

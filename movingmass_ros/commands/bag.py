@@ -6,13 +6,14 @@ import argparse
 from collections import Counter
 from pathlib import Path
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, recover, run_metadata
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('bag', help='inspect a bag, or recover one whose recorder was killed',
+    p = sub.add_parser('bag', help=summary('bag'),
                        description='info: topics, message counts, duration and run metadata of a bag. recover: '
                                    'rebuild the summary, index and metadata.yaml of a bag from every record still '
                                    'readable (after a SIGKILL or a full disk).')

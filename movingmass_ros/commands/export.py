@@ -6,11 +6,12 @@ import argparse
 import sys
 from pathlib import Path
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('export', help='recorded runs as CSV tables or MATLAB files',
+    p = sub.add_parser('export', help=summary('export'),
                        description='Write every topic of each bag as a table (one row per message, one column per '
                                    'field, times in seconds from the bag\'s start) and the run\'s metrics (peaks, '
                                    'voltage, missed ticks). csv: DIR/<bag>/<topic>.csv and DIR/metrics.csv (one row '

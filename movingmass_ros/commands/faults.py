@@ -8,6 +8,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.campaign import CASES, figures, markdown, run_campaign
@@ -15,7 +16,7 @@ from movingmass_ros.run.launcher import pick_domain
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('faults', help='inject every fault into the real graph and measure what the loop did',
+    p = sub.add_parser('faults', help=summary('faults'),
                        description='Run the fault campaign (about 2 min): sensors that read NaN, inf, out of range '
                                    'or stop, light-gate faults, loads outside the schedule or predicted unstable, a '
                                    'killed controller, a restarted shaker driver, bad parameter files, a killed '

@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
@@ -19,7 +20,7 @@ from movingmass_ros.params import state_names
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('gains', help='time-varying LQR gains k(t) of a passage (paper Fig. 8)',
+    p = sub.add_parser('gains', help=summary('gains'),
                        description='Compute the time-varying gains of the fed-back states for each mass at one '
                                    'speed, print them at a few instants and optionally plot them over time.')
     p.add_argument('--mass', type=positive, nargs='+', required=True, metavar='KG', help='mass(es), kg')

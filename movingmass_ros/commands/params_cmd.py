@@ -5,10 +5,11 @@ from __future__ import annotations
 import argparse
 
 from movingmass_ros import params
+from movingmass_ros.commands import summary
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('params', help='list every parameter (Markdown), or check a parameter file',
+    p = sub.add_parser('params', help=summary('params'),
                        description='Without --check: print the parameter tables (the README has the same). With '
                                    '--check FILE: validate a ROS 2 parameter file and print "ok" or the first error.')
     p.add_argument('--check', metavar='FILE', help='validate this parameter file')

@@ -6,13 +6,14 @@ import argparse
 import os
 from pathlib import Path
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import positive, to_json
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.player import describe, parse_wait_for, play
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('play', help='publish a bag back onto its topics (with /clock), like ros2 bag play',
+    p = sub.add_parser('play', help=summary('play'),
                        description='Publish the recorded messages, serialized as they were, with the recorded '
                                    'publishers\' QoS, paced by their log times (divided by --rate), and /clock with '
                                    'those times so nodes with use_sim_time follow the recording. DDS stays on '

@@ -7,13 +7,13 @@ from pathlib import Path
 
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run, replay
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.errors import ConfigError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('replay', help='re-run estimator and controller on a bag and compare with what was recorded; '
-                                      '--simulate: the model against the measurement',
+    p = sub.add_parser('replay', help=summary('replay'),
                        description='Read a run\'s bag, re-run the estimator and the control law on the recorded '
                                    'deflections and passages with the recorded configuration (or --params/--set), '
                                    'and report the largest difference of the recomputed modal states and commands '

@@ -7,13 +7,14 @@ from pathlib import Path
 
 from movingmass_ros.analysis.report import SPEED_TOLERANCE, build_report
 from movingmass_ros.analysis.tables import format_table
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.progress import Progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('report', help='a Markdown + PNG report over bags (deflection, voltage, gains, poles, table)',
+    p = sub.add_parser('report', help=summary('report'),
                        description='Read the bags (or every bag in the directories given, e.g. runs/), group them '
                                    'by load and controller (repeated runs: mean, spread, N), replay each, and write '
                                    'OUT/report.md and OUT/summary.csv with the relative peak deflection table (paper '

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import add_config_arguments, load_config, positive, to_json
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import CONTROLS
@@ -14,7 +15,7 @@ from movingmass_ros.series import SeriesPlan, load_plan
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('series', help='a series of passages in one graph: masses x speeds x controllers x repeats',
+    p = sub.add_parser('series', help=summary('series'),
                        description='Run a series: every mass x speed, each repeat once per controller. With --sim the '
                                    'simulated rig runs the whole plan in one start of the graph; without it, on the '
                                    'rig, the command publishes the plan to the running graph, says which ball to roll '

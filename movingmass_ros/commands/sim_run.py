@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
@@ -26,7 +27,7 @@ from movingmass_ros.scenario import scenario_to_dict
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('sim-run', help='run the simulated rig as a ROS 2 graph (sim_plant and the nodes)',
+    p = sub.add_parser('sim-run', help=summary('sim-run'),
                        description='Start sim_plant, estimator, light_gate, controller, shaker_driver and recorder '
                                    '(each its own process, or all in this one), wait until every node is up, pass the '
                                    'load(s), shut everything down and report metrics computed from the exchanged '

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
@@ -24,7 +25,7 @@ from movingmass_ros.scenario import scenario_to_dict
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('simulate', help='simulate one passage (or a scenario) closed loop, offline',
+    p = sub.add_parser('simulate', help=summary('simulate'),
                        description='Simulate the truth plant with the estimator and a controller, tick by tick at '
                                    'the control period, as the ROS nodes run. Prints peak deflections per sensor, '
                                    'peak voltage and control energy.')

@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
@@ -20,7 +21,7 @@ from movingmass_ros.progress import Progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('stability', help='closed-loop poles along a passage, and where the loop goes unstable',
+    p = sub.add_parser('stability', help=summary('stability'),
                        description='With --mass and --speed: the frozen-time poles of the continuous loop along the '
                                    'passage (paper Fig. 9-10) and the spectral radius of the sampled loop per tick. '
                                    'With --map: both over a grid of masses and speeds, with the gain designed for '

@@ -12,6 +12,7 @@ from typing import Any
 
 from movingmass_ros import params
 from movingmass_ros.analysis.sweep import Grid, SweepResult, sweep
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import positive
 from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.errors import ConfigError
@@ -19,7 +20,7 @@ from movingmass_ros.progress import Progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('sweep', help='many offline passages over a grid: loads, controllers, beliefs, settings, seeds',
+    p = sub.add_parser('sweep', help=summary('sweep'),
                        description='Simulate every combination of the loads, controllers, belief errors, --set '
                                    'values and noise seeds closed loop (as `movingmass simulate`), on --jobs '
                                    'processes. Writes OUT/sweep.csv (one row per passage, peaks in m and in %% of '

@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 from movingmass_ros.analysis.tables import format_table, paper_percent
+from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
@@ -23,7 +24,7 @@ from movingmass_ros.progress import Progress
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser('table', help="recompute the paper's Tables 1-2 (relative peak deflection)",
+    p = sub.add_parser('table', help=summary('table'),
                        description='Relative maximum deflection at the evaluation sensor (0.25 m) for no control, '
                                    'time-invariant, time-varying and preview control, for the masses and speeds of '
                                    'loads.masses_kg and loads.speeds_m_s, beside the paper\'s numbers.')

@@ -33,3 +33,20 @@ def test_the_simulate_command_imports_only_what_it_uses():
     code = ('import movingmass_ros.cli as c; '
             "c.build_parser(['simulate', '--mass', '0.5']).parse_args(['simulate', '--mass', '0.5'])")
     assert _imported(code, (*HEAVY, 'rclpy', 'movingmass_interfaces')) == []
+
+
+def test_the_command_overview_imports_no_subcommand():
+    """`movingmass --help` lists the subcommands from their summaries: importing them all took 3 s."""
+    code = 'import movingmass_ros.cli as c; c.build_parser([]).format_help()'
+    assert _imported(code, ('movingmass_ros.commands.', 'numpy', 'scipy', *HEAVY, 'rclpy')) == []
+
+
+def test_each_subcommand_has_its_summary_as_help():
+    import argparse
+
+    from movingmass_ros.cli import build_parser
+    from movingmass_ros.commands import COMMANDS, summary
+
+    for name in COMMANDS:
+        sub = next(a for a in build_parser([name])._actions if isinstance(a, argparse._SubParsersAction))
+        assert [c.help for c in sub._choices_actions] == [summary(name)], name
