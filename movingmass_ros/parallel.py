@@ -12,7 +12,7 @@ T = TypeVar('T')
 R = TypeVar('R')
 
 _ITEMS: Sequence[Any] = ()
-"""The items of the running map: the forked workers inherit them, so they need not pickle."""
+"""The items of the running map: the forked workers inherit them."""
 
 
 def default_jobs() -> int:
@@ -30,9 +30,9 @@ def parallel_map(fn: Callable[[T], R], items: Iterable[T], jobs: int) -> Iterato
     items' order as each becomes available.
 
     The workers are forked: they start at once with what this process has imported (a spawned worker
-    would import numpy, scipy and matplotlib again, about a second each) and inherit the items (runs
-    read from bags hold rosbags' generated message classes, which do not pickle). ``fn`` must be a
-    module-level function and its results must pickle. Not reentrant: a worker runs its items here.
+    would import numpy, scipy and matplotlib again, about a second each) and inherit the items, which
+    therefore need not pickle and are not copied through a pipe. ``fn`` must be a module-level function
+    and its results must pickle. Not reentrant: a worker runs its items here.
     """
     global _ITEMS
     work = list(items)

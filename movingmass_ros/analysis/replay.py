@@ -11,11 +11,13 @@ the preview law on the samples and the voltages the driver reported applying.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -63,7 +65,7 @@ class RecordedRun:
     passages: list[tuple[float, Passage]]
     rejected: list[str]
     stale_after: set[int]           # ticks after which the controller commanded 0 V for want of a state
-    diagnostics: list[Any] = field(default_factory=list)
+    diagnostics: list[Any] = field(default_factory=list)   # /controller/diagnostics, as namespaces (_plain)
     reason: list[str] = field(default_factory=list)      # per tick: the recorded command's reason
     identified: list[tuple[float, int, float]] = field(default_factory=list)   # (sample stamp, passage, kg)
     requested: list[str] = field(default_factory=list)   # per tick: the operator's mode the command was computed in
@@ -129,6 +131,17 @@ def config_of(metadata: Mapping[str, str], path: Path) -> RigConfig:
         raise BagError(f'{path}: the recorded parameters do not validate: {err}') from None
 
 
+def _plain(value: Any) -> Any:
+    """A message read back by rosbags as nested namespaces with the same fields: rosbags generates its
+    message classes at run time, and they do not pickle (a run read in a worker must come back)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return SimpleNamespace(**{f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                                  if f.name != '__msgtype__'})
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    return value
+
+
 def load_run(path: Path | str) -> RecordedRun:
     """Read a run's bag.
 
@@ -168,7 +181,7 @@ def load_run(path: Path | str) -> RecordedRun:
             else:
                 rejected.append(msg.reason)
         elif m.topic == '/controller/diagnostics':
-            diagnostics.append(msg)
+            diagnostics.append(_plain(msg))
         elif m.topic == '/load/mass' and msg.source == 'identified':
             identified.append((_s(msg.header.stamp), msg.passage_id, msg.mass))
     if not deflection:

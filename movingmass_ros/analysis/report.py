@@ -401,8 +401,8 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
                  speed_tolerance: float = SPEED_TOLERANCE, compare: Sequence[Path | str] = (),
                  jobs: int | None = None) -> Report:
     """Read the bags, write ``out``/report.md, ``out``/summary.csv and the figures; with ``compare``
-    (another series' bags) also ``out``/compare.csv and its section. Each load's runs are replayed and
-    drawn on ``jobs`` processes (default: one per core).
+    (another series' bags) also ``out``/compare.csv and its section. The bags are read, and each load's
+    runs replayed and drawn, on ``jobs`` processes (default: one per core).
 
     Raises:
         BagError: a path is not a bag, or no bag has a load of known mass and speed.
@@ -419,8 +419,8 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
             progress(done, steps, detail)
 
     loaded = []
-    for bag in bags:            # here: a run holds rosbags' message classes, which cannot come back from a worker
-        loaded.append(load_run(bag))
+    for bag, run in zip(bags, parallel_map(load_run, bags, jobs), strict=True):
+        loaded.append(run)
         step(f'read {bag.name}')
     cases, notes = group(loaded, speed_tolerance)
     if not cases:

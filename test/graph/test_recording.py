@@ -160,3 +160,17 @@ def test_passage_split_ends_a_bag_early_when_the_next_load_reaches_the_gates(ros
     ticks = {bag: _every_tick_once([m.msg for m in read_bag(bag, ['/beam/deflection'])]) for bag in (first, second)}
     assert ticks[first][0] == 0 and ticks[second][0] == ticks[first][-1] + 1     # back to back: nothing lost
     assert ticks[first][-1] * 0.015 < 0.5 + 0.6 / 0.55 + 1.0
+
+
+def test_a_run_read_back_pickles_with_its_diagnostics(runs):
+    """The report reads bags on worker processes: a run must come back whole through pickle."""
+    import pickle
+
+    from movingmass_ros.analysis.replay import load_run
+    run = load_run(runs['tv']['bag'])
+    again = pickle.loads(pickle.dumps(run))
+    assert run.diagnostics and [d.missed_deadlines for d in again.diagnostics] == \
+        [d.missed_deadlines for d in run.diagnostics]
+    assert again.diagnostics[-1].header.stamp.sec == run.diagnostics[-1].header.stamp.sec
+    assert (again.w == run.w).all()
+    assert repr(again.passages) == repr(run.passages) and repr(again.cfg) == repr(run.cfg)   # NaN fields: by repr
