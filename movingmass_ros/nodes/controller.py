@@ -152,8 +152,13 @@ class ControllerNode(Node):
         self.decided: dict[int, float] = {}        # passage id -> when the gates decided it (header stamp)
         self.last: ShakerCommand | None = None
         self.applied_tick: int | None = None       # the tick whose applied voltage the filter has
+        self.answered_tick = -1                     # the last tick whose command the driver answered
         self.unconfirmed = 0                         # preview: commands in a row without the driver's status by
                                                      # the next sample
+        # lockstep: the plant sends sample k+1 once the driver's status of tick k reached it, and that status
+        # may reach this node after the sample (the driver sends it to one reader after the other), never
+        # after sample k+2; so on simulated time a command counts as unanswered one sample later
+        self.status_slack_ticks = 1 if self.wait_for_plans else 0
         self.recorder_fault = ''
         self.stale_after = settings['stale_after_s']
         self.max_age = settings['max_state_age_s']
@@ -355,7 +360,8 @@ class ControllerNode(Node):
         control at 4 V)."""
         if self.last is None or self.last.stale:
             return
-        self.unconfirmed = 0 if self.applied_tick == self.last.tick else self.unconfirmed + 1
+        answered = self.answered_tick >= self.last.tick - self.status_slack_ticks
+        self.unconfirmed = 0 if answered else self.unconfirmed + 1
         if self.unconfirmed == _UNCONFIRMED_TICKS:
             why = f'{UNCONFIRMED} {_UNCONFIRMED_TICKS} commands in time'
             self.preview.open_loop(why)
@@ -400,8 +406,10 @@ class ControllerNode(Node):
         filter predicts with it. Also when the driver did not apply the command (late: the watchdog's
         voltage): a filter that took a refused command for applied winds the law up, and the shaker then
         gets the wound-up voltage when the commands come through again (seen: 4 V, 219 % of no control)."""
-        if self.status_intake.authentic(msg) and self.last is not None and msg.tick == self.last.tick \
-                and msg.tick != self.applied_tick:
+        if not self.status_intake.authentic(msg) or self.last is None or msg.tick > self.last.tick:
+            return
+        self.answered_tick = max(self.answered_tick, msg.tick)
+        if msg.tick == self.last.tick and msg.tick != self.applied_tick:
             self.applied_tick = msg.tick
             self.preview.set_applied(msg.voltage)
 

@@ -414,21 +414,24 @@ def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan
 def test_controller_in_preview_opens_the_loop_when_the_driver_stops_confirming_its_commands(context, sign):
     """A driver that answers no command for three samples (starved, or refusing them as late): the law
     would wind up on commands it takes for applied, so the loop opens and ramps to 0 V; answered
-    commands keep it closed."""
+    commands keep it closed. On simulated time a status that comes after the next sample is answered in
+    time (lockstep: the plant sends that sample once the status reached it, which may overtake the
+    status on its way here; seen on a loaded machine, the loop opened in a lockstep passage)."""
     node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
                                                                 Parameter('controller.mode', value='preview')])
     sent: list[ShakerCommand] = []
     node.pub.publish = sent.append
-    for k in range(3):                                            # answered: closed
+    for k in range(6):                                            # each status after the next sample: closed
         _set_clock(node, 0.015 * k)
         node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
-        node.on_status(sign(STATUS, ShakerStatus(tick=k, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
-    for k in range(3, 7):                                         # not answered
+        if k > 0:
+            node.on_status(sign(STATUS, ShakerStatus(tick=k - 1, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
+    for k in range(6, 11):                                        # not answered from tick 5 on
         _set_clock(node, 0.015 * k)
         node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
     reasons = [c.reason for c in sent]
-    assert not any(r.startswith('the shaker driver') for r in reasons[:6])
-    assert reasons[6].startswith('the shaker driver confirmed none of the last 3 commands') and sent[6].mode == 0
+    assert not any(r.startswith('the shaker driver') for r in reasons[:9])
+    assert reasons[9].startswith('the shaker driver confirmed none of the last 3 commands') and sent[9].mode == 0
     node.close()
     node.destroy_node()
 
