@@ -16,6 +16,7 @@ Each number is measured against a baseline in the same run, on this machine:
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import multiprocessing
 import os
@@ -42,8 +43,9 @@ from movingmass_ros.analysis.sweep import Grid, sweep
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.schedule import GainSchedule
-from movingmass_ros.core.simulate import simulate
+from movingmass_ros.core.simulate import Belief, passages_of, simulate
 from movingmass_ros.core.stability import stability_map
 from movingmass_ros.dds import use_profile
 from movingmass_ros.graph import CONTROL_PATH
@@ -285,11 +287,38 @@ SWEEP_GRID = Grid(masses_kg=(0.261, 0.371, 0.509), speeds_m_s=(0.3, 0.55), contr
 seeds = 48 preview passages, plus the 12 no-control passages they are measured against (60 simulated)."""
 
 
-def sweep_speed(cfg: params.RigConfig) -> dict[str, float]:
-    """The robustness sweep on every core: passages, simulated and wall time, their ratio."""
+def sweep_speed(cfg: params.RigConfig) -> dict[str, Any]:
+    """The robustness sweep on every core: passages, simulated and wall time, their ratio; and the CPU
+    time of its fixed work (:func:`sweep_fixed_cpu`) with the rtf that work alone allows on these cores."""
     result = sweep(cfg, SWEEP_GRID, jobs=os.cpu_count() or 1)
+    fixed = sweep_fixed_cpu(cfg)
     return {'passages': result.meta['passages'], 'simulated_s': result.simulated_s, 'wall_s': result.wall_s,
-            'rtf': result.rtf}
+            'rtf': result.rtf, 'fixed_cpu_s': fixed,
+            'rtf_bound': result.simulated_s / (sum(fixed.values()) / (os.cpu_count() or 1))}
+
+
+def sweep_fixed_cpu(cfg: params.RigConfig) -> dict[str, float]:
+    """CPU time (s) of the sweep's work that no way of stepping its ticks removes, each piece done once: the
+    truth maps and the preview design of each load, and the preview plan of each belief (every seed of a
+    belief has the same plan)."""
+    spent = {'truth_maps_s': 0.0, 'preview_designs_s': 0.0, 'plans_s': 0.0}
+    period = cfg.controller.period_s
+    for mass, speed in itertools.product(SWEEP_GRID.masses_kg, SWEEP_GRID.speeds_m_s):
+        scenario = Scenario.single(cfg, mass, speed)
+        t0 = time.process_time()
+        SampledPlant(cfg, scenario)
+        t1 = time.process_time()
+        design = PreviewDesign(cfg)
+        t2 = time.process_time()
+        for mass_error, speed_error in itertools.product(SWEEP_GRID.mass_errors, SWEEP_GRID.speed_errors):
+            ((decided, passage),) = passages_of(cfg, scenario.loads, Belief(1.0 + mass_error, 1.0 + speed_error))
+            first_tick = np.ceil((decided + period) / period - 1e-9) * period   # the tick the plan is due
+            design.plan([Load(passage.mass_kg, passage.speed_m_s, passage.entry_s)], float(first_tick))
+        t3 = time.process_time()
+        spent['truth_maps_s'] += t1 - t0
+        spent['preview_designs_s'] += t2 - t1
+        spent['plans_s'] += t3 - t2
+    return spent
 
 
 SIMULATE_CLI = ['-m', 'movingmass_ros.cli', 'simulate', '--mass', '0.509', '--speed', '0.55', '--control', 'tv',
@@ -391,7 +420,9 @@ def performance_md(r: dict[str, Any]) -> str:
          f"{r['machine']['cpus']} processes)",
          f"{sw['passages']} passages, {sw['simulated_s']:.0f} s simulated in {sw['wall_s']:.1f} s: "
          f"rtf {sw['rtf']:.0f}",
-         f"one passage alone (tv): {r['offline_rtf']:.0f}x real time", 'rtf >= 1000', met(sw['rtf'] >= 1000)),
+         f"one passage alone (tv): {r['offline_rtf']:.0f}x real time; the sweep's fixed work "
+         f"{sum(sw['fixed_cpu_s'].values()):.2f} s of CPU: rtf <= {sw['rtf_bound']:.0f} with ticks at no cost",
+         'rtf >= 1000', met(sw['rtf'] >= 1000)),
         ('`movingmass simulate --json`, interpreter start included (median of 5)',
          f"{r['simulate_cli_s']:.2f} s", '-', '<= 1.0 s', met(r['simulate_cli_s'] <= 1.0)),
         ('full node graph in lockstep (a process per node, recorded)',
@@ -400,7 +431,12 @@ def performance_md(r: dict[str, Any]) -> str:
          f"all nodes in one process: {r['lockstep_rtf_single_process']:.1f}x, {cpu['single_process']:.1f} ms",
          '-', '-'),
     ]
-    b = r['offline_breakdown']
+    b, fx = r['offline_breakdown'], sw['fixed_cpu_s']
+    fx_loads = list(itertools.product(SWEEP_GRID.masses_kg, SWEEP_GRID.speeds_m_s))
+    fx_beliefs = list(itertools.product(SWEEP_GRID.mass_errors, SWEEP_GRID.speed_errors))
+    budget_cpu = sw['simulated_s'] / 1000 * r['machine']['cpus'] - fx['preview_designs_s'] - fx['plans_s']
+    need_maps = (f"truth maps {fx['truth_maps_s'] / budget_cpu:.0f}x cheaper and ticks at no cost" if budget_cpu > 0
+                 else 'more than its designs and plans alone take, even with truth maps at no cost')
     lines = ['# Performance', '',
              f"Measured by `make bench` (`bench/run.py`, results in `bench/results.json`) on this machine: "
              f"{r['machine']['cpus']} cores, Python {r['machine']['python']}. Each number beside its baseline from "
@@ -424,9 +460,15 @@ def performance_md(r: dict[str, Any]) -> str:
               f"each load (two 19 x 19 matrix exponentials per 1 ms piece of a loaded tick): "
               f"{b['plant_maps_s_per_s'] * 1e3:.0f} ms of maps and {b['loop_s_per_s'] * 1e3:.0f} ms of loop per "
               f"simulated second of one passage. A group of passages of one load shares its maps, preview design "
-              f"and schedules (analysis/sweep.py); rtf 1000 needs about 1 ms of wall time per simulated second, "
-              f"i.e. the passages stepped together as arrays (one numpy call for all passages per tick) and "
-              f"batched maps, which this package does not have yet.",
+              f"and schedules (analysis/sweep.py). What no way of stepping the ticks removes, each done once "
+              f"(bench/run.py `sweep_fixed_cpu`): the truth maps of the {len(fx_loads)} loads "
+              f"{fx['truth_maps_s']:.2f} s of CPU, their preview designs {fx['preview_designs_s']:.2f} s, the "
+              f"plans of the {len(fx_loads) * len(fx_beliefs)} beliefs {fx['plans_s']:.2f} s: on "
+              f"{r['machine']['cpus']} cores the sweep cannot pass rtf {sw['rtf_bound']:.0f} even if its ticks "
+              f"cost nothing. rtf 1000 allows {sw['simulated_s'] / 1000:.2f} s of wall time for all of it: "
+              f"{need_maps}, i.e. a coarser integration step than the 1 ms that docs/model.md chose for its error "
+              f"(at most 3.5e-4 of the peak; 5 ms gives 4.7e-3), besides the passages stepped together as "
+              f"arrays.",
               f"- **`movingmass simulate`** spends {r['simulate_import_s']:.2f} s starting the interpreter and "
               f"importing what it uses (numpy, scipy.linalg, the package; no matplotlib, rclpy or bag code), then "
               f"designs the time-varying gain of its load (the Riccati sweep above) before its one passage.",
