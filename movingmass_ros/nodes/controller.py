@@ -151,8 +151,7 @@ class ControllerNode(Node):
         self.announced_as: dict[int, Passage] = {}  # passage id -> the passage as the gates announced it
         self.decided: dict[int, float] = {}        # passage id -> when the gates decided it (header stamp)
         self.last: ShakerCommand | None = None
-        self.applied_tick: int | None = None       # the tick whose applied voltage the filter has
-        self.answered_tick = -1                     # the last tick whose command the driver answered
+        self.answered_tick: int | None = None      # the tick of the driver's latest status (of a command sent)
         self.unconfirmed = 0                         # preview: commands in a row without the driver's status by
                                                      # the next sample
         # lockstep: the plant sends sample k+1 once the driver's status of tick k reached it, and that status
@@ -360,7 +359,9 @@ class ControllerNode(Node):
         control at 4 V)."""
         if self.last is None or self.last.stale:
             return
-        answered = self.answered_tick >= self.last.tick - self.status_slack_ticks
+        # equal, or behind by the slack (a tick stream that restarted lower finds no answer in the old one)
+        answered = self.answered_tick is not None and \
+            0 <= self.last.tick - self.answered_tick <= self.status_slack_ticks
         self.unconfirmed = 0 if answered else self.unconfirmed + 1
         if self.unconfirmed == _UNCONFIRMED_TICKS:
             why = f'{UNCONFIRMED} {_UNCONFIRMED_TICKS} commands in time'
@@ -408,10 +409,9 @@ class ControllerNode(Node):
         gets the wound-up voltage when the commands come through again (seen: 4 V, 219 % of no control)."""
         if not self.status_intake.authentic(msg) or self.last is None or msg.tick > self.last.tick:
             return
-        self.answered_tick = max(self.answered_tick, msg.tick)
-        if msg.tick == self.last.tick and msg.tick != self.applied_tick:
-            self.applied_tick = msg.tick
+        if msg.tick == self.last.tick and msg.tick != self.answered_tick:   # the first status of the last command
             self.preview.set_applied(msg.voltage)
+        self.answered_tick = msg.tick
 
     def _forget(self, t_s: float) -> None:
         for pid in [p for p, passage in self.passages.items() if t_s > passage.exit_s + _KEEP_AFTER_EXIT_S]:

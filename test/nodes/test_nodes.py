@@ -436,6 +436,30 @@ def test_controller_in_preview_opens_the_loop_when_the_driver_stops_confirming_i
     node.destroy_node()
 
 
+def test_controller_in_preview_still_opens_the_loop_after_the_tick_stream_restarted_lower(context, sign):
+    """A sample stream that restarts at tick 0 (its source restarted; the intake re-bases on it): the
+    driver's answers to the old, higher ticks do not answer the new commands."""
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                                Parameter('controller.mode', value='preview')])
+    sent: list[ShakerCommand] = []
+    node.pub.publish = sent.append
+    for k in range(100, 106):                                     # answered: closed
+        _set_clock(node, 0.015 * k)
+        node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
+        node.on_status(sign(STATUS, ShakerStatus(tick=k, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
+    before = len(sent)
+    for j in range(10):                                           # ticks from 0, stamps going on; no answer
+        _set_clock(node, 0.015 * (106 + j))
+        msg = _sample(j, q=(0.0, 0.0, 0.0))
+        msg.header.stamp = to_time(0.015 * (106 + j))
+        node.on_sample(sign(DEFLECTION, msg))
+    restarted = sent[before:]
+    assert restarted and restarted[0].tick < 100                  # the intake followed the new stream
+    assert any(c.reason.startswith('the shaker driver confirmed none of the last 3 commands') for c in restarted)
+    node.close()
+    node.destroy_node()
+
+
 def test_shaker_driver_follows_the_real_stream_after_a_late_command_and_a_stale_zero(context, sign):
     """Found by the campaign: a command that came late (not adopted), then the controller's stale 0 V (the
     last state's tick, stamped when sent), then the real stream again: every real command is applied."""
