@@ -95,6 +95,10 @@ class LoadCase:
     def slug(self) -> str:
         return f'{self.mass_kg:.3f}kg_{self.speed_m_s:.3f}mps'
 
+    def by_mode(self) -> list[tuple[str, RecordedRun]]:
+        """Every run with its mode, the modes in MODES order."""
+        return [(m, r) for m in MODES for r in self.runs.get(m, [])]
+
     def first(self, mode: str) -> RecordedRun | None:
         """The first run of ``mode`` (None: none)."""
         return self.runs.get(mode, [None])[0]
@@ -302,10 +306,11 @@ def _pole_figure(case: LoadCase, out: Path) -> Path | None:
                                   f'v = {case.speed_m_s:g} m/s: {verdict}')
 
 
-def _schedules(runs: Sequence[RecordedRun]) -> dict[str, GainSchedule]:
-    """The gain schedule of each configuration among ``runs`` (runs with the same parameters share one)."""
+def _schedules(cases: Sequence[LoadCase]) -> dict[str, GainSchedule]:
+    """The gain schedule of each configuration among the runs replayed (runs with the same parameters
+    share one; a bag the grouping left out gets none)."""
     schedules: dict[str, GainSchedule] = {}
-    for run in runs:
+    for _mode, run in (pair for case in cases for pair in case.by_mode()):
         digest = run.cfg.schedule_digest()
         if digest not in schedules:
             schedules[digest] = GainSchedule.build(run.cfg)
@@ -316,7 +321,7 @@ def _run_rows(case: LoadCase, schedules: Mapping[str, GainSchedule]) -> list[dic
     """Every run of a load replayed, with its metrics (relative to the load's first no-control run)."""
     rows = []
     base = case.first('none')
-    for mode, run in [(m, r) for m in MODES for r in case.runs.get(m, [])]:
+    for mode, run in case.by_mode():
         result = replay(run, schedule=schedules[run.cfg.schedule_digest()], baseline=base if mode != 'none' else None)
         rows.append({**result.metrics, 'bag': str(run.path), 'mode': mode, 'mass_kg': case.mass_kg,
                      'speed_m_s': case.speed_m_s, 'run_id': run.metadata.get('run_id', ''),
@@ -433,7 +438,7 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     compared = compare_rows(summary, series_summary(compare, speed_tolerance)) if compare else None
     if compared is not None:
         write_summary(compared, out / 'compare.csv', COMPARE_COLUMNS)
-    schedules = _schedules(loaded)
+    schedules = _schedules(cases)
     runs: list[dict[str, Any]] = []
     figures: dict[str, list[Path]] = {'deflection': [], 'voltage': [], 'poles': []}
     for case_runs, case_figures, pole in parallel_map(_case_work, [(c, out, schedules) for c in cases], jobs):
