@@ -3,7 +3,10 @@
 A node is ready when every subscription it needs has a matched publisher and every other thing it
 needs before a load may come (``conditions``: e.g. the controller's plan worker) is there. Matching is done by the
 middleware's threads, so the count is current without spinning; a steady-clock timer looks at it
-every 0.1 s and publishes the node's NodeReady on /graph/ready (latched) whenever it changes.
+every 0.1 s and publishes the node's NodeReady on /graph/ready (latched) whenever it changes. Only the
+timer publishes, so a node says ready only once it spins: matched inputs alone were not enough (a
+controller whose constructor went on for 0.2 s after its inputs matched, under load, answered the first
+real-time samples 99 ms late).
 sim-run releases the plant only when every node is ready, so no passage or command is published
 before its subscriber has matched (the cause of a time-varying run that never saw its passage).
 Operators see what a node still waits for with ``ros2 topic echo /graph/ready``.
@@ -41,7 +44,6 @@ class InputWatch:
         self.pub = node.create_publisher(NodeReady, GRAPH_READY, READY_QOS)
         self.last: list[str] | None = None
         node.create_timer(_CHECK_S, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.check()
 
     def waiting_for(self) -> list[str]:
         """The inputs without a matched publisher, and the conditions not met."""
