@@ -31,7 +31,7 @@ from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
-from movingmass_ros.nodes.realtime import use_fifo
+from movingmass_ros.nodes.realtime import freeze_heap, use_fifo
 from movingmass_ros.nodes.signals import StopRequest
 from movingmass_ros.params import RigConfig
 from movingmass_ros.paths import default_config
@@ -281,6 +281,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
             nodes.append(building())
             executor.add_node(nodes[-1])
         schedule_control_path(nodes)
+        freeze_heap()
         spin(executor, stop=stop, finished=lambda: any(getattr(node, 'finished', False) for node in nodes))
     except MovingMassError as err:
         name = getattr(building, 'NODE_NAME', 'node')

@@ -10,6 +10,7 @@ work; it blocks in the executor the rest of the time, and the kernel's real-time
 
 from __future__ import annotations
 
+import gc
 import os
 from pathlib import Path
 
@@ -26,3 +27,12 @@ def use_fifo(priority: int) -> str:
     for tid in threads:
         os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
     return f'SCHED_FIFO priority {priority} ({len(threads)} threads)'
+
+
+def freeze_heap() -> None:
+    """Leave every object made so far (the modules, the gain schedule, the nodes) out of all later
+    garbage collections. A full collection of them took 17-143 ms in a node process here (tracked with
+    ``gc.callbacks`` in a real-time series, 2026-12-22), longer than a tick and up to three times the
+    shaker's watchdog; the collections after this one look only at what the loop made since."""
+    gc.collect()
+    gc.freeze()
