@@ -6,12 +6,14 @@ import json
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import pytest
 from _pytest.runner import runtestprotocol  # the test protocol, as pytest-rerunfailures calls it
 
 from movingmass_ros.dds import use_profile
+from movingmass_ros.run.host_stalls import StallProbe
 
 # Before anything imports rclpy: no DDS traffic may leave loopback on these machines.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -86,21 +88,52 @@ RERUN_STEAL = 0.05
 more. Idle, the host takes 0-3 % here; every real-time failure on this machine without a cause in the
 package came with 12-41 % (docs/roscli.md). A defect fails the second run too; the first is reported."""
 
+RERUN_STALL_S = 0.005
+"""The same when the host stalled a core for this long or longer during the test (movingmass_ros/run/host_stalls.py:
+a SCHED_FIFO probe per core woke that late; idle, at most 2.7 ms in 90 s). A third of a tick: the tightest
+deadline (0 V within 2 ticks of a stopped stream, 1.3-1.5 ticks measured) has 7-10 ms of margin, and the
+100 ms stalls that the host takes on a busy machine add only about 1 % of steal to a test of minutes."""
+
+_probe: list[StallProbe] = []
+
+
+def _stall_probe() -> StallProbe:
+    """The session's probe, started by the first real-time test (phase 1 has none)."""
+    if not _probe:
+        _probe.append(StallProbe())
+    return _probe[0]
+
+
+def pytest_unconfigure(config):
+    for probe in _probe:
+        probe.stop()
+
+
+def _host_stalled(stolen: float, stall_s: float) -> str:
+    """Why a failed real-time test runs again ('' if it does not)."""
+    if stolen >= RERUN_STEAL:
+        return f'{100 * stolen:.0f} % of the CPU time stolen by the host: run again'
+    if stall_s >= RERUN_STALL_S:
+        return f'the host stalled a core for {stall_s * 1e3:.0f} ms ({100 * stolen:.1f} % steal): run again'
+    return ''
+
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_protocol(item, nextitem):
-    """Run a ``realtime`` test; once more if it failed while the host stole RERUN_STEAL or more of the CPU."""
+    """Run a ``realtime`` test; once more if it failed while the host stole RERUN_STEAL or more of the CPU
+    or stalled a core for RERUN_STALL_S or more."""
     if item.get_closest_marker('realtime') is None:
         return None
+    probe = _stall_probe()
     item.ihook.pytest_runtest_logstart(nodeid=item.nodeid, location=item.location)
-    before = cpu_times()
+    before, since = cpu_times(), time.time()
     reports = runtestprotocol(item, nextitem=nextitem, log=False)
-    stolen = stolen_share(before)
-    if any(r.failed for r in reports) and stolen >= RERUN_STEAL:
+    why = _host_stalled(stolen_share(before), probe.worst_since(since))
+    if any(r.failed for r in reports) and why:
         for r in reports:
             if r.failed:
                 r.outcome = 'rerun'
-                r.sections.append(('host', f'{100 * stolen:.0f} % of the CPU time stolen by the host: run again'))
+                r.sections.append(('host', why))
             item.ihook.pytest_runtest_logreport(report=r)
         reports = runtestprotocol(item, nextitem=nextitem, log=False)
     for r in reports:
@@ -116,7 +149,7 @@ def pytest_report_teststatus(report):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """Each real-time test that ran again: what its first run measured, and the host's steal."""
+    """Each real-time test that ran again: what its first run measured, and what the host did."""
     reruns = terminalreporter.stats.get('rerun', [])
     if reruns:
         terminalreporter.section('real-time tests run again after a host stall')

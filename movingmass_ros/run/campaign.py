@@ -33,6 +33,7 @@ from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.graph import run_graph
+from movingmass_ros.run.host_stalls import StallProbe, overlaps
 from movingmass_ros.run.launcher import ros_environment
 from movingmass_ros.scenario import scenario_from_dict
 
@@ -764,25 +765,36 @@ def cpu_load(n: int) -> Iterator[None]:
 
 def _cpu_loaded(ctx: Context) -> Outcome:
     """Two spinning processes beside a real-time run. The control path runs on SCHED_FIFO where the machine
-    allows it (scheduling.fifo_priority): then every command reaches the shaker within its watchdog;
-    where it does not, the late ones are counted. Punctuality is read off the shaker driver's own
-    statuses (the age of each command when it arrived), since this process, which observes the run, is
-    one of those the spinners starve."""
-    with cpu_load(2):
+    allows it (scheduling.fifo_priority): then every command reaches the shaker within its watchdog, but
+    for those the host delayed by taking a core away (``run.host_stalls``: a probe per core, above the
+    nodes' priority; a machine this busy is stalled for about 100 ms at a time here, which no scheduling
+    inside it can help); where SCHED_FIFO is not allowed, the late ones are counted. Punctuality is read
+    off the shaker driver's own statuses (the age of each command when it arrived), since this process,
+    which observes the run, is one of those the spinners starve."""
+    with cpu_load(2), StallProbe(ctx.next_dir('host_stalls')) as probe:
         rec = ctx.run('cpu_loaded', _FIVE_SECONDS, single_process=False)
+        stalls = probe.stalls()
     stamps = sorted(rec.deflection)
     gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
-    ages = np.array([st.command_age for _ns, st in rec.status if math.isfinite(st.command_age)])
+    arrived = [(_seconds(st.header.stamp), st.command_age) for _ns, st in rec.status if math.isfinite(st.command_age)]
+    ages = np.array([age for t, age in arrived if not overlaps(stalls or [], t, t + age)])
     late = sum(1 for _ns, st in rec.status if st.faults & FAULT_LATE)
     log = Path(rec.result['run_dir']) / 'shaker_driver.log'
     fifo = log.is_file() and 'SCHED_FIFO priority' in log.read_text(errors='replace')
     p99 = float(np.percentile(ages, 99)) if ages.size else math.nan
     timeout = 0.05                                         # shaker_driver watchdog_timeout_s
     ok = gaps == 0 and ages.size > 0 and (p99 < timeout if fifo else late == rec.result['late_commands'])
+    if stalls is None:
+        host = '(no host-stall probe: SCHED_FIFO not allowed)'
+    else:
+        longest = max((b - a for a, b in stalls), default=0.0)
+        host = (f'without the {len(arrived) - ages.size} of {len(arrived)} commands the host delayed ({len(stalls)} '
+                f'stall{"" if len(stalls) == 1 else "s"} of a core, the longest {longest * 1e3:.0f} ms)')
     text = (f'{"SCHED_FIFO" if fifo else "normal scheduler (SCHED_FIFO not allowed)"}: command age at the shaker '
-            f'p99 {p99 * 1e3:.1f} ms (watchdog {timeout * 1e3:.0f} ms), {late} late commands counted, '
-            f'{rec.result["missed_deadlines"]} missed deadlines, {gaps} samples lost')
-    return Outcome(text, ok, {'age_p99_s': p99, 'late_commands': late, 'fifo': fifo})
+            f'p99 {p99 * 1e3:.1f} ms (watchdog {timeout * 1e3:.0f} ms) {host}, {late} late commands '
+            f'counted, {rec.result["missed_deadlines"]} missed deadlines, {gaps} samples lost')
+    return Outcome(text, ok, {'age_p99_s': p99, 'late_commands': late, 'fifo': fifo,
+                              'host_delayed': len(arrived) - ages.size})
 
 
 CASES: tuple[Case, ...] = (
@@ -885,8 +897,9 @@ CASES: tuple[Case, ...] = (
     Case('recorder-unwritable', 'the bag directory cannot be created', 'runs root below a regular file',
          'reported; the loop runs on', _recorder_unwritable),
     Case('cpu-loaded', 'both cores busy with other work', 'two spinning processes during a real-time run',
-         'SCHED_FIFO control path: every command at the shaker within its 50 ms watchdog, no sample lost '
-         '(where FIFO is not allowed: the late commands counted)', _cpu_loaded, realtime=True),
+         'SCHED_FIFO control path: every command at the shaker within its 50 ms watchdog (p99) but those the '
+         'host delayed (a stall probe per core), no sample lost (where FIFO is not allowed: the late commands '
+         'counted)', _cpu_loaded, realtime=True),
 )
 
 
