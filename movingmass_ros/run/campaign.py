@@ -776,8 +776,12 @@ def _cpu_loaded(ctx: Context) -> Outcome:
         stalls = probe.stalls()
     stamps = sorted(rec.deflection)
     gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
-    arrived = [(_seconds(st.header.stamp), st.command_age) for _ns, st in rec.status if math.isfinite(st.command_age)]
-    ages = np.array([age for t, age in arrived if not overlaps(stalls or [], t, t + age)])
+    # A status answers a command (its header: from the sample's stamp to the arrival) or is the driver's own
+    # tick (its header: now; its age: since the last command was applied).
+    sent = {(cmd.tick, _seconds(cmd.header.stamp)) for _ns, cmd in rec.command_log}
+    ages_at = [((t, t + st.command_age) if (st.tick, t) in sent else (t - st.command_age, t), st.command_age)
+               for _ns, st in rec.status if math.isfinite(st.command_age) for t in (_seconds(st.header.stamp),)]
+    ages = np.array([age for (start, end), age in ages_at if not overlaps(stalls or [], start, end)])
     late = sum(1 for _ns, st in rec.status if st.faults & FAULT_LATE)
     log = Path(rec.result['run_dir']) / 'shaker_driver.log'
     fifo = log.is_file() and 'SCHED_FIFO priority' in log.read_text(errors='replace')
@@ -788,13 +792,13 @@ def _cpu_loaded(ctx: Context) -> Outcome:
         host = '(no host-stall probe: SCHED_FIFO not allowed)'
     else:
         longest = max((b - a for a, b in stalls), default=0.0)
-        host = (f'without the {len(arrived) - ages.size} of {len(arrived)} commands the host delayed ({len(stalls)} '
+        host = (f'without the {len(ages_at) - ages.size} of {len(ages_at)} statuses the host delayed ({len(stalls)} '
                 f'stall{"" if len(stalls) == 1 else "s"} of a core, the longest {longest * 1e3:.0f} ms)')
     text = (f'{"SCHED_FIFO" if fifo else "normal scheduler (SCHED_FIFO not allowed)"}: command age at the shaker '
             f'p99 {p99 * 1e3:.1f} ms (watchdog {timeout * 1e3:.0f} ms) {host}, {late} late commands '
             f'counted, {rec.result["missed_deadlines"]} missed deadlines, {gaps} samples lost')
     return Outcome(text, ok, {'age_p99_s': p99, 'late_commands': late, 'fifo': fifo,
-                              'host_delayed': len(arrived) - ages.size})
+                              'host_delayed': len(ages_at) - ages.size})
 
 
 CASES: tuple[Case, ...] = (
