@@ -84,10 +84,12 @@ def cost_pieces(A_fn: Callable[[Array], Array], B: Array, Q: Array, R: float, t0
 
 
 def compose(first: tuple[Array, Array], then: tuple[Array, Array]) -> tuple[Array, Array]:
-    """(E, W) of running ``first`` and then ``then``: E = E2 E1, W = W1 + E1^T W2 E1."""
+    """(E, W) of running ``first`` and then ``then``: E = E2 E1, W = W1 + E1^T W2 E1 (made symmetric, as
+    it is: the product's rounding is not, and a Riccati solver may demand it to the last bit)."""
     E1, W1 = first
     E2, W2 = then
-    return E2 @ E1, W1 + np.transpose(E1, (0, 2, 1)) @ W2 @ E1
+    W = W1 + np.transpose(E1, (0, 2, 1)) @ W2 @ E1
+    return E2 @ E1, 0.5 * (W + np.transpose(W, (0, 2, 1)))
 
 
 def split(E: Array, W: Array) -> SampledCost:
