@@ -13,7 +13,7 @@ import pytest
 from _pytest.runner import runtestprotocol  # the test protocol, as pytest-rerunfailures calls it
 
 from movingmass_ros.dds import use_profile
-from movingmass_ros.run.host_stalls import StallProbe
+from movingmass_ros.run.host_stalls import STALL_S, StallProbe
 
 # Before anything imports rclpy: no DDS traffic may leave loopback on these machines.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -86,12 +86,11 @@ def pytest_configure(config):
 RERUN_STEAL = 0.05
 """A real-time test that fails while the host took at least this share of the CPU time (steal) runs once
 more. Idle, the host takes 0-3 % here; every real-time failure on this machine without a cause in the
-package came with 12-41 % (docs/roscli.md). A defect fails the second run too; the first is reported."""
+package came with 12-41 % (docs/roscli.md). A defect fails the second run too; the first is reported.
 
-RERUN_STALL_S = 0.005
-"""The same when the host stalled a core for this long or longer during the test (movingmass_ros/run/host_stalls.py:
+The same when the host stalled a core for STALL_S (5 ms) or more during the test (movingmass_ros/run/host_stalls.py:
 a SCHED_FIFO probe per core woke that late; idle, at most 2.7 ms in 90 s). A third of a tick: the tightest
-deadline (0 V within 2 ticks of a stopped stream, 1.3-1.5 ticks measured) has 7-10 ms of margin, and the
+deadline (0 V within 2 ticks of a stopped stream, 1.3-1.6 ticks measured) has 6-10 ms of margin, and the
 100 ms stalls that the host takes on a busy machine add only about 1 % of steal to a test of minutes."""
 
 _probe: list[StallProbe] = []
@@ -113,7 +112,7 @@ def _host_stalled(stolen: float, stall_s: float) -> str:
     """Why a failed real-time test runs again ('' if it does not)."""
     if stolen >= RERUN_STEAL:
         return f'{100 * stolen:.0f} % of the CPU time stolen by the host: run again'
-    if stall_s >= RERUN_STALL_S:
+    if stall_s >= STALL_S:
         return f'the host stalled a core for {stall_s * 1e3:.0f} ms ({100 * stolen:.1f} % steal): run again'
     return ''
 
@@ -121,7 +120,7 @@ def _host_stalled(stolen: float, stall_s: float) -> str:
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_protocol(item, nextitem):
     """Run a ``realtime`` test; once more if it failed while the host stole RERUN_STEAL or more of the CPU
-    or stalled a core for RERUN_STALL_S or more."""
+    or stalled a core for STALL_S or more."""
     if item.get_closest_marker('realtime') is None:
         return None
     probe = _stall_probe()

@@ -763,6 +763,14 @@ def cpu_load(n: int) -> Iterator[None]:
             p.join()
 
 
+def _delayed_over(status: Any, sent: set[tuple[int, float]]) -> tuple[float, float]:
+    """The time (s) over which a shaker status's command age grew: a status that answers a command (its
+    header is the command's, ``sent``: (tick, stamp) of every command) from the sample's stamp to the
+    arrival; the driver's own tick (its header: now) since the last command was applied."""
+    t = _seconds(status.header.stamp)
+    return (t, t + status.command_age) if (status.tick, t) in sent else (t - status.command_age, t)
+
+
 def _cpu_loaded(ctx: Context) -> Outcome:
     """Two spinning processes beside a real-time run. The control path runs on SCHED_FIFO where the machine
     allows it (scheduling.fifo_priority): then every command reaches the shaker within its watchdog, but
@@ -776,11 +784,8 @@ def _cpu_loaded(ctx: Context) -> Outcome:
         stalls = probe.stalls()
     stamps = sorted(rec.deflection)
     gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
-    # A status answers a command (its header: from the sample's stamp to the arrival) or is the driver's own
-    # tick (its header: now; its age: since the last command was applied).
     sent = {(cmd.tick, _seconds(cmd.header.stamp)) for _ns, cmd in rec.command_log}
-    ages_at = [((t, t + st.command_age) if (st.tick, t) in sent else (t - st.command_age, t), st.command_age)
-               for _ns, st in rec.status if math.isfinite(st.command_age) for t in (_seconds(st.header.stamp),)]
+    ages_at = [(_delayed_over(st, sent), st.command_age) for _ns, st in rec.status if math.isfinite(st.command_age)]
     ages = np.array([age for (start, end), age in ages_at if not overlaps(stalls or [], start, end)])
     late = sum(1 for _ns, st in rec.status if st.faults & FAULT_LATE)
     log = Path(rec.result['run_dir']) / 'shaker_driver.log'
