@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -35,9 +36,11 @@ UNAVAILABLE = 'unavailable'
 
 class StallProbe:
     """The probe processes (one per core this process may use) from construction to :meth:`stop`; as a
-    context manager, for the ``with`` block."""
+    context manager, for the ``with`` block. Their notes go to ``directory`` (kept), or to a temporary
+    one that :meth:`stop` removes."""
 
     def __init__(self, directory: Path | None = None) -> None:
+        self.own_directory = directory is None
         self.directory = Path(directory or tempfile.mkdtemp(prefix='movingmass-stall-probe-'))
         self.directory.mkdir(parents=True, exist_ok=True)
         self.files = [self.directory / f'cpu{cpu}.txt' for cpu in sorted(os.sched_getaffinity(0))]
@@ -77,6 +80,8 @@ class StallProbe:
             proc.terminate()
         for proc in self.procs:
             proc.wait()
+        if self.own_directory:
+            shutil.rmtree(self.directory, ignore_errors=True)
 
     def __enter__(self) -> StallProbe:
         return self

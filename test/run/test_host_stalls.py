@@ -35,3 +35,9 @@ def test_the_probe_notes_a_stall_of_its_core_as_long_as_it_was(tmp_path):
         assert any(0.08 <= b - a < 1.0 and overlaps([(a, b)], since, time.time()) for a, b in stalled)
         assert probe.worst_since(time.time() + 1.0) == 0.0        # nothing ends in the future
     assert not probe.running()
+
+
+def test_a_probe_without_a_directory_removes_its_own_when_stopped():
+    with StallProbe() as probe:
+        assert probe.directory.is_dir()
+    assert not probe.directory.exists() and not probe.running()
