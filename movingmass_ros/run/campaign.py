@@ -31,6 +31,7 @@ from movingmass_ros import params
 from movingmass_ros.core.shaker import FAULT_LATE, OK
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
+from movingmass_ros.nodes.common import stamp_ns
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.host_stalls import StallProbe, overlaps
@@ -763,12 +764,13 @@ def cpu_load(n: int) -> Iterator[None]:
             p.join()
 
 
-def _delayed_over(status: Any, sent: set[tuple[int, float]]) -> tuple[float, float]:
+def _delayed_over(status: Any, sent: set[tuple[int, int]]) -> tuple[float, float]:
     """The time (s) over which a shaker status's command age grew: a status that answers a command (its
-    header is the command's, ``sent``: (tick, stamp) of every command) from the sample's stamp to the
-    arrival; the driver's own tick (its header: now) since the last command was applied."""
+    header is the command's, ``sent``: (tick, stamp in integer ns) of every command) from the sample's
+    stamp to the arrival; the driver's own tick (its header: now) since the last command was applied."""
     t = _seconds(status.header.stamp)
-    return (t, t + status.command_age) if (status.tick, t) in sent else (t - status.command_age, t)
+    answers = (status.tick, stamp_ns(status.header.stamp)) in sent
+    return (t, t + status.command_age) if answers else (t - status.command_age, t)
 
 
 def _cpu_loaded(ctx: Context) -> Outcome:
@@ -784,7 +786,7 @@ def _cpu_loaded(ctx: Context) -> Outcome:
         stalls = probe.stalls()
     stamps = sorted(rec.deflection)
     gaps = sum(b - a - 1 for a, b in itertools.pairwise(stamps))
-    sent = {(cmd.tick, _seconds(cmd.header.stamp)) for _ns, cmd in rec.command_log}
+    sent = {(cmd.tick, stamp_ns(cmd.header.stamp)) for _ns, cmd in rec.command_log}
     ages_at = [(_delayed_over(st, sent), st.command_age) for _ns, st in rec.status if math.isfinite(st.command_age)]
     ages = np.array([age for (start, end), age in ages_at if not overlaps(stalls or [], start, end)])
     late = sum(1 for _ns, st in rec.status if st.faults & FAULT_LATE)
