@@ -51,10 +51,10 @@ class StallProbe:
         """Whether any core's probe is up (it may not have written its file yet)."""
         return any(proc.poll() is None for proc in self.procs)
 
-    def stalls(self, min_s: float = STALL_S) -> list[tuple[float, float]] | None:
-        """Every wake-up noted so far ``min_s`` or more late, as (start, end) of the sleep, wall-clock s;
-        None if no probe runs (no SCHED_FIFO here, or the probes ended)."""
-        found: list[tuple[float, float]] = []
+    def _notes(self) -> list[tuple[float, float]] | None:
+        """Every late wake-up noted so far as (wall-clock s it slept from, s late); None if no probe runs
+        (no SCHED_FIFO here, or the probes ended)."""
+        notes: list[tuple[float, float]] = []
         running = False
         for path, proc in zip(self.files, self.procs, strict=True):
             lines = path.read_text().splitlines() if path.exists() else []
@@ -63,17 +63,23 @@ class StallProbe:
             running = True
             for line in lines:
                 parts = line.split()
-                if len(parts) == 2 and float(parts[1]) >= min_s:    # else short, or being written now
-                    at, late = float(parts[0]), float(parts[1])
-                    found.append((at, at + PERIOD_S + late))
-        return found if running else None
+                if len(parts) == 2:                # else the line the probe is writing now
+                    notes.append((float(parts[0]), float(parts[1])))
+        return notes if running else None
+
+    def stalls(self, min_s: float = STALL_S) -> list[tuple[float, float]] | None:
+        """Every wake-up noted so far ``min_s`` or more late, as (start, end) of the sleep, wall-clock s;
+        None if no probe runs."""
+        notes = self._notes()
+        return None if notes is None else [(at, at + PERIOD_S + late) for at, late in notes if late >= min_s]
 
     def worst_since(self, since: float) -> float:
-        """The longest stall (s late) that ended at or after ``since`` (wall-clock s); NaN if no probe runs."""
-        stalls = self.stalls(NOTE_S)
-        if stalls is None:
+        """The latest wake-up (s late) of a sleep that ended at or after ``since`` (wall-clock s); NaN if
+        no probe runs."""
+        notes = self._notes()
+        if notes is None:
             return math.nan
-        return max((end - start - PERIOD_S for start, end in stalls if end >= since), default=0.0)
+        return max((late for at, late in notes if at + PERIOD_S + late >= since), default=0.0)
 
     def stop(self) -> None:
         for proc in self.procs:
