@@ -31,7 +31,7 @@ from movingmass_ros import params
 from movingmass_ros.core.shaker import FAULT_LATE, OK
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
-from movingmass_ros.nodes.common import stamp_ns
+from movingmass_ros.nodes.common import seconds, stamp_ns, to_time
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.host_stalls import StallProbe, overlaps
@@ -243,7 +243,7 @@ def _stop_case(ticks: float) -> Callable[[Context], Outcome]:
         stale = [(ns, c) for ns, c in rec.stale if last is not None and c.tick == last]
         zero_after = None
         if stale and last is not None:     # on the nodes' clocks: the 0 V command's send time, the last sample's
-            zero_after = _seconds(stale[0][1].header.stamp) - _seconds(rec.deflection[last].header.stamp) - T
+            zero_after = seconds(stale[0][1].header.stamp) - seconds(rec.deflection[last].header.stamp) - T
         if ticks <= 2:                      # bridged: the estimator interpolates, the loop goes on
             nxt = min((k for k in rec.command if k >= k0 + ticks), default=None)
             ok = len(missing) == ticks and nxt is not None and rec.command[nxt].voltage != 0.0 \
@@ -489,17 +489,11 @@ def _authentic(auth: Any, topic: str, messages: Iterable[Any]) -> list[Any]:
     return [m for m in messages if not auth.problem(topic, m)]
 
 
-def _seconds(stamp: Any) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 def _shift_passage(msg: Any, dt: float) -> None:
     """Move every time of a passage announcement by ``dt`` seconds."""
-    from movingmass_ros.nodes.common import to_time
-
     for name in ('gate_first_stamp', 'gate_second_stamp', 'entry_stamp', 'exit_stamp'):
-        setattr(msg, name, to_time(_seconds(getattr(msg, name)) + dt))
-    msg.header.stamp = to_time(_seconds(msg.header.stamp) + dt)
+        setattr(msg, name, to_time(seconds(getattr(msg, name)) + dt))
+    msg.header.stamp = to_time(seconds(msg.header.stamp) + dt)
 
 
 def _served(rec: Recorded, after_tick: int, auth: Any) -> tuple[float, str]:
@@ -768,7 +762,7 @@ def _delayed_over(status: Any, sent: set[tuple[int, int]]) -> tuple[float, float
     """The time (s) over which a shaker status's command age grew: a status that answers a command (its
     header is the command's, ``sent``: (tick, stamp in integer ns) of every command) from the sample's
     stamp to the arrival; the driver's own tick (its header: now) since the last command was applied."""
-    t = _seconds(status.header.stamp)
+    t = seconds(status.header.stamp)
     answers = (status.tick, stamp_ns(status.header.stamp)) in sent
     return (t, t + status.command_age) if answers else (t - status.command_age, t)
 
@@ -860,7 +854,7 @@ CASES: tuple[Case, ...] = (
     Case('hostile-passage-past', 'a passage whose entry is in the past', 'LoadPassage (signed), entry 0.37 s ago, '
          'decided then', 'refused (a wrong time base before); control goes on', _hostile_case(_passage_injector(
              lambda m, o: (setattr(m, 'passage_id', 9), _shift_passage(m, o.get_clock().now().nanoseconds * 1e-9
-                                                                       - 0.37 - _seconds(m.entry_stamp)))),
+                                                                       - 0.37 - seconds(m.entry_stamp)))),
              _refused_by('refused_messages', 'the passage')), realtime=True),
     Case('hostile-passage-reused-id', 'the real passage id announced again with other values', 'LoadPassage '
          '(signed), id 1, mass 0.261 kg', 'refused; the real passage keeps its values',
