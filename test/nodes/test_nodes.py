@@ -226,14 +226,16 @@ def test_shaker_driver_answers_a_late_command_without_applying_it(context, sign)
             shaker.FAULT_LATE) == (ShakerStatus.FAULT_STALE_COMMAND, ShakerStatus.FAULT_SATURATED,
                                    ShakerStatus.FAULT_NONFINITE_COMMAND, ShakerStatus.FAULT_BACKEND,
                                    ShakerStatus.FAULT_LATE_COMMAND)
-    node = ShakerDriverNode(context=context)
+    # A watchdog of 2 s, the late command 5 s old: the fresh command's 1.5 V is still held (not ramping)
+    # when the late one is answered, however slowly a loaded machine runs the two calls.
+    node = ShakerDriverNode(context=context, parameter_overrides=[Parameter('watchdog_timeout_s', value=2.0)])
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
     now = node.get_clock().now().nanoseconds * 1e-9
     fresh = ShakerCommand(tick=5, voltage=1.5)
     fresh.header.stamp = to_time(now - 0.004)
     late = ShakerCommand(tick=6, voltage=-3.0)
-    late.header.stamp = to_time(now - 0.5)
+    late.header.stamp = to_time(now - 5.0)
     node.on_command(sign(COMMAND, fresh))
     node.on_command(sign(COMMAND, late))
     assert [(s.tick, s.voltage, s.watchdog) for s in sent] == [(5, 1.5, 0), (6, 1.5, 0)]
@@ -327,7 +329,10 @@ def test_estimator_refuses_a_sample_with_a_tick_far_ahead_and_keeps_estimating_t
 
 
 def test_shaker_driver_applies_only_the_controllers_commands_and_never_adopts_a_bogus_tick(context, sign):
-    node = ShakerDriverNode(context=context)
+    # A watchdog of 2 s: the 0.5 V of the first command is still held when the late one is answered however
+    # slowly this loaded machine runs the calls in between (with the 50 ms default they once took 112 ms, and
+    # the held output had ramped to 0 V); the late command is 5 s old, late against it.
+    node = ShakerDriverNode(context=context, parameter_overrides=[Parameter('watchdog_timeout_s', value=2.0)])
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
     def command(tick, voltage, age=0.004):
@@ -340,7 +345,7 @@ def test_shaker_driver_applies_only_the_controllers_commands_and_never_adopts_a_
     node.on_command(command(101, 4.0))                          # unauthenticated: not applied, not answered
     node.on_command(sign(COMMAND, command(100 + 105, 4.0)))     # finding: tick ~ now + 105, 4 V applied
     node.on_command(sign(COMMAND, command(10**12, 4.0)))
-    node.on_command(sign(COMMAND, command(10**12 + 1, 4.0, age=1.0)))   # late: answered, tick not adopted
+    node.on_command(sign(COMMAND, command(10**12 + 1, 4.0, age=5.0)))   # late: answered, tick not adopted
     future = command(101, 4.0, age=-1.0)
     node.on_command(sign(COMMAND, future))                      # stamped ahead of the clock
     assert [s.voltage for s in sent] == [0.5, 0.5] and sent[1].faults == ShakerStatus.FAULT_LATE_COMMAND
