@@ -21,6 +21,7 @@ from typing import Any
 import yaml
 
 from movingmass_ros.errors import ConfigError
+from movingmass_ros.yaml_file import read_yaml
 
 REQUIRED = object()
 """Default of a parameter that the parameter file must set."""
@@ -708,14 +709,7 @@ def read_parameter_file(path: Path, node: str = '/**') -> dict[str, Any]:
     Raises:
         ConfigError: the file is missing, not YAML, or not in ROS 2 parameter-file form.
     """
-    try:
-        doc = yaml.safe_load(Path(path).read_text())
-    except OSError as err:
-        raise ConfigError(f'{path}: cannot read parameter file: {err.strerror}') from None
-    except yaml.YAMLError as err:
-        mark = getattr(err, 'problem_mark', None)
-        where = f' line {mark.line + 1}' if mark is not None else ''
-        raise ConfigError(f'{path}:{where} not valid YAML: {getattr(err, "problem", err)}') from None
+    doc = read_yaml(path, 'parameter file')
     if not isinstance(doc, Mapping) or node not in doc:
         raise ConfigError(f'{path}: no "{node}" section (expected a ROS 2 parameter file)')
     section = doc[node]

@@ -1,4 +1,5 @@
-"""Reading the package's YAML input files (scenarios, series plans) with errors that name the file."""
+"""Reading the package's YAML input files (parameter files, scenarios, series plans) with one-line errors
+that name the file, the line and the reason."""
 
 from __future__ import annotations
 
@@ -14,11 +15,20 @@ def read_yaml(path: Path | str, what: str) -> Any:
     """The YAML document in ``path`` (``what`` names it in the error).
 
     Raises:
-        ConfigError: unreadable or not YAML.
+        ConfigError: unreadable, not text (e.g. an image given by mistake), or not YAML; the message is one
+            line with the file, the line of the first error and the parser's reason.
     """
     try:
-        return yaml.safe_load(Path(path).read_text())
+        text = Path(path).read_text(encoding='utf-8')
     except OSError as err:
         raise ConfigError(f'{path}: cannot read {what}: {err.strerror}') from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f'{path}: not a text file (byte {err.start} is not UTF-8): expected {what} in YAML') \
+            from None
+    try:
+        return yaml.safe_load(text)
     except yaml.YAMLError as err:
-        raise ConfigError(f'{path}: not valid YAML: {err}') from None
+        mark = getattr(err, 'problem_mark', None)
+        where = f' line {mark.line + 1}' if mark is not None else ''
+        reason = getattr(err, 'problem', None) or str(err).splitlines()[0]
+        raise ConfigError(f'{path}:{where} not valid YAML ({what}): {reason}') from None

@@ -35,7 +35,7 @@ from movingmass_ros.core.design import state_mask
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.stability import applied_gain_poles, ti_poles
 from movingmass_ros.errors import BagError
-from movingmass_ros.io.bag import MCAP_NAME
+from movingmass_ros.io.bag import MCAP_NAME, bag_directory
 from movingmass_ros.parallel import default_jobs, parallel_map
 from movingmass_ros.params import state_names
 
@@ -56,7 +56,7 @@ def find_bags(paths: Sequence[Path | str]) -> list[Path]:
         BagError: a path is neither a bag nor a directory holding bags.
     """
     bags: list[Path] = []
-    for p in map(Path, paths):
+    for p in map(bag_directory, paths):
         if (p / MCAP_NAME).is_file():
             bags.append(p)
         elif p.is_dir() and (inner := sorted(d for d in p.iterdir() if (d / MCAP_NAME).is_file())):

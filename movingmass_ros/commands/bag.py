@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
-from pathlib import Path
 
 from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
-from movingmass_ros.errors import BagError
-from movingmass_ros.io.bag import read_bag, recover, run_metadata
+from movingmass_ros.io.bag import bag_directory, read_bag, recover, run_metadata
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -24,9 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = Path(args.bag)
-    if not path.is_dir():
-        raise BagError(f'{path}: not a directory')
+    path = bag_directory(args.bag)
     if args.action == 'recover':
         counts = recover(path)
         out = {'bag': str(path), 'messages': sum(counts.values()), 'topics': counts}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,6 +27,24 @@ def positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f'{text} is not > 0')
     return value
+
+
+def check_figure(path: str | None, option: str) -> None:
+    """Before any work: a figure's file name (``option``'s value; None: no figure) must end in a format
+    matplotlib writes (.png, .pdf, .svg, ...).
+
+    Raises:
+        ConfigError: another extension, or none.
+    """
+    if path is None:
+        return
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = FigureCanvasBase.get_supported_filetypes()
+    suffix = Path(path).suffix.lower().lstrip('.')
+    if suffix not in formats:
+        raise ConfigError(f'{option} {path}: unsupported figure format {("." + suffix) if suffix else "(none)"} '
+                          f'(expected one of {", ".join("." + f for f in sorted(formats))})')
 
 
 def add_load_arguments(parser: argparse.ArgumentParser) -> None:

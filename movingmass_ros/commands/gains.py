@@ -10,6 +10,7 @@ from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
+    check_figure,
     controller_info,
     load_config,
     positive,
@@ -33,6 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_figure(args.plot, '--plot')
     cfg = load_config(args)
     design = Design(cfg)
     names = [n for n, m in zip(state_names(cfg.controller.n_modes), design.mask, strict=True) if m]

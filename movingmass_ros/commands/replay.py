@@ -8,7 +8,7 @@ from pathlib import Path
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run, replay
 from movingmass_ros.commands import summary
-from movingmass_ros.commands.common import to_json
+from movingmass_ros.commands.common import check_figure, to_json
 from movingmass_ros.errors import ConfigError
 
 
@@ -38,6 +38,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_figure(args.figure, '--figure')
     recorded = load_run(args.bag)
     cfg = params.load(args.params) if args.params else recorded.cfg
     overrides = dict(params.parse_override(text) for text in args.set)

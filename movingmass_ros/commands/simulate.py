@@ -10,6 +10,7 @@ from movingmass_ros.commands.common import (
     add_controller_arguments,
     add_gain_mass_argument,
     add_load_arguments,
+    check_figure,
     controller_info,
     effective_params,
     load_config,
@@ -68,6 +69,7 @@ def belief_of(args: argparse.Namespace, scenario: Scenario) -> Belief:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_figure(args.plot, '--plot')
     cfg = load_config(args)
     scenario = scenario_of(args, cfg)
     if args.noise is not None and not args.noise >= 0:

@@ -10,6 +10,7 @@ from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
+    check_figure,
     controller_info,
     load_config,
     positive,
@@ -45,6 +46,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    check_figure(args.plot, '--plot')
     cfg = load_config(args)
     if args.map:
         result = stability_map(cfg, sorted(args.masses), sorted(args.speeds), model=args.model,

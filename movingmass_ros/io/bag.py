@@ -261,6 +261,20 @@ def write_metadata(directory: Path, topics: Sequence[tuple[str, str, list[dict[s
     tmp.replace(directory / 'metadata.yaml')
 
 
+def bag_directory(directory: Path | str) -> Path:
+    """``directory`` as a Path, checked to be an existing directory (the bag readers' first check).
+
+    Raises:
+        BagError: it does not exist, or is a file.
+    """
+    path = Path(directory)
+    if not path.exists():
+        raise BagError(f'{path}: does not exist')
+    if not path.is_dir():
+        raise BagError(f'{path}: not a bag directory (a rosbag2 bag is a directory with metadata.yaml)')
+    return path
+
+
 def _readable_records(path: Path) -> Iterator[Any]:
     """Every record of an MCAP file up to where it is truncated or damaged."""
     with path.open('rb') as f:
@@ -279,7 +293,7 @@ def recover(directory: Path) -> dict[str, int]:
     Raises:
         BagError: no MCAP file in the directory, or nothing readable in it.
     """
-    directory = Path(directory)
+    directory = bag_directory(directory)
     src = directory / MCAP_NAME
     if not src.is_file():
         raise BagError(f'{directory}: no {MCAP_NAME} to recover')
@@ -392,8 +406,9 @@ def _read(directory: Path, topics: Sequence[str] | None) -> Iterator[tuple[Types
     from rosbags.rosbag2.errors import ReaderError
     from rosbags.typesys.base import TypesysError
 
+    directory = bag_directory(directory)
     try:
-        with Reader(Path(directory)) as reader:
+        with Reader(directory) as reader:
             carried = {c.id for c in reader.connections
                        if c.msgdef.format == MessageDefinitionFormat.MSG and bool(c.msgdef.data)}
             own = _carrying(tuple(sorted({(c.msgtype, c.msgdef.data) for c in reader.connections if c.id in carried})))
@@ -416,7 +431,7 @@ def bag_topics(directory: Path) -> dict[str, tuple[str, list[dict[str, Any]], in
     Raises:
         BagError: no readable metadata.yaml (a bag killed before close: ``movingmass bag recover`` it).
     """
-    path = Path(directory) / 'metadata.yaml'
+    path = bag_directory(directory) / 'metadata.yaml'
     try:
         info = yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
         return {t['topic_metadata']['name']: (t['topic_metadata']['type'],
@@ -436,8 +451,9 @@ def run_metadata(directory: Path) -> dict[str, str]:
     Raises:
         BagError: the bag has none.
     """
+    path = bag_directory(directory) / MCAP_NAME
     try:
-        with (Path(directory) / MCAP_NAME).open('rb') as f:
+        with path.open('rb') as f:
             for record in make_reader(f).iter_metadata():
                 if record.name == RUN_METADATA:
                     return dict(record.metadata)
