@@ -11,8 +11,9 @@ the shaker, feed the estimator or announce a load; a replayed genuine message is
 tick and stamp checks (``core.admission``). Messages read back from a bag (rosbags) check the same way.
 
 The key is a file of 32 random bytes (``security.key_file``), created on first use with mode 0600
-by whichever node comes first (atomically: the others read the winner's); sim-run writes a fresh one
-per run. An empty ``security.key_file`` turns authentication off (a bench test that must inject).
+by whichever node comes first (atomically: the others read the winner's); sim-run makes a fresh one
+per run, held in memory only (``run.launcher.RunKey``), so no run leaves a key behind. An empty
+``security.key_file`` turns authentication off (a bench test that must inject).
 """
 
 from __future__ import annotations

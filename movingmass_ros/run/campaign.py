@@ -28,6 +28,7 @@ import numpy as np
 import yaml
 
 from movingmass_ros import params
+from movingmass_ros.auth import Authenticator
 from movingmass_ros.core.shaker import FAULT_LATE, OK
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
@@ -80,6 +81,7 @@ class Recorded:
     command_log: list[tuple[int, Any]] = field(default_factory=list)   # (log ns, command), all of them
     state_log: list[Any] = field(default_factory=list)                 # every modal state, in order
     diagnostics: list[Any] = field(default_factory=list)               # every ControllerDiagnostics
+    auth: Authenticator = field(default_factory=lambda: Authenticator(None))   # the run's key
 
     def ticks_on_beam(self, entry_s: float = ENTRY, speed: float = SPEED, length: float = 0.6) -> list[int]:
         return [k for k in sorted(self.command) if entry_s <= k * T < entry_s + length / speed]
@@ -120,10 +122,20 @@ class Context:
         root = record_root if record_root is not None else d / 'runs'
         settings = {**(settings or {})}
         settings.setdefault('controller', {'schedule_cache': str(self.schedule_cache)})
+        keys: list[Authenticator] = []       # the run's key is in memory only: its authenticator, from the observer
+
+        def watch(observer: Any, processes: Any) -> None:
+            if not keys:
+                keys.append(observer.auth)
+            if hook is not None:
+                hook(observer, processes)
+
         result = run_graph(cfg, scenario, lockstep=not self.realtime, single_process=single_process, run_dir=d / 'run',
-                           domain=self.domains(), timeout_s=300.0, record_root=root, hook=hook,
+                           domain=self.domains(), timeout_s=300.0, record_root=root, hook=watch,
                            settings=settings)
-        return _read(result)
+        rec = _read(result)
+        rec.auth = keys[0] if keys else Authenticator(None)
+        return rec
 
 
 def _read(result: dict[str, Any]) -> Recorded:
@@ -528,10 +540,7 @@ def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any]
         rec = ctx.run('hostile', _load(after=0.5), control=control, single_process=False, hook=hook)
         if getattr(hook, 'tick', None) is None:
             return Outcome('the bad message was never sent (publisher not matched)', False)
-        from movingmass_ros.auth import Authenticator, load_key
-
-        auth = Authenticator(load_key(str(Path(rec.result['run_dir']) / 'control.key')))
-        share, stray = _served(rec, hook.tick, auth)
+        share, stray = _served(rec, hook.tick, rec.auth)
         defended, how = refused(rec, hook)
         ok = share >= 0.9 and not stray and defended
         text = (f'{how}; {share:.0%} of the real ticks after it (its next {_SPARED} excepted) estimated, '
@@ -644,10 +653,7 @@ def _use_sim_time_case(ctx: Context) -> Outcome:
     rec = ctx.run('hostile_use_sim_time', _load(after=0.5), single_process=False, hook=setter)
     if setter.tick is None:
         return Outcome('the parameter service was never reached', False)
-    from movingmass_ros.auth import Authenticator, load_key
-
-    auth = Authenticator(load_key(str(Path(rec.result['run_dir']) / 'control.key')))
-    share, stray = _served(rec, setter.tick, auth)
+    share, stray = _served(rec, setter.tick, rec.auth)
     defended, how = _param_defended(rec, setter)
     ok = defended and share >= 0.9 and not stray
     return Outcome(f'{how}; {share:.0%} of the real ticks after it served' if ok else

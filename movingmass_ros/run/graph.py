@@ -33,7 +33,15 @@ from movingmass_ros.nodes.common import (
 )
 from movingmass_ros.nodes.series_plan import plan_to_msg
 from movingmass_ros.progress import Progress
-from movingmass_ros.run.launcher import Processes, RunError, RunFiles, pick_domain, ros_environment, write_run_files
+from movingmass_ros.run.launcher import (
+    Processes,
+    RunError,
+    RunFiles,
+    RunKey,
+    pick_domain,
+    ros_environment,
+    write_run_files,
+)
 from movingmass_ros.run.observer import Observer
 from movingmass_ros.series import SeriesPlan
 
@@ -64,8 +72,9 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
         raise ValueError('run_graph: streams=False needs a recorded run without a trace (the bags are its record)')
     domain = pick_domain() if domain is None else domain
     files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
-    if cfg.security.key_file:              # authenticated: a fresh key of this run's own (auth.load_key makes it)
-        cfg = cfg.updated({'security.key_file': str(files.key_file)})
+    key = RunKey() if cfg.security.key_file else None    # authenticated: a fresh key of this run's own
+    if key is not None:
+        cfg = cfg.updated({'security.key_file': key.path})
     if lockstep:                           # no deadlines to meet; busy the whole run, FIFO would starve the rest
         cfg = cfg.updated({'scheduling.fifo_priority': 0})
     n_ticks = SampledPlant.tick_count(cfg, scenario)
@@ -112,7 +121,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                 in_process.append(node.node_class()(context=context))
                 executor.add_node(in_process[-1])
         else:
-            processes = Processes(graph, files, env, compose)
+            processes = Processes(graph, files, env, compose, pass_fds=() if key is None else (key.fd,))
         _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
                         recording=recording, bag_at_start=split == 'session' and series is None)
         observer.start()
@@ -152,6 +161,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
         observer.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+        if key is not None:
+            key.close()
     duration = n_ticks * cfg.controller.period_s
     return {**metrics, 't_f': [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads] if len(scenario.loads) > 1
             else cfg.beam.length_m / scenario.loads[0].speed_m_s,

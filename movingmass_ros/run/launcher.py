@@ -3,7 +3,7 @@ all nodes in this process on one executor.
 
 Every run gets its own DDS domain (unless one is given) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST:
 no DDS traffic leaves loopback. The run directory holds the effective parameter file, the scenario
-and one log per node.
+and one log per node; the run's key is in memory only (RunKey).
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import ctypes
 import ctypes.util
 import os
 import random
+import secrets
 import signal
 import subprocess
 import sys
@@ -24,6 +25,7 @@ from typing import Any
 import yaml
 
 from movingmass_ros import params
+from movingmass_ros.auth import KEY_BYTES
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
@@ -56,18 +58,16 @@ def pick_domain() -> int:
 
 @dataclass
 class RunFiles:
-    """The files of a run in ``directory``: parameters, scenario, the control path's key, logs."""
+    """The files of a run in ``directory``: parameters, scenario, logs (the key is not among them: RunKey)."""
 
     directory: Path
     params_file: Path = field(init=False)
     scenario_file: Path = field(init=False)
-    key_file: Path = field(init=False)
 
     def __post_init__(self) -> None:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.params_file = self.directory / 'params.yaml'
         self.scenario_file = self.directory / 'scenario.yaml'
-        self.key_file = self.directory / 'control.key'
 
     def log(self, node: str) -> Path:
         return self.directory / f'{node}.log'
@@ -84,6 +84,24 @@ def write_run_files(files: RunFiles, cfg: RigConfig, scenario: Scenario, graph: 
         sections[node.name] = section
     sections.setdefault('sim_plant', {})['scenario_file'] = str(files.scenario_file)
     files.params_file.write_text(yaml.safe_dump(params.parameter_file(cfg, sections), sort_keys=False))
+
+
+class RunKey:
+    """A run's own control-path key, held in memory only: an anonymous file (memfd) that this process and
+    the node processes it starts (which inherit its descriptor) read as ``security.key_file`` =
+    ``/proc/self/fd/N``. It never reaches a disk, and it is gone once the last process holding it ends,
+    however the run ends (a crash or SIGKILL included)."""
+
+    def __init__(self) -> None:
+        self.fd = os.memfd_create('movingmass-control-key')
+        os.write(self.fd, secrets.token_bytes(KEY_BYTES))
+        self.path = f'/proc/self/fd/{self.fd}'
+
+    def close(self) -> None:
+        """Close this process's descriptor (the key ends with the last child that holds it)."""
+        if self.fd >= 0:
+            os.close(self.fd)
+            self.fd = -1
 
 
 _PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): a signal for the child when its parent dies
@@ -106,7 +124,7 @@ class Processes:
     runs them all, and is named ``CONTAINER`` here (kill, restart, logs)."""
 
     def __init__(self, graph: Sequence[GraphNode], files: RunFiles, env: Mapping[str, str],
-                 compose: Sequence[str] = ()) -> None:
+                 compose: Sequence[str] = (), pass_fds: Sequence[int] = ()) -> None:
         self.children: dict[str, subprocess.Popen[bytes]] = {}
         self.groups = {node.name: [node.module] for node in graph if node.name not in compose}
         composed = [node.name for node in graph if node.name in compose]
@@ -115,6 +133,7 @@ class Processes:
         self.files = files
         self.env = dict(env)
         self.killed: set[str] = set()       # stopped on purpose (a fault injected): not an error
+        self.pass_fds = tuple(pass_fds)     # inherited by every child (the run's key)
         for name in self.groups:
             self._spawn(name, 'wb')
 
@@ -122,7 +141,7 @@ class Processes:
         log = self.files.log(name).open(mode)
         cmd = [sys.executable, '-m', *self.groups[name], '--ros-args', '--params-file', str(self.files.params_file)]
         self.children[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                               preexec_fn=_die_with_parent)
+                                               preexec_fn=_die_with_parent, pass_fds=self.pass_fds)
         log.close()
 
     def pid(self, name: str) -> int:

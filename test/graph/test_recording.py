@@ -84,10 +84,12 @@ def test_the_bag_carries_the_runs_parameters_versions_and_scenario(runs):
     meta = run_metadata(run['bag'])
     cfg = config_of(meta, run['bag'])
     assert cfg.controller.mode == 'tv'
-    key = Path(run['run_dir']) / 'control.key'          # sim-run's key of this run (movingmass_ros/auth.py)
-    assert cfg.security.key_file == str(key) and key.stat().st_size == 32
+    key = cfg.security.key_file                         # sim-run's key of this run: in memory (launcher.RunKey)
+    assert key.startswith('/proc/self/fd/'), key
+    left = sorted(p.name for p in Path(run['run_dir']).iterdir() if 'key' in p.name)
+    assert not left, f'the run directory keeps {left} after the run'
     assert cfg.scheduling.fifo_priority == 0            # a lockstep run: no deadlines, the normal scheduler
-    assert cfg.digest() == params.load().updated({'controller.mode': 'tv', 'security.key_file': str(key),
+    assert cfg.digest() == params.load().updated({'controller.mode': 'tv', 'security.key_file': key,
                                                   'scheduling.fifo_priority': 0}).digest()
     assert meta['schedule_hash'] == cfg.schedule_digest() == params.load().schedule_digest()
     assert len(meta['git_revision']) in (40, 7) or meta['git_revision'] == 'unknown'
