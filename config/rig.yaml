@@ -62,6 +62,9 @@
                                         # mass for every load, as the paper's Figs 14-15 compare; `movingmass table
                                         # --gain-mass KG` and `simulate/sim-run --gain-mass KG` set it
       schedule_masses_kg: [0.261, 0.322, 0.371, 0.509]  # gain schedule k(m): the paper's masses m1..m4 (paper 5.3)
+      schedule_mass_tolerance: 0.02     # a mass up to 2 % beyond the lightest or heaviest gets that edge's gain: the
+                                        # identified mass is within 0.3-0.6 % (core/mass_id.py), so the paper's own
+                                        # 0.509 kg ball never falls off its schedule; the masses are 16-37 % apart
       schedule_speeds_m_s: [0.55]       # nominal speed(s) of the schedule; gains are time-stretched to the
                                         # measured speed (paper 5.3). 0.55 m/s: the faster of the paper's speeds
       schedule_points: 2001             # samples of the normalised time grid tau = t/t_f in [0, 1] per schedule entry

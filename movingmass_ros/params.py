@@ -134,6 +134,9 @@ SPECS: tuple[ParamSpec, ...] = (
        allow_nan=True, read_only=False),
     ParamSpec('controller.schedule_masses_kg', 'float[]', 'kg', 'masses of the gain schedule k(m)',
               bounds=(0.0, None), open_lower=True),
+    _f('controller.schedule_mass_tolerance', '', 'time-varying law: a mass beyond the schedule\'s lightest or '
+       'heaviest by at most this fraction gets the gain of that edge (identification noise); further out: refused',
+       0.0, 0.2),
     ParamSpec('controller.schedule_speeds_m_s', 'float[]', 'm/s', 'speeds of the gain schedule k(m, v)',
               bounds=(0.0, None), open_lower=True),
     ParamSpec('controller.schedule_points', int, '', 'samples of the normalised time grid per schedule entry',
@@ -341,6 +344,7 @@ class ControllerParams:
     mode: str
     post_passage: str
     schedule_masses_kg: tuple[float, ...]
+    schedule_mass_tolerance: float
     schedule_speeds_m_s: tuple[float, ...]
     schedule_points: int
     final_tick: str
@@ -738,6 +742,7 @@ def load(path: Path | str | None = None, overrides: Mapping[str, Any] | None = N
 BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_rate_weight': 0.0,          # no rate term in the preview cost
     'controller.gain_mass_kg': float('nan'),        # the gain scheduled by each load's mass
+    'controller.schedule_mass_tolerance': 0.0,      # a mass beyond the schedule's edges was refused
     'controller.mass_id_prior_kg': 0.385,           # (identification did not act on those runs)
     'controller.mass_id_fraction': 0.25,
     'controller.mass_source': 'announced',

@@ -162,6 +162,7 @@ class ControlLaw:
         self.u_max = shaker.voltage_limit_v
         self.post_passage = ctl.post_passage
         self.gain_mass = ctl.gain_mass_kg        # NaN: each load's own mass selects its gain
+        self.mass_tolerance = ctl.schedule_mass_tolerance
         self.final_tick_post = ctl.design == 'continuous' and ctl.final_tick == 'post_passage'
         self.mode = ctl.mode if schedule is not None else 'none'
         self.length = cfg.beam.length_m
@@ -219,22 +220,26 @@ class ControlLaw:
         return fallback, reason, gain, passage, np.nan
 
     def gain_mass_of(self, passage: Passage) -> float:
-        """The mass whose gain the passage gets: ``controller.gain_mass_kg`` if set, else its own."""
-        return self.gain_mass if np.isfinite(self.gain_mass) else passage.mass_kg
+        """The mass whose gain the passage gets: ``controller.gain_mass_kg`` if set, else its own; a mass
+        beyond the schedule's lightest or heaviest by at most ``controller.schedule_mass_tolerance`` is read
+        at that edge (an identified 0.5101 kg for the paper's 0.509 kg ball gets the 0.509 kg gain)."""
+        mass = self.gain_mass if np.isfinite(self.gain_mass) else passage.mass_kg
+        return self.schedule.clamp(mass, self.mass_tolerance) if self.schedule is not None else mass
 
     def refusal(self, passage: Passage) -> str:
         """Why this passage cannot be controlled time-varying ('' if it can): its mass (or the fixed gain
-        mass) is unknown or outside the schedule, or the guard predicts an unstable loop (for the gain
-        applied to the load's mass)."""
+        mass) is unknown or outside the schedule and its tolerance, or the guard predicts an unstable loop
+        (for the gain applied to the load's mass, at the edge it was clamped to)."""
         s = self.schedule
         mass = self.gain_mass_of(passage)
         if not np.isfinite(mass):
             return f'passage {passage.passage_id}: mass unknown'
         if not s.covers(mass):
             return (f'passage {passage.passage_id}: mass {mass:g} kg outside the gain schedule '
-                    f'({s.masses[0]:g}-{s.masses[-1]:g} kg)')
-        if self.guard is not None and mass == passage.mass_kg:
-            why = self.guard.check(passage.mass_kg, passage.speed_m_s)
+                    f'({s.masses[0]:g}-{s.masses[-1]:g} kg, {100 * self.mass_tolerance:g} % beyond its edges '
+                    f'read at them)')
+        if self.guard is not None and not np.isfinite(self.gain_mass):
+            why = self.guard.check(mass, passage.speed_m_s)
             if why:
                 return f'passage {passage.passage_id}: {why}'
         return ''

@@ -50,6 +50,15 @@ class MassEstimate:
     after_entry_s: float
 
 
+@dataclass(frozen=True)
+class MassRefusal:
+    """A passage whose mass is not identified: passage, why, the sample time it was decided at (s)."""
+
+    passage_id: int
+    reason: str
+    t_s: float
+
+
 class MassIdentifier:
     """Identifies the mass of one passage at a time, tick by tick.
 
@@ -57,12 +66,14 @@ class MassIdentifier:
         design: the controller model's design (its tick maps and sensors).
         prior_kg: m_0, the mass whose dynamics the regression uses.
         fraction: the share of the passage time after entry over which it fits.
+        settle_s: how long after a load has left the beam counts as not at rest (s).
     """
 
-    def __init__(self, design: PreviewDesign, prior_kg: float, fraction: float) -> None:
+    def __init__(self, design: PreviewDesign, prior_kg: float, fraction: float, settle_s: float) -> None:
         self.design = design
         self.prior = prior_kg
         self.fraction = fraction
+        self.settle = settle_s
         model = design.model
         self.C = np.zeros((len(design.cfg.sensors.positions_m), model.n_states))
         self.C[:, :model.n] = model.psi(np.asarray(design.cfg.sensors.positions_m, dtype=float))
@@ -79,6 +90,7 @@ class MassIdentifier:
             self.done.add(passage.passage_id)
             return
         self.passage = passage
+        self.t0 = t0_s
         self.end_s = passage.entry_s + self.fraction * passage.traverse_s
         T = self.design.period
         ticks = self.design.horizon([Load(self.prior, passage.speed_m_s, passage.entry_s)], t0_s)
@@ -90,12 +102,28 @@ class MassIdentifier:
         self.AtA = self.Atb = 0.0
 
     def observe(self, announced: Sequence[tuple[float, Passage]], t_s: float, w: Array, valid: Sequence[bool],
-                u_prev: float, u: float) -> MassEstimate | None:
-        """One tick: the passages announced (time decided, passage) by t_s may start, then :meth:`step`."""
-        for decided, p in announced:
-            if decided <= t_s:
-                self.start(p, t_s)
+                u_prev: float, u: float) -> MassEstimate | MassRefusal | None:
+        """One tick: the passages announced (time decided, passage) by t_s may start; the one being
+        identified is refused if another load shares its fit; then :meth:`step`."""
+        known = [p for decided, p in announced if decided <= t_s]
+        for p in known:
+            self.start(p, t_s)
+        p = self.passage
+        if p is not None and (why := self.overlap(p, known)):
+            self.done.add(p.passage_id)
+            self.passage = None
+            return MassRefusal(p.passage_id, why, t_s)
         return self.step(t_s, w, valid, u_prev, u)
+
+    def overlap(self, passage: Passage, others: Sequence[Passage]) -> str:
+        """Why ``passage`` cannot be identified ('' if it can): another load is on the beam during its fit
+        (from the tick it started at to the end of its window) or left it less than the settling time before."""
+        for q in others:
+            if q.passage_id != passage.passage_id and q.entry_s < self.end_s and q.exit_s + self.settle > self.t0:
+                return (f'passage {passage.passage_id}: mass not identified: passage {q.passage_id} is on the beam '
+                        f'({q.entry_s:.3f}-{q.exit_s:.3f} s, settled {self.settle:g} s later) during its fit '
+                        f'({self.t0:.3f}-{self.end_s:.3f} s); the announced mass is used')
+        return ''
 
     def step(self, t_s: float, w: Array, valid: Sequence[bool], u_prev: float, u: float) -> MassEstimate | None:
         """The sample at t_s (m) and the voltages of this tick (the one before and this one, V, as the

@@ -73,6 +73,17 @@ class GainSchedule:
         tol = 1e-9 * max(1.0, float(self.masses[-1]))
         return bool(self.masses[0] - tol <= mass_kg <= self.masses[-1] + tol)
 
+    def clamp(self, mass_kg: float, tolerance: float) -> float:
+        """The mass the schedule is read at: ``mass_kg``, or the nearest edge of the grid when the mass lies
+        beyond it by at most ``tolerance`` (a fraction of that edge mass); a mass further out is returned
+        as it is (and :meth:`covers` refuses it)."""
+        low, high = float(self.masses[0]), float(self.masses[-1])
+        if low * (1.0 - tolerance) <= mass_kg < low:
+            return low
+        if high < mass_kg <= high * (1.0 + tolerance):
+            return high
+        return mass_kg
+
     def gain(self, mass_kg: float, speed_m_s: float, tau: float) -> Array:
         """The masked gain (N,) for a load of this mass and measured speed at normalised time tau.
 

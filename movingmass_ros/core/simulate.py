@@ -33,7 +33,7 @@ from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier, disagreement
+from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier, MassRefusal, disagreement
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PreviewLaw
@@ -196,7 +196,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         law.set_mode(control)
     estimator = ModalEstimator.from_config(cfg)
     sensors = SimulatedSensors.from_config(cfg, noise_m, seed)
-    identifier = MassIdentifier(preview, prior, cfg.controller.mass_id_fraction) if identify else None
+    identifier = (MassIdentifier(preview, prior, cfg.controller.mass_id_fraction, cfg.controller.preview_settle_s)
+                  if identify else None)
     identified: list[MassEstimate] = []
 
     K, N, n = plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
@@ -228,7 +229,13 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
             reasons.append(cmd.reason)
         estimate = identifier.observe(announced, t, w_meas[k], valid, us[k - 1] if k > 0 else 0.0,
                                       cmd.voltage) if identifier is not None else None
-        if estimate is not None:
+        if isinstance(estimate, MassRefusal):
+            reasons.append(estimate.reason)
+            if identifying:                # the announced (believed) mass, from the next tick
+                mass = next(p.mass_kg for _, p in believed if p.passage_id == estimate.passage_id)
+                announced = [(t_gate, replace(p, mass_kg=mass) if p.passage_id == estimate.passage_id else p)
+                             for t_gate, p in announced]
+        elif estimate is not None:
             identified.append(estimate)
             if identifying:                # the controller has it from the next tick
                 announced = [(t_gate, replace(p, mass_kg=estimate.mass_kg) if p.passage_id == estimate.passage_id

@@ -56,7 +56,7 @@ from movingmass_ros.core.control import Command, ControlLaw, Passage, passage_pr
 from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
-from movingmass_ros.core.mass_id import MassIdentifier, disagreement
+from movingmass_ros.core.mass_id import MassIdentifier, MassRefusal, disagreement
 from movingmass_ros.core.plan_worker import WorkerPlanner
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PLAN_PENDING, UNCONFIRMED, PreviewLaw
@@ -121,7 +121,8 @@ class ControllerNode(Node):
         self.wait_for_plans = bool(self.get_parameter('use_sim_time').value)
         self.plan_late_s: float | None = None        # sample time of the first tick a due plan was not there
         ctl = cfg.controller
-        self.identifier = MassIdentifier(self.preview.design, ctl.mass_id_prior_kg, ctl.mass_id_fraction)
+        self.identifier = MassIdentifier(self.preview.design, ctl.mass_id_prior_kg, ctl.mass_id_fraction,
+                                         ctl.preview_settle_s)
         self.mass_source = ctl.mass_source
         self.identify_u_prev = 0.0                   # the voltage of the tick before the identifier's last
         self.pairs: dict[int, dict[str, Any]] = {}   # ti/tv: a tick's sample and voltage, whichever came first
@@ -375,6 +376,9 @@ class ControllerNode(Node):
         self.identify_u_prev = voltage
         if est is None:
             return
+        if isinstance(est, MassRefusal):
+            self._keep_announced_mass(est)
+            return
         out = LoadMass(passage_id=est.passage_id, mass=est.mass_kg, source='identified')
         out.header.stamp = to_time(t_s)
         self.mass_pub.publish(out)                  # (LoadMass has no tag: scales and operators send it too)
@@ -387,6 +391,14 @@ class ControllerNode(Node):
                                    f'{est.after_entry_s:.3f} s after entry: the controller takes it from the next tick')
         elif why := disagreement(est, announced, self.cfg.controller.mass_id_disagreement):
             self.get_logger().warning(why)
+
+    def _keep_announced_mass(self, refusal: MassRefusal) -> None:
+        """A passage the identifier refused: the reason logged, its announced mass used (if it has one)."""
+        self.get_logger().warning(refusal.reason)
+        passage, announced = self.passages.get(refusal.passage_id), self.announced_as.get(refusal.passage_id)
+        if self.mass_source == 'identified' and passage is not None and announced is not None \
+                and math.isfinite(announced.mass_kg):
+            self.passages[refusal.passage_id] = replace(passage, mass_kg=announced.mass_kg)
 
     def _report_late_plan(self, t_s: float, reason: str) -> None:
         """Log a plan that was not designed by its first tick, and when it came."""

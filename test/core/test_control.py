@@ -139,3 +139,22 @@ def test_a_passage_the_gates_would_announce_is_accepted_and_each_inconsistency_i
     assert passage_problem(p, t1, t2, tf, decided, decided + 0.37, decided + 0.3, g) == ''   # latched, before start
     far, f1, f2, ftf, _ = _announced(cfg, entry_s=4.0)          # pulses "from the future", decided now
     assert 'ahead' in passage_problem(far, f1, f2, ftf, 2.0, 2.0, 0.0, g)
+
+
+def test_a_mass_a_hair_beyond_the_schedule_gets_the_edge_gain_and_one_further_out_is_refused(cfg, schedule):
+    """The paper's heaviest ball identified at 0.5101 kg (+0.2 %) and the lightest at 0.2605 kg keep the tv
+    law with the edge's gain (controller.schedule_mass_tolerance, 2 %); 3 % beyond is refused."""
+    law = ControlLaw(cfg, schedule)
+    law.set_mode('tv')
+    tau = (1.2 - 1.0) / (0.6 / 0.55)
+    assert cfg.controller.schedule_mass_tolerance == 0.02
+    for mass, edge in ((0.5101, 0.509), (0.509 * 1.02, 0.509), (0.2605, 0.261), (0.261 * 0.98, 0.261)):
+        cmd = law.step(1.2, _est(), [Passage(1, 1.0, 0.55, mass, 0.6)])
+        assert (cmd.mode, cmd.reason, cmd.schedule_mass_kg) == ('tv', '', edge), (mass, cmd.reason)
+        np.testing.assert_array_equal(cmd.gain, schedule.gain(edge, 0.55, tau))
+    for mass in (0.509 * 1.03, 0.261 * 0.97):
+        cmd = law.step(1.2, _est(), [Passage(1, 1.0, 0.55, mass, 0.6)])
+        assert cmd.mode == cfg.controller.post_passage and 'outside the gain schedule' in cmd.reason, mass
+    strict = ControlLaw(cfg.updated({'controller.schedule_mass_tolerance': 0.0}), schedule)
+    strict.set_mode('tv')
+    assert 'outside the gain schedule' in strict.step(1.2, _est(), [Passage(1, 1.0, 0.55, 0.5101, 0.6)]).reason

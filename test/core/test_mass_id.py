@@ -48,3 +48,47 @@ def test_an_announced_mass_off_by_more_than_the_limit_is_reported_and_kept(cfg, 
     assert any('identified 0.26' in r and 'announced 0.400 kg' in r for r in wrong.reasons)
     near = simulate(cfg, sc, 'preview', preview=design, belief=Belief(1.1), identify=True)
     assert not any('identified' in r for r in near.reasons)
+
+
+TWO_ON_THE_BEAM = {'loads': [{'mass_kg': 0.509, 'speed_m_s': 0.3, 'entry_s': 0.6},
+                             {'mass_kg': 0.261, 'speed_m_s': 0.55, 'entry_s': 1.4}]}
+
+
+def _pct(got, none):
+    pct = {x: 100 * got['peak_deflection_truth'][x] / none['peak_deflection_truth'][x] for x in none['peak_deflection']}
+    return pct, 100 * got['peak_deflection_beam'] / none['peak_deflection_beam']
+
+
+def test_a_passage_that_shares_the_beam_with_another_load_is_refused_and_keeps_its_announced_mass(cfg, design):
+    """0.509 kg at 0.3 m/s on the beam 0.6-2.6 s, 0.261 kg at 0.55 m/s entering at 1.4 s: the second one's
+    fit would read the first ball's deflection as its own (it was identified as 1.2 kg). It is refused
+    with the reason; the first (alone on the beam in its window) is identified; preview from the prior
+    ends as with the announced masses."""
+    from movingmass_ros.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(TWO_ON_THE_BEAM, cfg)
+    none = simulate(cfg, sc, 'none', noise_m=1e-6, seed=2).metrics()
+    announced = simulate(cfg, sc, 'preview', noise_m=1e-6, seed=2, preview=design)
+    got = simulate(cfg, sc, 'preview', noise_m=1e-6, seed=2, preview=design, mass_source='identified')
+    assert [e.passage_id for e in got.identified] == [1]
+    assert got.identified[0].mass_kg == pytest.approx(0.509, rel=0.02)
+    refused = [r for r in got.reasons if 'mass not identified' in r]
+    assert len(refused) == 1 and refused[0].startswith('passage 2: ') and 'passage 1 is on the beam' in refused[0]
+    pct, beam = _pct(got.metrics(), none)
+    pct_a, beam_a = _pct(announced.metrics(), none)
+    assert beam == pytest.approx(beam_a, abs=2.0), (beam, beam_a)
+    assert pct['0.25'] <= 10.0 and max(pct.values()) <= 25.0 and beam <= 35.0, (pct, beam)
+    assert pct['0.25'] == pytest.approx(pct_a['0.25'], abs=1.0), (pct, pct_a)
+    assert got.metrics()['peak_voltage'] <= cfg.shaker.voltage_limit_v
+
+
+def test_two_loads_on_the_beam_at_once_under_preview_meet_the_preview_targets(cfg, design):
+    """Preview with both balls of the scenario above announced: every sensor and the whole beam."""
+    from movingmass_ros.scenario import scenario_from_dict
+
+    sc = scenario_from_dict(TWO_ON_THE_BEAM, cfg)
+    none = simulate(cfg, sc, 'none', noise_m=1e-6, seed=4).metrics()
+    got = simulate(cfg, sc, 'preview', noise_m=1e-6, seed=4, preview=design).metrics()
+    pct, beam = _pct(got, none)
+    assert pct['0.25'] <= 10.0 and max(pct.values()) <= 25.0 and beam <= 35.0, (pct, beam)
+    assert got['peak_voltage'] <= 3.6 and got['saturation_time'] == 0.0, got['peak_voltage']

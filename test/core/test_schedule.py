@@ -70,3 +70,30 @@ def test_cache_round_trip_and_key(cfg, schedule, tmp_path):
     assert GainSchedule.cached(other, tmp_path).digest == other.schedule_digest() != cfg.schedule_digest()
     GainSchedule.cached(cfg.updated({'controller.mode': 'none', 'simulation.seed': 7}), tmp_path)
     assert len(list(tmp_path.glob('schedule-*.npz'))) == 2
+
+
+def test_clamp_reads_a_mass_within_the_tolerance_at_the_nearest_edge(schedule):
+    assert schedule.clamp(0.5101, 0.02) == 0.509 and schedule.clamp(0.2575, 0.02) == 0.261
+    assert schedule.clamp(0.4, 0.02) == 0.4                            # inside: unchanged
+    assert schedule.clamp(0.53, 0.02) == 0.53 and not schedule.covers(0.53)   # beyond the tolerance: refused
+    assert schedule.clamp(0.5101, 0.0) == 0.5101
+
+
+def test_the_speed_axis_interpolates_between_two_designed_speeds_and_holds_beyond_them(cfg):
+    """A schedule over two speeds (rig.yaml has one): at each grid speed the gain designed for it, between
+    them the linear blend of the two at the same tau, outside them the nearest speed's gain."""
+    two = cfg.updated({'controller.schedule_speeds_m_s': [0.3, 0.55]})
+    s = GainSchedule.build(two, masses=[0.371, 0.509])
+    d = Design(two)
+    assert tuple(s.speeds) == (0.3, 0.55)
+    for i in (100, 1000, 1900):
+        tau = s.tau[i]
+        for v in (0.3, 0.55):
+            np.testing.assert_allclose(s.gain(0.509, v, tau), (d.tv(0.509, v, s.tau) * d.mask)[i], rtol=1e-12,
+                                       atol=1e-12)
+        w = (0.4 - 0.3) / (0.55 - 0.3)
+        np.testing.assert_allclose(s.gain(0.509, 0.4, tau),
+                                   (1 - w) * s.gain(0.509, 0.3, tau) + w * s.gain(0.509, 0.55, tau), rtol=1e-12)
+        np.testing.assert_array_equal(s.gain(0.509, 0.2, tau), s.gain(0.509, 0.3, tau))
+        np.testing.assert_array_equal(s.gain(0.509, 0.9, tau), s.gain(0.509, 0.55, tau))
+    assert not np.allclose(s.gain(0.509, 0.3, 0.5), s.gain(0.509, 0.55, 0.5))

@@ -1,6 +1,7 @@
 """The simulated rig as a ROS 2 graph: real nodes in real processes, against the offline simulator."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -171,3 +172,29 @@ def test_the_graph_identifies_the_mass_as_the_offline_simulator_and_replay_repro
     assert identified.mass == pytest.approx(0.26, rel=0.05)
     again = json.loads(movingmass(None, 'replay', out['bags'][0], '--json').stdout)
     assert again['reproduced'], again['max_command_difference_v']
+
+
+def test_a_passage_sharing_the_beam_is_not_identified_in_the_graph_and_keeps_its_announced_mass(sim_run, tmp_path):
+    """Two balls on the beam at once (core's test_mass_id has the same scenario offline): the controller node
+    identifies only the first, logs why the second is not, and controls both as the offline simulator."""
+    import yaml
+
+    from movingmass_ros.io.bag import read_bag
+    from movingmass_ros.scenario import scenario_from_dict
+
+    doc = {'loads': [{'mass_kg': 0.509, 'speed_m_s': 0.3, 'entry_s': 0.6},
+                     {'mass_kg': 0.261, 'speed_m_s': 0.55, 'entry_s': 1.4}]}
+    path = tmp_path / 'two.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    cfg = params.load()
+    scenario = scenario_from_dict(doc, cfg)
+    offline = simulate(cfg, scenario, 'preview', mass_source='identified')
+    none = simulate(cfg, scenario, 'none').metrics()['peak_deflection']['0.25']
+    out = sim_run('--scenario', path, '--control', 'preview', '--mass-source', 'identified')
+    assert out['missed_ticks'] == 0
+    assert abs(out['peak_deflection']['0.25'] - offline.metrics()['peak_deflection']['0.25']) <= 0.01 * none
+    assert out['peak_deflection']['0.25'] <= 0.1 * none, out['peak_deflection']['0.25'] / none
+    identified = [m.msg for m in read_bag(out['bags'][0], ['/load/mass']) if m.msg.source == 'identified']
+    assert [m.passage_id for m in identified] == [1]
+    log = (Path(out['run_dir']) / 'controller.log').read_text()
+    assert 'passage 2: mass not identified: passage 1 is on the beam' in log
