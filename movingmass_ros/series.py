@@ -90,8 +90,9 @@ class SeriesPlan:
 
     def scenario(self, cfg: RigConfig, pre_trigger_s: float, settle_s: float) -> Scenario:
         """The simulated loads of the plan, one after the other: each load's first gate pulse comes
-        ``simulation.t_before_s`` after the start (the first) or after the bag of the one before closed
-        (exit + ``settle_s``), plus ``pre_trigger_s`` and a margin, so no two passages share a bag. Every
+        ``pre_trigger_s`` (at least ``simulation.t_before_s``) after the start (the first), or ``pre_trigger_s``
+        and a margin after the bag of the one before closed (exit + ``settle_s``), so no two passages share a
+        bag and every bag holds the same pre-trigger before its first pulse. Every
         load enters a whole number of control periods after the first (at most a period later): the plant
         then integrates each (mass, speed) once and reuses its maps (:func:`core.plant.interval_keys`)."""
         # The plant model (scipy.linalg: 0.5 s of start-up) only where a plan is simulated, not in the
@@ -99,7 +100,7 @@ class SeriesPlan:
         from movingmass_ros.core.beam import Load
         from movingmass_ros.core.plant import Scenario, gate_lead_s
 
-        loads, ready, period = [], cfg.simulation.t_before_s, cfg.controller.period_s
+        loads, ready, period = [], max(cfg.simulation.t_before_s, pre_trigger_s), cfg.controller.period_s
         for step in self.steps:
             entry = ready + gate_lead_s(cfg, step.speed_m_s)
             if loads:                   # the first load's phase in the tick

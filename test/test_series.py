@@ -70,3 +70,16 @@ def test_bag_metadata_round_trip():
     assert all(isinstance(v, str) for v in meta.values())
     assert step_of_metadata(meta) == ('x', 3, plan.steps[3])
     assert step_of_metadata({'run_id': 'y'}) is None
+
+
+def test_every_simulated_passage_has_the_whole_pre_trigger_before_its_first_gate_pulse():
+    """The first load too: its first pulse comes pre_trigger_s after the start (its bag began 0.6 s before the
+    entry at 0.3 m/s, the others 1.7 s, with the series' 1.2 s pre-trigger)."""
+    cfg = params.load()
+    plan = SeriesPlan.grid([0.261, 0.509], [0.3, 0.55], ['none'], 1)
+    for pre in (0.05, 1.2):
+        sc = plan.scenario(cfg, pre, 1.0)
+        first_pulses = [ld.entry_s - gate_lead_s(cfg, ld.speed_m_s) for ld in sc.loads]
+        assert first_pulses[0] >= max(pre, cfg.simulation.t_before_s) - 1e-12, (pre, first_pulses[0])
+        bag_starts = [t - pre for t in first_pulses]
+        assert min(bag_starts) >= 0.0

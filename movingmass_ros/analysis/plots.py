@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -14,8 +15,9 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
-_STYLE = {'none': ('no control', 'tab:gray', '-'), 'ti': ('time-invariant', 'tab:blue', '-'),
+_STYLE = {'none': ('no control', 'tab:gray', '-'), 'ti': ('time-invariant', 'tab:blue', '--'),
           'tv': ('time-varying', 'tab:red', '-'), 'preview': ('preview', 'tab:green', '-')}
+_ON_TOP = {'ti': 3}   # TI and TV nearly coincide on this model: TI's dashes are drawn over TV's line
 
 
 def _save(fig: plt.Figure, path: str | Path) -> Path:
@@ -67,15 +69,21 @@ def plot_gains(t: Mapping[str, Array], gains: Mapping[str, Array], state_names: 
 
 
 def plot_poles(poles: Array, path: str | Path, reference: Array | None = None, title: str = '',
-               max_abs_real: float = 5000.0, t: Array | None = None) -> Path:
-    """Frozen-time closed-loop poles along a passage in the complex plane (paper Fig. 9-10).
+               max_abs_real: float = 5000.0, t: Array | None = None,
+               sampled: tuple[Array, Array, float] | None = None) -> Path:
+    """Frozen-time poles of the continuous closed loop along a passage in the complex plane (paper Fig. 9-10),
+    and, with ``sampled``, beside them what decides for a loop that runs sampled: the spectral radius of
+    its map per tick and the mean growth of the state per tick over the passage (>= 1: it amplifies).
 
     Args:
         poles: (K, N) poles, 1/s; poles with |Re| > max_abs_real (the actuator pole) are left out.
         reference: time-invariant poles to mark with crosses.
         t: (K,) time since the load entered, s, for the colours (default: the sample number).
+        sampled: (tick times since entry in s, spectral radius per tick, growth per tick).
     """
-    fig, ax = plt.subplots(figsize=(7, 5.5))
+    fig, axes = plt.subplots(1, 2 if sampled is not None else 1, figsize=(13 if sampled is not None else 7, 5.5),
+                             squeeze=False, gridspec_kw={'width_ratios': [1.3, 1]} if sampled is not None else None)
+    ax = axes[0, 0]
     keep = np.abs(poles.real) <= max_abs_real
     when = np.arange(poles.shape[0]) if t is None else np.asarray(t)
     sc = ax.scatter(poles.real[keep], poles.imag[keep], c=np.broadcast_to(when[:, None], poles.shape)[keep],
@@ -93,7 +101,19 @@ def plot_poles(poles: Array, path: str | Path, reference: Array | None = None, t
     cbar = fig.colorbar(sc, ax=ax)
     cbar.set_label('sample along the passage (entry -> exit)' if t is None else 'time since the load entered (s)')
     ax.grid(alpha=0.3)
-    ax.set_title(title or 'closed-loop poles along the passage')
+    ax.set_title('continuous loop, frozen in time (not the sampled loop)', fontsize=9)
+    if sampled is not None:
+        t_rho, rho, growth = sampled
+        ax2 = axes[0, 1]
+        ax2.plot(t_rho, rho, '.-', ms=3, lw=0.8, label='spectral radius of the tick map')
+        ax2.axhline(1.0, color='k', lw=0.8, ls='--', label='1: amplifies')
+        ax2.axhline(growth, color='tab:red', lw=1.0, label=f'growth per tick over the passage: {growth:.3f}')
+        ax2.set_xlabel('tick time since entry (s)')
+        ax2.set_ylabel('spectral radius per tick')
+        ax2.legend(loc='best', fontsize=8)
+        ax2.grid(alpha=0.3)
+        ax2.set_title('the sampled loop (what decides): ' + ('stable' if growth < 1.0 else 'UNSTABLE'), fontsize=9)
+    fig.suptitle(textwrap.fill(title or 'closed-loop poles along the passage', 90), fontsize=10)
     return _save(fig, path)
 
 
@@ -192,7 +212,8 @@ def plot_sensors(runs: Mapping[str, tuple[Array, Array]], positions_m: Sequence[
         ax = axes[j, 0]
         for label, (t, w) in runs.items():
             name, color, ls = _STYLE.get(label, (label, None, '-'))
-            line, = ax.plot(t, np.asarray(w)[:, j] * 1e3, ls, color=color, label=name, lw=1.1)
+            line, = ax.plot(t, np.asarray(w)[:, j] * 1e3, ls, color=color, label=name, lw=1.3,
+                            zorder=_ON_TOP.get(label, 2))
             if bands and label in bands:
                 lo, hi = bands[label]
                 ax.fill_between(t, np.asarray(lo)[:, j] * 1e3, np.asarray(hi)[:, j] * 1e3, color=line.get_color(),
@@ -201,10 +222,53 @@ def plot_sensors(runs: Mapping[str, tuple[Array, Array]], positions_m: Sequence[
             ax.axvspan(*on_beam, color='0.92', zorder=0)
         ax.set_ylabel(f'w at {x:g} m (mm)')
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(loc='lower right', fontsize=8, ncol=len(runs))
     axes[-1, 0].set_xlabel('time since the load entered the beam (s)' + ('; grey: load on the beam' if on_beam else ''))
+    _legend_above(fig, axes[0, 0], title, len(runs))
+    return _save(fig, path)
+
+
+def _legend_above(fig: plt.Figure, ax: plt.Axes, title: str, columns: int) -> None:
+    """The legend in a row above the top panel (never over a curve), the title above it."""
+    ax.legend(loc='lower center', bbox_to_anchor=(0.5, 1.0), ncol=max(1, columns), fontsize=8, frameon=False)
     if title:
-        axes[0, 0].set_title(title)
+        fig.suptitle(title)
+
+
+def plot_voltages(runs: Mapping[str, tuple[Array, Array]], path: str | Path, limit_v: float, title: str = '',
+                  vlines: Sequence[float] = ()) -> Path:
+    """The shaker voltage of each controller in a panel of its own (each on its own scale: preview's volts
+    would flatten TI's and TV's tens of millivolts), held over each sample period (paper Fig. 12 style).
+    Every panel shows the voltage limit: as lines where the voltage comes within a quarter of it, else
+    named in the panel (the lines would squash the curve).
+
+    Args:
+        runs: label ('ti', 'tv', 'preview' or free text) -> (t in s, volts).
+        limit_v: the shaker's voltage limit, V.
+        vlines: times to mark (load entry and exit).
+    """
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.2 * len(runs) + 0.9), sharex=True, squeeze=False)
+    for ax, (label, (t, u)) in zip(axes[:, 0], runs.items(), strict=True):
+        name, color, ls = _STYLE.get(label, (label, None, '-'))
+        u = np.asarray(u, dtype=float)
+        ax.step(t, u, ls, where='post', color=color, label=name, lw=1.2)
+        peak = float(np.nanmax(np.abs(u))) if np.isfinite(u).any() else 0.0
+        if peak >= 0.25 * limit_v:
+            for y in (-limit_v, limit_v):
+                ax.axhline(y, color='0.4', lw=0.8, ls='--')
+            ax.set_ylim(-1.12 * limit_v, 1.12 * limit_v)
+            note = f'dashed: limit \u00b1{limit_v:g} V'
+        else:
+            span = max(peak, 1e-6) * 1.3
+            ax.set_ylim(-span, span)
+            note = f'limit \u00b1{limit_v:g} V (off this scale)'
+        ax.set_title(f'{name}: peak {peak:.3g} V; {note}', loc='right', fontsize=8, color='0.25')
+        for x in vlines:
+            ax.axvline(x, color='k', lw=0.6, ls=':')
+        ax.set_ylabel(f'{name}: u (V)')
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel('time since the load entered the beam (s)' + ('; dotted: entry and exit' if vlines else ''))
+    if title:
+        fig.suptitle(title)
     return _save(fig, path)
 
 
@@ -292,9 +356,14 @@ def plot_sweep(rows: Sequence[Mapping[str, object]], directory: str | Path) -> d
                     i, j = speed_errors.index(float(r['belief_speed_error'])), mass_errors.index(
                         float(r['belief_mass_error']))
                     worst[i, j] = np.nanmax([worst[i, j], float(r['peak_beam_pct'])])
-            image = ax.imshow(worst, origin='lower', cmap='viridis_r', aspect='auto')
+            # One scale for every panel and sweep: 0 (the beam held still) to 100 % (no better than no control),
+            # extended only if a corner is worse; a 0.2-point spread then looks like one.
+            top = max(100.0, float(np.nanmax(worst)) if np.isfinite(worst).any() else 100.0)
+            image = ax.imshow(worst, origin='lower', cmap='viridis_r', aspect='auto', vmin=0.0, vmax=top)
             for (i, j), value in np.ndenumerate(worst):
-                ax.text(j, i, f'{value:.1f} %', ha='center', va='center', color='w', fontsize=9)
+                r, g, b, _ = image.cmap(image.norm(value))
+                ink = 'k' if 0.299 * r + 0.587 * g + 0.114 * b > 0.5 else 'w'    # legible on light and dark cells
+                ax.text(j, i, f'{value:.1f} %', ha='center', va='center', color=ink, fontsize=9)
             ax.set_xticks(range(len(mass_errors)), [f'{e * 100:+g} %' for e in mass_errors])
             ax.set_yticks(range(len(speed_errors)), [f'{e * 100:+g} %' for e in speed_errors])
             ax.set_xlabel('belief: mass error')

@@ -31,9 +31,10 @@ from movingmass_ros import __version__
 from movingmass_ros.analysis import plots
 from movingmass_ros.analysis.replay import RecordedRun, load_run, replay
 from movingmass_ros.analysis.tables import format_table, paper_percent
+from movingmass_ros.core.beam import BeamModel
 from movingmass_ros.core.design import state_mask
 from movingmass_ros.core.schedule import GainSchedule
-from movingmass_ros.core.stability import applied_gain_poles, ti_poles
+from movingmass_ros.core.stability import applied_gain_poles, sampled_loop, ti_poles
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import MCAP_NAME, bag_directory
 from movingmass_ros.parallel import default_jobs, parallel_map
@@ -44,6 +45,8 @@ Progress = Callable[[int, int, str], None]
 MODES = ('none', 'ti', 'tv', 'preview')
 REPLAY_TOLERANCE_V = 1e-9
 SPEED_TOLERANCE = 0.02   # measured speeds within 2 % (the light gates' spread between rolls) are one load
+PCT_DECIMALS = 2         # places of the percentages in summary.csv and compare.csv
+BEAM_POINTS = 61         # points along the beam at which the estimated shape's peak is taken (every 1 cm)
 SUMMARY_COLUMNS = ('mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'min_pct', 'max_pct')
 COMPARE_COLUMNS = ('mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'n_other', 'mean_pct_other',
                    'std_pct_other', 'difference_pct', 'standard_error_pct', 'exceeds_spread')
@@ -127,6 +130,7 @@ class Report:
     runs: list[dict[str, Any]]
     notes: list[str]
     summary: list[dict[str, Any]]
+    locations: list[dict[str, Any]]
     compared: list[dict[str, Any]] | None = None
 
 
@@ -162,6 +166,35 @@ def relative_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str
     return rows
 
 
+def beam_peak(run: RecordedRun) -> float:
+    """Peak |w| over the whole beam, m, as the run's estimator saw it: the recorded modal state's shape
+    psi(x)^T q at BEAM_POINTS points (the controller model's modes; NaN without modal states)."""
+    x = np.linspace(0.0, run.cfg.beam.length_m, BEAM_POINTS)
+    shape = np.abs(run.q @ BeamModel.controller_model(run.cfg).psi(x).T)
+    return float(np.nanmax(shape)) if np.isfinite(shape).any() else math.nan
+
+
+def location_rows(cases: Sequence[LoadCase]) -> list[dict[str, Any]]:
+    """Per load and mode: the mean peak at every sensor (measured) and over the beam (estimated,
+    :func:`beam_peak`) in % of the load's mean no-control peak at the same place (NaN without one)."""
+    def mean_peaks(case: LoadCase, mode: str) -> tuple[dict[float, float], float]:
+        positions = case.runs[mode][0].cfg.sensors.positions_m
+        sensors = {x: float(np.mean(case.peaks(mode, x))) for x in positions}
+        return sensors, float(np.mean([beam_peak(r) for r in case.runs[mode]]))
+
+    rows = []
+    for case in cases:
+        base_sensors, base_beam = mean_peaks(case, 'none') if 'none' in case.runs else ({}, math.nan)
+        for mode in [m for m in MODES if m in case.runs]:
+            sensors, beam = mean_peaks(case, mode)
+            rows.append({'mass_kg': case.mass_kg, 'speed_m_s': case.speed_m_s, 'control': mode,
+                         'n': len(case.runs[mode]),
+                         'sensors_pct': {x: 100.0 * p / base_sensors[x] if base_sensors else math.nan
+                                         for x, p in sensors.items()},
+                         'beam_pct': 100.0 * beam / base_beam})
+    return rows
+
+
 def summary_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str, Any]]:
     """Per load and mode: N, mean, standard deviation (N - 1), min and max of the peak at ``position_m``
     in % of the mean no-control peak of the same load (NaN without a no-control run)."""
@@ -178,11 +211,18 @@ def summary_rows(cases: Sequence[LoadCase], position_m: float) -> list[dict[str,
 
 
 def write_summary(rows: Sequence[dict[str, Any]], path: Path, columns: Sequence[str] = SUMMARY_COLUMNS) -> Path:
-    """``summary.csv`` (or ``compare.csv`` with COMPARE_COLUMNS): one row per load and mode."""
+    """``summary.csv`` (or ``compare.csv`` with COMPARE_COLUMNS): one row per load and mode, the percentages
+    to PCT_DECIMALS places (the lasers resolve 1.2 um of a 1-2 mm peak: 0.1 %) and masses and speeds to
+    1 g and 1 mm/s (the precision the grouping matches them to)."""
+    def rounded(value: Any, column: str) -> Any:
+        if not isinstance(value, float) or not math.isfinite(value):
+            return value
+        return round(value, PCT_DECIMALS if column.endswith('_pct') or 'pct_' in column else 3)
+
     with path.open('w', newline='') as f:
         writer = csv.DictWriter(f, columns)
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows({k: rounded(v, k) for k, v in row.items()} for row in rows)
     return path
 
 
@@ -251,15 +291,9 @@ def _case_figures(case: LoadCase, out: Path) -> list[Path]:
     controlled = {m: (_since_entry(case.first(m)), np.nan_to_num(case.first(m).u_applied)) for m in modes
                   if m != 'none'}
     if controlled:
-        limit = any_run.cfg.shaker.voltage_limit_v
-        peak = max(float(np.max(np.abs(u))) for _, u in controlled.values())
-        near = peak > 0.5 * limit
-        figs.append(plots.plot_runs(controlled, out / f'voltage_{case.slug}.png', 'shaker voltage u (V)', scale=1.0,
-                                    title=f'control voltage, {title}' + ('' if near else
-                                                                         f' (limit +-{limit:g} V not reached)'),
-                                    vlines=(0.0, t_f), xlabel='time since the load entered the beam (s); '
-                                                              'dotted: entry and exit',
-                                    hlines=(-limit, limit) if near else (), hline_label='saturation'))
+        figs.append(plots.plot_voltages(controlled, out / f'voltage_{case.slug}.png',
+                                        any_run.cfg.shaker.voltage_limit_v, title=f'control voltage, {title}',
+                                        vlines=(0.0, t_f)))
     return figs
 
 
@@ -300,10 +334,14 @@ def _pole_figure(case: LoadCase, out: Path) -> Path | None:
     if not on.any():
         return None
     poles = applied_gain_poles(run.cfg, case.mass_kg, case.speed_m_s, t[on], k[on])
-    verdict = 'stable' if poles.max_real < 0 else f'UNSTABLE (max Re {poles.max_real:.3g} 1/s)'
+    loop = sampled_loop(run.cfg, case.mass_kg, case.speed_m_s)
+    continuous = 'stable' if poles.max_real < 0 else f'unstable (max Re {poles.max_real:.3g} 1/s)'
+    sampled = 'stable' if loop.stable else 'UNSTABLE'
     return plots.plot_poles(poles.poles, out / f'poles_{case.slug}.png', reference=ti_poles(run.cfg), t=poles.t,
-                            title=f'closed-loop poles with the applied gains, m = {case.mass_kg:g} kg, '
-                                  f'v = {case.speed_m_s:g} m/s: {verdict}')
+                            sampled=(loop.t, loop.rho, loop.growth),
+                            title=f'm = {case.mass_kg:g} kg, v = {case.speed_m_s:g} m/s: the loop sampled every '
+                                  f'{1e3 * run.cfg.controller.period_s:g} ms is {sampled} (growth per tick '
+                                  f'{loop.growth:.3f}); the continuous poles with the applied gains: {continuous}')
 
 
 def _schedules(cases: Sequence[LoadCase]) -> dict[str, GainSchedule]:
@@ -339,24 +377,73 @@ def _case_work(work: tuple[LoadCase, Path, Mapping[str, GainSchedule]]
     return _run_rows(case, schedules), _case_figures(case, out), _pole_figure(case, out)
 
 
+def design_of(runs: Sequence[RecordedRun]) -> str:
+    """The gain design(s) (controller.design) of the runs' TI and TV controllers, e.g. 'discrete'."""
+    designs = sorted({r.cfg.controller.design for r in runs if r.requested_mode in ('ti', 'tv')})
+    return ' and '.join(designs)
+
+
+def _design_sentence(design: str) -> str:
+    """What the TI and TV columns are, and why TV is near no control with the discrete design."""
+    if not design:
+        return ''
+    text = (f'TI and TV are the paper\'s laws with the **{design}** gain design (controller.design) the runs '
+            'recorded. ')
+    if 'discrete' in design:
+        text += ('The discrete design is the LQR of the sampled loop itself: at the configured weights its optimum '
+                 'moves the beam little, so TV stays near 100 % of no control on this model; the paper\'s way, the '
+                 'continuous design sampled (`--design continuous`), takes larger gains '
+                 '(`movingmass table --design continuous` gives its numbers). ')
+    return text + 'Preview is this package\'s feedforward and Kalman filter law (README, docs/preview.md).'
+
+
+def _location_table(locations: Sequence[dict[str, Any]]) -> list[str]:
+    """Every sensor and the whole beam, in % of no control."""
+    if not locations:
+        return []
+    positions = list(locations[0]['sensors_pct'])
+    lines = ['### At every sensor and over the whole beam', '',
+             'Mean peak in % of the same load\'s no-control peak at the same place: at each laser sensor (measured) '
+             'and over the whole beam (the estimator\'s modal state, psi(x)^T q, every 1 cm). Over 100 % the '
+             'controller made that place worse than no control.', '',
+             '| v (m/s) | m (kg) | controller | N | ' + ' | '.join(f'{x:g} m' for x in positions) + ' | beam |',
+             '|---:|---:|---|---:|' + '---:|' * (len(positions) + 1)]
+    for r in locations:
+        cells = [_pct_cell(r['sensors_pct'].get(x)) for x in positions] + [_pct_cell(r['beam_pct'])]
+        lines.append(f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['control']} | {r['n']} | " + ' | '.join(cells)
+                     + ' |')
+    return [*lines, '']
+
+
+def _pct_cell(value: float | None) -> str:
+    if value is None or not math.isfinite(value):
+        return '-'
+    return f'**{value:.1f}**' if value > 100.0 else f'{value:.1f}'
+
+
 def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: dict[str, list[Path]],
               position_m: float, notes: list[str], out: Path, summary: Sequence[dict[str, Any]],
-              compared: Sequence[dict[str, Any]] | None, compared_with: str) -> str:
+              locations: Sequence[dict[str, Any]], compared: Sequence[dict[str, Any]] | None, compared_with: str,
+              design: str) -> str:
     now = datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
     lines = ['# movingmass report', '',
              f'{len(runs)} runs of {len(rows)} loads, written {now} by movingmass_ros {__version__}. '
              'Figures in the style of the paper (Fig. 8, 9, 11-13; Tables 1-2), from the recorded messages.', '',
              '## Relative maximum deflection', '',
              format_table(rows, position_m, source='bags'), '']
+    if design_text := _design_sentence(design):
+        lines += [design_text, '']
     if any(not r['relative_percent'] for r in rows):
         lines += ['A load without a no-control bag has no relative values.', '']
-    lines += ['## Repeated runs', '', f'Peak at {position_m:g} m in % of the mean no-control peak of the same load '
-              '(summary.csv): N runs, mean, standard deviation, range. The table above gives the means.', '',
-              '| v (m/s) | m (kg) | controller | N | mean (%) | std (%) | min-max (%) |',
-              '|---:|---:|---|---:|---:|---:|---|']
-    lines += [f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['control']} | {r['n']} | {r['mean_pct']:.1f} | "
-              f"{r['std_pct']:.2f} | {r['min_pct']:.1f}-{r['max_pct']:.1f} |" for r in summary]
-    lines.append('')
+    lines += _location_table(locations)
+    if any(r['n'] > 1 for r in summary):
+        lines += ['## Repeated runs', '', f'Peak at {position_m:g} m in % of the mean no-control peak of the same '
+                  'load (summary.csv): N runs, mean, standard deviation, range. The table above gives the means.', '',
+                  '| v (m/s) | m (kg) | controller | N | mean (%) | std (%) | min-max (%) |',
+                  '|---:|---:|---|---:|---:|---:|---|']
+        lines += [f"| {r['speed_m_s']:g} | {r['mass_kg']:g} | {r['control']} | {r['n']} | {r['mean_pct']:.1f} | "
+                  f"{r['std_pct']:.2f} | {r['min_pct']:.1f}-{r['max_pct']:.1f} |" for r in summary]
+        lines.append('')
     if compared is not None:
         def verdict(r: dict[str, Any]) -> str:
             return 'no spread (N = 1)' if r['exceeds_spread'] is None else (
@@ -388,8 +475,10 @@ def _markdown(rows: list[dict[str, Any]], runs: list[dict[str, Any]], figures: d
         'deflection': ('Deflection at the sensors', 'Measured deflection at each laser sensor (paper Fig. 11, 13).'),
         'voltage': ('Control voltage', 'Voltage applied to the shaker amplifier (paper Fig. 12).'),
         'gains': ('Gains k(t)', 'Gains the time-varying controller applied, per mass (paper Fig. 8).'),
-        'poles': ('Closed-loop poles along the passage', 'Frozen-time poles of the design model with the applied '
-                  'gains, entry to exit; crosses: the time-invariant loop (paper Fig. 9).'),
+        'poles': ('Stability along the passage', 'Left: frozen-time poles of the continuous design model with the '
+                  'applied gains, entry to exit; crosses: the time-invariant loop (paper Fig. 9). Right: what decides '
+                  'for the loop as it runs, sampled and held every tick: the spectral radius of its map per tick '
+                  'and the growth of the state per tick over the passage (truth model, the law\'s gains).'),
     }
     for key, (heading, caption) in captions.items():
         if not figures.get(key):
@@ -434,6 +523,7 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     position = loaded[0].cfg.sensors.evaluation_position_m
     rows = relative_rows(cases, position)
     summary = summary_rows(cases, position)
+    locations = location_rows(cases)
     write_summary(summary, out / 'summary.csv')
     compared = compare_rows(summary, series_summary(compare, speed_tolerance)) if compare else None
     if compared is not None:
@@ -451,8 +541,8 @@ def build_report(paths: Sequence[Path | str], out: Path, progress: Progress | No
     figures['gains'] = _gain_figures(cases, out)
     step('gain figures')
     markdown = out / 'report.md'
-    markdown.write_text(_markdown(rows, runs, figures, position, notes, out, summary, compared,
-                                  ', '.join(map(str, compare))))
+    markdown.write_text(_markdown(rows, runs, figures, position, notes, out, summary, locations, compared,
+                                  ', '.join(map(str, compare)), design_of(loaded)))
     step(f'wrote {markdown}')
     return Report(out, markdown, [p for ps in figures.values() for p in ps], position, rows, runs, notes, summary,
-                  compared)
+                  locations, compared)

@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(to_json({'report': str(report.markdown), 'figures': [str(p) for p in report.figures],
                        'evaluation_position_m': report.position_m, 'rows': report.rows, 'runs': report.runs,
-                       'notes': report.notes, 'summary': report.summary, 'compared': report.compared,
+                       'notes': report.notes, 'summary': report.summary, 'locations': report.locations,
+                       'compared': report.compared,
                        'summary_csv': str(report.directory / 'summary.csv')}))
         return 0
     print(format_table(report.rows, report.position_m, source='bags'))

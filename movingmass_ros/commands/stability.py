@@ -76,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         from movingmass_ros.analysis.plots import plot_poles, plot_sampled_rho
 
         plot_poles(poles.poles, args.plot, reference=ti_poles(cfg) if args.model == 'design' else None,
+                   sampled=(loop.t, loop.rho, loop.growth) if loop is not None else None,
                    title=f'poles along the passage, m = {args.mass:g} kg, v = {args.speed:g} m/s '
                          f'({cfg.controller.design} design, {args.model} model)')
         if loop is not None:

@@ -53,6 +53,40 @@ def test_the_figures_exist_are_images_and_the_markdown_shows_them(report):
     assert '| 0.55 | 0.509 |' in markdown and 'reproduced' in markdown
 
 
+def test_every_sensor_and_the_whole_beam_are_reported_and_the_design_is_named(report, recorded_runs):
+    """Preview leaves far more at 0.15/0.35 m and over the beam than at 0.25 m: the report shows each place,
+    from the recorded samples (and the recorded modal state for the beam), and says which design TI/TV are."""
+    from movingmass_ros import params
+    from movingmass_ros.analysis.report import BEAM_POINTS
+    from movingmass_ros.core.beam import BeamModel
+
+    out, result = report
+    by_mode = {r['control']: r for r in result['locations']}
+    assert sorted(by_mode) == ['none', 'preview', 'ti', 'tv']
+    runs = {c: recorded_runs[c] for c in by_mode}
+    for mode, row in by_mode.items():
+        for x in ('0.15', '0.25', '0.35'):
+            expected = 100 * runs[mode]['peak_deflection'][x] / runs['none']['peak_deflection'][x]
+            assert row['sensors_pct'][x] == pytest.approx(expected, rel=1e-9), (mode, x)
+    cfg = params.load()
+    psi = BeamModel.controller_model(cfg).psi(np.linspace(0.0, cfg.beam.length_m, BEAM_POINTS))
+
+    def beam(mode):
+        q = np.array([list(m.msg.q) for m in read_bag(runs[mode]['bag'], ['/beam/modal_state'])])
+        return np.abs(q @ psi.T).max()
+
+    assert by_mode['preview']['beam_pct'] == pytest.approx(100 * beam('preview') / beam('none'), rel=1e-9)
+    assert by_mode['preview']['beam_pct'] > by_mode['preview']['sensors_pct']['0.25']
+    markdown = (out / 'report.md').read_text()
+    assert '### At every sensor and over the whole beam' in markdown
+    assert '| v (m/s) | m (kg) | controller | N | 0.15 m | 0.25 m | 0.35 m | beam |' in markdown
+    assert f'**{cfg.controller.design}** gain design' in markdown and '--design continuous' in markdown
+    assert '## Repeated runs' not in markdown, 'every group has N = 1: nothing repeated to show'
+    with (out / 'summary.csv').open() as f:
+        cells = [c for row in list(csv.reader(f))[1:] for c in row[4:]]    # the percentages
+    assert cells and all(len(c.split('.')[-1]) <= 2 for c in cells if '.' in c), cells
+
+
 def test_a_runs_directory_is_read_as_its_bags(recorded_runs, tmp_path):
     root = Path(recorded_runs['tv']['bag']).parent
     res = movingmass(None, 'report', root, '--out', tmp_path / 'r', '--json', '--quiet')
@@ -92,15 +126,16 @@ def test_repeated_runs_are_one_group_with_n_mean_spread_and_range_in_summary_csv
     assert list(rows[0]) == ['mass_kg', 'speed_m_s', 'control', 'n', 'mean_pct', 'std_pct', 'min_pct', 'max_pct']
     assert [(r['mass_kg'], r['speed_m_s'], r['control'], r['n']) for r in rows] == [
         ('0.261', '0.55', 'none', '2'), ('0.261', '0.55', 'preview', '2')]
-    for row in rows:
+    for row in rows:                          # summary.csv gives 2 decimals (report.PCT_DECIMALS)
         pct = 100 * np.array(peaks[row['control']]) / base
-        assert float(row['mean_pct']) == pytest.approx(pct.mean(), rel=1e-9)
-        assert float(row['std_pct']) == pytest.approx(pct.std(ddof=1), rel=1e-9)
-        assert (float(row['min_pct']), float(row['max_pct'])) == pytest.approx((pct.min(), pct.max()), rel=1e-9)
+        assert float(row['mean_pct']) == pytest.approx(pct.mean(), abs=0.005 + 1e-9)
+        assert float(row['std_pct']) == pytest.approx(pct.std(ddof=1), abs=0.005 + 1e-9)
+        assert (float(row['min_pct']), float(row['max_pct'])) == pytest.approx((pct.min(), pct.max()),
+                                                                               abs=0.005 + 1e-9)
     assert float(rows[1]['std_pct']) > 0.0                     # the noise differs: so do the peaks
     (table_row,) = res['rows']
     assert table_row['n'] == {'none': 2, 'preview': 2}
-    assert table_row['relative_percent']['preview'] == pytest.approx(float(rows[1]['mean_pct']), rel=1e-9)
+    assert table_row['relative_percent']['preview'] == pytest.approx(float(rows[1]['mean_pct']), abs=0.005 + 1e-9)
     assert '## Repeated runs' in (tmp_path / 'report.md').read_text() and not res['notes']
 
 
