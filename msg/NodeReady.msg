@@ -6,3 +6,5 @@ std_msgs/Header header        # stamp: when the node saw the change (node clock)
 string node                   # node name, e.g. "controller"
 bool ready                    # true when waiting_for is empty
 string[] waiting_for          # input topics without a matched publisher yet, e.g. "/load/passage"
+uint8[] auth                  # HMAC-SHA256 (16 bytes) of the topic and every other field, by the publishing node of the
+                              # graph (movingmass_ros/auth.py); empty when security.key_file is empty

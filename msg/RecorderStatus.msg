@@ -8,3 +8,5 @@ uint64 bytes_written          # bytes of the current bag's .mcap file on disk
 bool ok                       # false when writing failed (see error)
 string error                  # e.g. "No space left on device: runs/..."
 int64 last_tick               # lowest of the last ticks recorded on the per-tick streams (-1 until each has one)
+uint8[] auth                  # HMAC-SHA256 (16 bytes) of the topic and every other field, by the publishing node of the
+                              # graph (movingmass_ros/auth.py); empty when security.key_file is empty

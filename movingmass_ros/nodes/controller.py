@@ -139,6 +139,7 @@ class ControllerNode(Node):
         self.sample_intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.series_intake = Intake(self, SERIES, self.auth, SOURCES)
+        self.recorder_intake = Intake(self, RECORDER_STATUS, self.auth, ('recorder',))
         self.series: SeriesCursor | None = None     # a series plan: each accepted passage runs its step's mode
         self.series_until_s: float | None = None    # the running step's control ends after this sample time
         self.expect_series = settings['expect_series']
@@ -174,7 +175,7 @@ class ControllerNode(Node):
             PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS),
             DEFLECTION: self.create_subscription(BeamDeflection, DEFLECTION,
                                                  self.failures.wrap(self.on_sample, self.on_state_failed), STREAM_QOS)},
-            {'preview plan worker': self._worker_ready,
+            self.auth, {'preview plan worker': self._worker_ready,
              'series plan': lambda: not self.expect_series or self.series is not None})
         self.create_subscription(SeriesPlan, SERIES, self.failures.wrap(self.on_series), EVENT_QOS)
         self.create_subscription(ShakerStatus, STATUS, self.failures.wrap(self.on_status), STREAM_QOS)
@@ -317,7 +318,8 @@ class ControllerNode(Node):
             self.set_parameters([Parameter('controller.mode', Parameter.Type.STRING, mode)])
 
     def on_recorder(self, msg: RecorderStatus) -> None:
-        self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
+        if self.recorder_intake.authentic(msg):
+            self.recorder_fault = '' if msg.ok else f'recorder: {msg.error}'
 
     def on_sample(self, msg: BeamDeflection) -> None:
         """Preview mode: a deflection sample -> the command of its tick (the filter runs here). Other
@@ -381,7 +383,7 @@ class ControllerNode(Node):
             return
         out = LoadMass(passage_id=est.passage_id, mass=est.mass_kg, source='identified')
         out.header.stamp = to_time(t_s)
-        self.mass_pub.publish(out)                  # (LoadMass has no tag: scales and operators send it too)
+        self.mass_pub.publish(self.auth.sign(MASS, out))
         passage, announced = self.passages.get(est.passage_id), self.announced_as.get(est.passage_id)
         if passage is None or announced is None:
             return
@@ -419,7 +421,13 @@ class ControllerNode(Node):
         filter predicts with it. Also when the driver did not apply the command (late: the watchdog's
         voltage): a filter that took a refused command for applied winds the law up, and the shaker then
         gets the wound-up voltage when the commands come through again (seen: 4 V, 219 % of no control)."""
-        if not self.status_intake.authentic(msg) or self.last is None or msg.tick > self.last.tick:
+        if not self.status_intake.authentic(msg) or self.last is None:
+            return
+        if msg.tick > self.last.tick or (self.answered_tick is not None and msg.tick < self.answered_tick):
+            # a status for a tick never commanded, or a genuine old one sent again (copied off the topic): it
+            # would move the answered tick backwards and open the preview loop
+            self.status_intake.refuse(f'status of tick {msg.tick}: the last command is of tick {self.last.tick}, '
+                                      f'the last status of tick {self.answered_tick}')
             return
         if msg.tick == self.last.tick and msg.tick != self.answered_tick:   # the first status of the last command
             self.preview.set_applied(msg.voltage)

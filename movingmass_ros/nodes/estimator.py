@@ -50,7 +50,7 @@ class EstimatorNode(Node):
         self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
         self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.failures.wrap(self.on_deflection),
                                             STREAM_QOS)
-        self.inputs = InputWatch(self, {DEFLECTION: self.sub})
+        self.inputs = InputWatch(self, {DEFLECTION: self.sub}, self.auth)
         self.last: ModalState | None = None
         self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '
                                f'cond(Psi) = {self.core.condition_number:.2f}, derivative filter settles in '
@@ -58,8 +58,9 @@ class EstimatorNode(Node):
 
     def on_deflection(self, msg: BeamDeflection) -> None:
         n = len(msg.deflection)
-        malformed = '' if len(msg.valid) == n == len(msg.sensor_position) else (
-            f'{n} deflections, {len(msg.valid)} validity flags, {len(msg.sensor_position)} positions')
+        malformed = '' if len(msg.valid) == n == len(msg.sensor_position) == self.positions.size else (
+            f'{n} deflections, {len(msg.valid)} validity flags, {len(msg.sensor_position)} positions '
+            f'({self.positions.size} sensors configured)')
         previous = self.intake.sequence.tick
         verdict = self.intake.admit(msg, msg.tick, seconds(msg.header.stamp), problem=malformed)
         if verdict is Verdict.REPEAT and self.last is not None:

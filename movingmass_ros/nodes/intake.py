@@ -67,9 +67,10 @@ class Intake:
                                        f'{sender})', throttle_duration_sec=_THROTTLE_S)
 
     def authentic(self, msg: Any, problem: str = '') -> bool:
-        """Whether ``msg`` may be used: authentic and without ``problem`` (the node's content check);
-        a refusal is counted and logged."""
-        why = self.auth.problem(self.topic, msg) or problem
+        """Whether ``msg`` may be used: without ``problem`` (the node's content check, cheap: array sizes
+        against the configured layout) and authentic; the content is judged first, so an oversized message
+        costs no tag over its millions of elements. A refusal is counted and logged."""
+        why = problem or self.auth.problem(self.topic, msg)
         if why:
             self.refuse(why)
             return False

@@ -56,7 +56,7 @@ class LightGateNode(Node):
         self.seen: set[tuple[int, int, int]] = set()
         self.auth = authenticator(cfg)
         self.pulse_intake = Intake(self, GATE_PULSE, self.auth, ('sim_plant',))
-        self.mass_intake = Intake(self, MASS, self.auth, ())
+        self.mass_intake = Intake(self, MASS, self.auth, ('sim_plant', 'controller', 'series'))
         self.failures = Failures(self)
         self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
         inputs = {MASS: self.create_subscription(LoadMass, MASS, self.failures.wrap(self.on_mass), EVENT_QOS)}
@@ -68,15 +68,16 @@ class LightGateNode(Node):
             self.device = NidaqmxGates(settings['nidaqmx_counter'], tuple(settings['nidaqmx_terminals']),
                                        self.detector.timeout_s)
         self.create_timer(_POLL_S, self.on_poll)
-        self.inputs = InputWatch(self, inputs)
+        self.inputs = InputWatch(self, inputs, self.auth)
         g = cfg.light_gates
         self.get_logger().info(f'backend {settings["backend"]}: gates {g.spacing_m:g} m apart, '
                                f'{g.distance_to_beam_m:g} m before the beam, {g.min_speed_m_s:g}-'
                                f'{g.max_speed_m_s:g} m/s')
 
     def on_mass(self, msg: LoadMass) -> None:
-        if not (math.isfinite(msg.mass) and msg.mass > 0.0):
-            self.mass_intake.refuse(f'mass {msg.mass!r} kg from {msg.source or "?"}: expected a finite mass > 0')
+        implausible = '' if math.isfinite(msg.mass) and msg.mass > 0.0 else \
+            f'mass {msg.mass!r} kg from {msg.source or "?"}: expected a finite mass > 0'
+        if not self.mass_intake.authentic(msg, implausible):    # an unsigned 5 kg would be planned for
             return
         if msg.passage_id == 0:
             self.next_mass = msg.mass

@@ -9,7 +9,8 @@ controller whose constructor went on for 0.2 s after its inputs matched, under l
 real-time samples 99 ms late).
 sim-run releases the plant only when every node is ready, so no passage or command is published
 before its subscriber has matched (the cause of a time-varying run that never saw its passage).
-Operators see what a node still waits for with ``ros2 topic echo /graph/ready``.
+Operators see what a node still waits for with ``ros2 topic echo /graph/ready``. Each NodeReady is
+authenticated (``movingmass_ros.auth``): a forged "ready" cannot release the plant before the nodes are.
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+
+from movingmass_ros.auth import Authenticator
 
 GRAPH_READY = '/graph/ready'
 # Publishers keep their latest state for late subscribers. A subscriber needs room for a message of
@@ -34,11 +37,12 @@ _CHECK_S = 0.1
 
 class InputWatch:
     """Publishes ``node``'s readiness over ``inputs`` (topic -> the subscription that needs a publisher)
-    and ``conditions`` (what else it waits for, in words -> whether it is there)."""
+    and ``conditions`` (what else it waits for, in words -> whether it is there), signed with ``auth``."""
 
-    def __init__(self, node: Node, inputs: Mapping[str, Subscription],
+    def __init__(self, node: Node, inputs: Mapping[str, Subscription], auth: Authenticator,
                  conditions: Mapping[str, Callable[[], bool]] | None = None) -> None:
         self.node = node
+        self.auth = auth
         self.inputs = dict(inputs)
         self.conditions = dict(conditions or {})
         self.pub = node.create_publisher(NodeReady, GRAPH_READY, READY_QOS)
@@ -57,17 +61,27 @@ class InputWatch:
         self.last = waiting
         msg = NodeReady(node=self.node.get_name(), ready=not waiting, waiting_for=waiting)
         msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(msg)
+        self.pub.publish(self.auth.sign(GRAPH_READY, msg))
 
 
 class ReadinessBoard:
-    """The latest NodeReady of every node, as /graph/ready delivers them (for whoever starts the graph)."""
+    """The latest authentic NodeReady of every node, as /graph/ready delivers them (for whoever starts the
+    graph); a message that is not authentic is refused (counted in ``refused``, logged)."""
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, auth: Authenticator) -> None:
+        self.node = node
+        self.auth = auth
         self.latest: dict[str, NodeReady] = {}
+        self.refused = 0
         node.create_subscription(NodeReady, GRAPH_READY, self._on_ready, READY_LISTEN_QOS)
 
     def _on_ready(self, msg: NodeReady) -> None:
+        why = self.auth.problem(GRAPH_READY, msg)
+        if why:
+            self.refused += 1
+            self.node.get_logger().warning(f'{GRAPH_READY}: message for node {msg.node!r} refused: {why}',
+                                           throttle_duration_sec=1.0)
+            return
         self.latest[msg.node] = msg
 
     def not_ready(self, names: Sequence[str]) -> list[str]:

@@ -230,7 +230,7 @@ class RecorderNode(Node):
                 for topic, (cls, _msgtype, qos) in RECORDED.items()}
         self.auth = authenticator(self.cfg)
         self.series: SeriesCursor | None = None     # a series plan: each accepted passage's bag carries its step
-        self.inputs = InputWatch(self, {t: subs[t] for t in NEEDED}, {
+        self.inputs = InputWatch(self, {t: subs[t] for t in NEEDED}, self.auth, {
             'series plan': lambda: not self.settings['expect_series'] or self.series is not None})
         self.status_pub = self.create_publisher(RecorderStatus, RECORDER_STATUS, STREAM_QOS)
         self.info_pub = self.create_publisher(RunInfo, RUN_INFO, EVENT_QOS)
@@ -367,7 +367,7 @@ class RecorderNode(Node):
         if w.failed:
             self.get_logger().error(f'recording failed: {w.error} ({w.dropped} messages dropped)',
                                     throttle_duration_sec=5.0)
-        self.status_pub.publish(msg)
+        self.status_pub.publish(self.auth.sign(RECORDER_STATUS, msg))
         if self.bag_dir is not None:
             self.writer.put(('write', RECORDER_STATUS, serialize_message(msg), self.get_clock().now().nanoseconds))
 

@@ -29,6 +29,7 @@ from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+from movingmass_ros.auth import TAG_BYTES
 from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
@@ -64,6 +65,7 @@ class ShakerDriverNode(Node):
         self.backend = settings['backend']
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
         self.auth = authenticator(cfg)
+        self.n_states = 2 * cfg.controller.n_modes + 1    # the gain's length: [q, q_dot, z]
         self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s))
         self.failures = Failures(self)
         # The watchdog's clock: sim time in lockstep (the plant pauses with the loop), else the steady clock.
@@ -71,7 +73,8 @@ class ShakerDriverNode(Node):
         self.watch_clock = self.get_clock() if sim_time else Clock(clock_type=ClockType.STEADY_TIME)
         self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
         self.inputs = InputWatch(self, {COMMAND: self.create_subscription(
-            ShakerCommand, COMMAND, self.failures.wrap(self.on_command, self.on_command_failed), STREAM_QOS)})
+            ShakerCommand, COMMAND, self.failures.wrap(self.on_command, self.on_command_failed), STREAM_QOS)},
+            self.auth)
         self.create_timer(cfg.controller.period_s, self.on_timer, clock=self.watch_clock)
         self.get_logger().info(f'backend {self.backend}, limit +-{limit:g} V, watchdog '
                                f'{settings["watchdog_timeout_s"]:g} s')
@@ -88,7 +91,7 @@ class ShakerDriverNode(Node):
         now = now_s(self)
         stamped = msg.header.stamp.sec != 0 or msg.header.stamp.nanosec != 0
         age = now - seconds(msg.header.stamp) if stamped else math.nan
-        if not self.intake.authentic(msg) or msg.tick < self.tick:
+        if not self.intake.authentic(msg, self._malformed(msg)) or msg.tick < self.tick:
             return
         if age > self.output.timeout:      # history or a late loop: answered, not applied, its tick not adopted
             out = self.output.command(msg.voltage, self._watch_s(), age)
@@ -106,6 +109,14 @@ class ShakerDriverNode(Node):
                                                            _MAX_LEAD_S) in (Verdict.OLD, Verdict.REFUSED):
             return
         self.apply(self.output.command(msg.voltage, self._watch_s(), age), msg, msg.tick)
+
+    def _malformed(self, msg: ShakerCommand) -> str:
+        """Why a command cannot be the controller's ('' if it can): more gain values than the model has states,
+        or a tag longer than a tag; judged before the tag is computed over it."""
+        if len(msg.gain) > self.n_states or len(msg.auth) > TAG_BYTES:
+            return (f'{len(msg.gain)} gain values and {len(msg.auth)} tag bytes (at most {self.n_states} and '
+                    f'{TAG_BYTES})')
+        return ''
 
     def on_command_failed(self, _reason: str, _msg: ShakerCommand) -> None:
         """A command that could not be handled: the output goes to 0 V at once (not after the watchdog)."""

@@ -37,11 +37,10 @@ import time
 from typing import Any
 
 import numpy as np
-from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, LoadPassage, ShakerStatus
+from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, LoadPassage, ShakerStatus, SimStart
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Empty
 
 from movingmass_ros.core.plant import SampledPlant, Scenario, gate_lead_s
 from movingmass_ros.core.sensors import SimulatedSensors
@@ -127,15 +126,18 @@ class SimPlantNode(Node):
         self.pub_mass = self.create_publisher(LoadMass, MASS, EVENT_QOS)
         self.pub_clock = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
+        self.status_tick = 0             # the tick of the last status integrated: older ones are refused
         self.status_sub = self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS)
         self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
         self.passage_sub = (self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
                             if self.lockstep else None)
         self.start_signal = not settings['wait_for_start']
+        self.start_intake = Intake(self, START, self.auth, ('sim_run_observer',))
         if settings['wait_for_start']:
-            self.create_subscription(Empty, START, self.on_start, EVENT_QOS)
+            self.create_subscription(SimStart, START, self.on_start, EVENT_QOS)
         self.wait_for_nodes = [name.strip() for name in settings['wait_for_nodes'].split(',') if name.strip()]
-        self.readiness = ReadinessBoard(self) if self.wait_for_nodes else None   # only the launches wait on it
+        # only the launches wait on it
+        self.readiness = ReadinessBoard(self, self.auth) if self.wait_for_nodes else None
         self.exit_when_done = settings['exit_when_done']
         self.finished = False            # done and delivered, with exit_when_done: the process ends (common.run)
 
@@ -189,8 +191,9 @@ class SimPlantNode(Node):
             missing += [f'node {name} ready' for name in self.readiness.not_ready(self.wait_for_nodes)]
         return missing
 
-    def on_start(self, _msg: Empty) -> None:
-        self.start_signal = True
+    def on_start(self, msg: SimStart) -> None:
+        if self.start_intake.authentic(msg):      # a stray start would run the plant before the graph is ready
+            self.start_signal = True
 
     def on_watch(self) -> None:
         now = time.monotonic()
@@ -222,8 +225,14 @@ class SimPlantNode(Node):
     # ---- ticks ----------------------------------------------------------------------------
 
     def on_status(self, msg: ShakerStatus) -> None:
-        if not self.status_intake.authentic(msg):       # only the shaker driver's voltage is integrated
+        # only the shaker driver's voltage is integrated, and only its latest: a genuine status copied off the
+        # topic and sent again later (an older tick) would put an old voltage on the plant
+        if not self.status_intake.authentic(msg):
             return
+        if msg.tick < self.status_tick:
+            self.status_intake.refuse(f'status of tick {msg.tick} after one of tick {self.status_tick}')
+            return
+        self.status_tick = msg.tick
         self.voltage = msg.voltage
         if self.lockstep and self.state == 'running' and msg.tick == self.k:
             self.answered = True
@@ -295,7 +304,7 @@ class SimPlantNode(Node):
             if kind == 'mass':
                 msg = LoadMass(passage_id=0, mass=value, source='sim')
                 msg.header.stamp = to_time(self.t0 + t_event)
-                out.append((self.pub_mass, msg))
+                out.append((self.pub_mass, self.auth.sign(MASS, msg)))
             else:
                 self.sequence[index] += 1
                 pulse = GatePulse(gate=index, sequence=self.sequence[index])

@@ -52,7 +52,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               record_root: Path | None = None, split: str = 'session',
               hook: Callable[[Observer, Processes | None], None] | None = None,
               settings: Mapping[str, Mapping[str, Any]] | None = None,
-              compose: Sequence[str] = (), series: SeriesPlan | None = None, streams: bool = True) -> dict[str, Any]:
+              compose: Sequence[str] = (), series: SeriesPlan | None = None, streams: bool = True,
+              key: RunKey | None = None) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
@@ -63,7 +64,9 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     ``series`` plan (whose loads ``scenario`` should be: :meth:`SeriesPlan.scenario`) the observer
     publishes it, controller and recorder report ready once they have it, and every passage gets a bag.
     ``streams`` False: this process does not take the samples and commands (:class:`Observer`), and the
-    metrics are the tick counts; for a recorded run, whose bags hold the rest.
+    metrics are the tick counts; for a recorded run, whose bags hold the rest. The run's control-path key
+    is made for it and held in memory only; with ``key`` (the caller's, which it keeps and closes) another
+    process it starts can join the run authenticated (it inherits ``key.fd``).
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -72,7 +75,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
         raise ValueError('run_graph: streams=False needs a recorded run without a trace (the bags are its record)')
     domain = pick_domain() if domain is None else domain
     files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
-    key = RunKey() if cfg.security.key_file else None    # authenticated: a fresh key of this run's own
+    own_key = key is None and bool(cfg.security.key_file)
+    key = RunKey() if own_key else key       # authenticated: a fresh key of this run's own
     if key is not None:
         cfg = cfg.updated({'security.key_file': key.path})
     if lockstep:                           # no deadlines to meet; busy the whole run, FIFO would starve the rest
@@ -161,7 +165,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
         observer.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
-        if key is not None:
+        if own_key and key is not None:
             key.close()
     duration = n_ticks * cfg.controller.period_s
     return {**metrics, 't_f': [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads] if len(scenario.loads) > 1

@@ -15,10 +15,10 @@ from movingmass_interfaces.msg import (
     RecorderStatus,
     ShakerCommand,
     ShakerStatus,
+    SimStart,
 )
 from rclpy.context import Context
 from rclpy.node import Node
-from std_msgs.msg import Empty
 
 from movingmass_ros.auth import Authenticator
 from movingmass_ros.core.plant import Scenario
@@ -68,14 +68,14 @@ class Observer(Node):
         if streams:
             self.subs += [self.create_subscription(BeamDeflection, DEFLECTION, self.on_deflection, STREAM_QOS),
                           self.create_subscription(ShakerCommand, COMMAND, self.on_command, STREAM_QOS)]
-        self.create_subscription(LoadPassage, PASSAGE, self.passages.append, EVENT_QOS)
+        self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
         self.plant_tick = -1                # the plant's last tick (its noise-free samples always come)
         self.plant_tick_at = 0.0
         self.create_subscription(BeamDeflection, TRUTH, self.on_truth, STREAM_QOS)
         self.recorder: RecorderStatus | None = None
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
-        self.readiness = ReadinessBoard(self)
-        self.start_pub = self.create_publisher(Empty, START, EVENT_QOS)
+        self.readiness = ReadinessBoard(self, self.auth)
+        self.start_pub = self.create_publisher(SimStart, START, EVENT_QOS)
 
     def matched(self) -> bool:
         """Every stream the observer needs has its publisher matched."""
@@ -87,10 +87,17 @@ class Observer(Node):
 
     def start(self) -> None:
         """Release the plant (latched, so the plant gets it whenever it matches)."""
-        self.start_pub.publish(Empty())
+        msg = SimStart()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.start_pub.publish(self.auth.sign(START, msg))
 
     def on_recorder(self, msg: RecorderStatus) -> None:
-        self.recorder = msg
+        if not self.auth.problem(RECORDER_STATUS, msg):    # a forged status must not report a bag or an error
+            self.recorder = msg
+
+    def on_passage(self, msg: LoadPassage) -> None:
+        if not self.auth.problem(PASSAGE, msg):
+            self.passages.append(msg)
 
     def recording(self, bag_open: bool = True) -> bool:
         """The recorder reports (and has opened its bag, with ``bag_open``)."""
@@ -119,6 +126,8 @@ class Observer(Node):
             self.command[msg.tick] = msg
 
     def on_status(self, msg: ShakerStatus) -> None:
+        if self.auth.problem(STATUS, msg):         # not the shaker driver's
+            return
         if msg.tick not in self.answered:
             self.answered.add(msg.tick)
             self._arrived(STATUS, msg.header.stamp)
@@ -127,6 +136,8 @@ class Observer(Node):
             self.applied[msg.tick] = msg.voltage  # the answer to the tick's command: what the plant integrates
 
     def on_truth(self, msg: BeamDeflection) -> None:
+        if self.auth.problem(TRUTH, msg):          # not the plant's: a forged tick must not end the run
+            return
         if msg.tick > self.plant_tick:
             self.plant_tick, self.plant_tick_at = msg.tick, time.monotonic()
 

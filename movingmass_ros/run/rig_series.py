@@ -71,14 +71,14 @@ class SeriesNode(Node):
     def announce(self, mass_kg: float) -> None:
         msg = LoadMass(passage_id=0, mass=mass_kg, source='series plan')
         msg.header.stamp = self.get_clock().now().to_msg()
-        self.mass_pub.publish(msg)
+        self.mass_pub.publish(self.auth.sign(MASS, msg))
 
     def on_passage(self, msg: LoadPassage) -> None:
         if self.plan_ns is not None and Time.from_msg(msg.header.stamp).nanoseconds >= self.plan_ns:
             self.passages.append(msg)            # (the latched history of earlier passages is not)
 
     def on_recorder(self, msg: RecorderStatus) -> None:
-        if self.plan_ns is None:
+        if self.plan_ns is None or self.auth.problem(RECORDER_STATUS, msg):
             return
         if self.recording and msg.bag_path != self.recording:
             self.closed.append(self.recording)

@@ -28,6 +28,7 @@ from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
     GATE_PULSE,
+    MASS,
     MODAL_STATE,
     PASSAGE,
     STATUS,
@@ -152,7 +153,9 @@ def test_light_gate_publishes_passages_with_the_announced_mass(context, sign):
     listener = rclpy.create_node('gate_listener', context=context)
     out = []
     listener.create_subscription(LoadPassage, PASSAGE, out.append, EVENT_QOS)
-    node.on_mass(LoadMass(passage_id=0, mass=0.371))
+    node.on_mass(LoadMass(passage_id=0, mass=5.0))                 # unsigned (ros2 topic pub): refused
+    assert node.mass_intake.refused == 1 and math.isnan(node.next_mass)
+    node.on_mass(sign(MASS, LoadMass(passage_id=0, mass=0.371)))
     for gate, t in ((0, 2.0), (1, 2.0 + 0.1 / 0.3)):
         pulse = GatePulse(gate=gate, sequence=1)
         pulse.header.stamp = to_time(t)

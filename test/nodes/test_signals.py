@@ -17,6 +17,7 @@ import pytest
 import rclpy
 from movingmass_interfaces.msg import BeamDeflection
 
+from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.graph import SIM
 from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS
 from movingmass_ros.nodes.readiness import ReadinessBoard
@@ -42,12 +43,13 @@ def _start_graph(tmp_path, env):
     return procs
 
 
-def _wait_until_all_ready(domain, procs, timeout_s=120.0):
-    """Every node but the plant reports its inputs matched, and the plant publishes the samples."""
+def _wait_until_all_ready(domain, procs, key_file, timeout_s=120.0):
+    """Every node but the plant reports its inputs matched (authentically: the nodes' key), and the plant
+    publishes the samples."""
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('signal_probe', context=context)
-    board = ReadinessBoard(node)
+    board = ReadinessBoard(node, Authenticator(load_key(str(key_file))))
     samples = node.create_subscription(BeamDeflection, DEFLECTION, lambda _m: None, STREAM_QOS)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -69,7 +71,7 @@ def _wait_until_all_ready(domain, procs, timeout_s=120.0):
 def test_every_node_exits_cleanly_on_the_signals_the_shaker_at_0_v(signals, tmp_path, ros_env):
     procs = _start_graph(tmp_path, ros_env)
     try:
-        _wait_until_all_ready(int(ros_env['ROS_DOMAIN_ID']), procs)
+        _wait_until_all_ready(int(ros_env['ROS_DOMAIN_ID']), procs, tmp_path / 'control.key')
         sent = time.monotonic()
         for sig in signals:
             for proc in procs.values():

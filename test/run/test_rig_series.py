@@ -13,6 +13,7 @@ import pytest
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run
 from movingmass_ros.run.graph import run_graph
+from movingmass_ros.run.launcher import RunKey
 from movingmass_ros.run.series import PRE_TRIGGER_S
 from movingmass_ros.series import SeriesPlan
 
@@ -27,12 +28,13 @@ def test_series_at_the_rig_follows_the_running_graph(tmp_path, ros_domain, ros_e
     result: dict = {}
     settings = {'controller': {'expect_series': True},
                 'recorder': {'expect_series': True, 'pre_trigger_s': PRE_TRIGGER_S}}
+    key = RunKey()           # the rig's key: the series process inherits it (never on a disk)
 
     def graph():
         try:
             result.update(run_graph(cfg, plan.scenario(cfg, PRE_TRIGGER_S, 1.0), record_root=tmp_path / 'bags',
                                     split='passage', run_dir=run_dir, domain=domain, settings=settings,
-                                    timeout_s=240))
+                                    timeout_s=240, key=key))
         except Exception as err:      # reported by the assertion below
             result['error'] = repr(err)
 
@@ -41,10 +43,12 @@ def test_series_at_the_rig_follows_the_running_graph(tmp_path, ros_domain, ros_e
     try:
         res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'series', '--mass', '0.371', '--speed',
                               '0.55', '--control', 'none', 'tv', '--series-id', 'rig_test', '--clock', 'lockstep',
-                              '--runs-root', tmp_path / 'out', '--set', f'security.key_file={run_dir / "control.key"}'],
-                             env=ros_env, capture_output=True, text=True, timeout=240, check=False)
+                              '--runs-root', tmp_path / 'out', '--set', f'security.key_file={key.path}'],
+                             env=ros_env, capture_output=True, text=True, timeout=240, check=False,
+                             pass_fds=(key.fd,))
     finally:
         thread.join(timeout=300)
+        key.close()
     assert 'error' not in result, result.get('error')
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     lines = res.stdout.splitlines()
