@@ -8,7 +8,8 @@ to 16 bytes) of the topic name and every other field of the message into its ``a
 subscriber recomputes it with the same key and refuses a message whose tag is missing or wrong.
 ``ros2 topic pub``, a buggy tool or a participant on the lab network without the key cannot drive
 the shaker, feed the estimator or announce a load; a replayed genuine message is refused by the
-tick and stamp checks (``core.admission``). Messages read back from a bag (rosbags) check the same way.
+tick and stamp checks (``core.admission``). Messages read back from a bag (rosbags) check the same way,
+with the key they were signed with (a rig's key file; a simulated run's in-memory key only while it runs).
 
 The key is a file of 32 random bytes (``security.key_file``), created on first use with mode 0600
 by whichever node comes first (atomically: the others read the winner's); sim-run makes a fresh one

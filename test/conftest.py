@@ -1,5 +1,6 @@
 """Test-wide environment: DDS stays on loopback, every test that starts nodes gets its own domain."""
 
+import contextlib
 import fcntl
 import itertools
 import json
@@ -13,6 +14,7 @@ import pytest
 from _pytest.runner import runtestprotocol  # the test protocol, as pytest-rerunfailures calls it
 
 from movingmass_ros.dds import use_profile
+from movingmass_ros.run import domains
 from movingmass_ros.run.host_stalls import STALL_S, StallProbe
 
 # Before anything imports rclpy: no DDS traffic may leave loopback on these machines.
@@ -37,8 +39,27 @@ _domains = itertools.count()
 
 def _next_domain() -> int:
     """A DDS domain id no other test of this session uses, in any worker (1..232, the range Fast DDS's default
-    port map allows; stride 7 is prime to 232, so 232 runs pass before one comes back)."""
-    return (_BASE_DOMAIN + 7 * (next(_domains) * _WORKERS + _WORKER)) % 232 + 1
+    port map allows; stride 7 is prime to 232, so 232 runs pass before one comes back), and that no other
+    process on this machine holds now (``run.domains``: another suite's or sim-run's runs)."""
+    for _ in range(232):
+        domain = (_BASE_DOMAIN + 7 * (next(_domains) * _WORKERS + _WORKER)) % 232 + 1
+        if not domains.in_use(domain):
+            return domain
+    raise RuntimeError('every DDS domain is in use on this machine')
+
+
+@contextlib.contextmanager
+def _claimed_domain():
+    """A domain of this session's sequence, claimed machine-wide while the block runs (another suite that
+    draws it skips it)."""
+    while True:
+        domain = _next_domain()
+        if domains.claim(domain):
+            break
+    try:
+        yield domain
+    finally:
+        domains.release(domain)
 
 
 def _child_env(domain: int) -> dict[str, str]:
@@ -50,14 +71,16 @@ def _child_env(domain: int) -> dict[str, str]:
 
 @pytest.fixture(scope='session')
 def next_domain():
-    """A function that gives a fresh DDS domain per call (for a fixture that starts many runs)."""
-    return _next_domain
+    """A function that gives each run of a fixture that starts many a domain: None, so that each run claims
+    a free one of its own (``run.graph.run_graph``: machine-wide, for the run's duration)."""
+    return lambda: None
 
 
 @pytest.fixture
-def ros_domain() -> int:
-    """A DDS domain id of this test alone."""
-    return _next_domain()
+def ros_domain():
+    """A DDS domain id of this test alone, claimed machine-wide for the test."""
+    with _claimed_domain() as domain:
+        yield domain
 
 
 @pytest.fixture
@@ -67,9 +90,10 @@ def ros_env(ros_domain: int) -> dict[str, str]:
 
 
 @pytest.fixture(scope='module')
-def module_ros_env() -> dict[str, str]:
-    """Like ros_env, for a module's shared fixtures (a domain of the module alone)."""
-    return _child_env(_next_domain())
+def module_ros_env():
+    """Like ros_env, for a module's shared fixtures (a domain of the module alone, claimed for it)."""
+    with _claimed_domain() as domain:
+        yield _child_env(domain)
 
 
 def pytest_collection_modifyitems(items):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import itertools
 import os
 import tempfile
 from pathlib import Path
@@ -12,7 +11,6 @@ from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.campaign import CASES, figures, markdown, run_campaign
-from movingmass_ros.run.launcher import pick_domain
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -35,8 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     work = Path(args.work) if args.work else Path(tempfile.mkdtemp(prefix='movingmass-faults-'))
-    domains = itertools.count(pick_domain())       # each run its own domain, wrapped into 1-232
-    outcomes = run_campaign(work, lambda: next(domains) % 232 + 1, args.only,
+    outcomes = run_campaign(work, lambda: None, args.only,        # each run a free domain of its own
                             progress=None if args.json else Progress('faults'))
     if args.out:
         out = Path(args.out)

@@ -313,7 +313,7 @@ class SimPlantNode(Node):
                 if index == 1 and self.passage_sub is not None and self.passage_sub.get_publisher_count() > 0:
                     self.gate_answers.add(stamp_ns(pulse.header.stamp))
         w_true = self.plant.C_sensors @ self.x
-        out.append((self.pub_truth, self._sample(stamp, w_true, [True] * len(self.positions))))
+        out.append((self.pub_truth, self.auth.sign(TRUTH, self._sample(stamp, w_true, [True] * len(self.positions)))))
         w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))
         if publish:
             out.append((self.pub_w, self.auth.sign(DEFLECTION, self._sample(stamp, w, valid))))

@@ -34,6 +34,7 @@ from movingmass_ros.errors import ConfigError
 from movingmass_ros.io.bag import MCAP_NAME, read_bag, recover
 from movingmass_ros.nodes.common import seconds, stamp_ns, to_time
 from movingmass_ros.params import RigConfig
+from movingmass_ros.run.domains import claimed
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.host_stalls import StallProbe, overlaps
 from movingmass_ros.run.launcher import ros_environment
@@ -95,7 +96,7 @@ class Context:
     controller reads the one gain schedule of the configuration from ``schedule_cache`` (default: in
     ``work``; 2 s of design each else)."""
 
-    def __init__(self, work: Path, domains: Callable[[], int], cfg: RigConfig | None = None,
+    def __init__(self, work: Path, domains: Callable[[], int | None], cfg: RigConfig | None = None,
                  schedule_cache: Path | None = None) -> None:
         self.work = work
         self.schedule_cache = schedule_cache if schedule_cache is not None else work / 'schedule_cache'
@@ -457,23 +458,28 @@ class _Injector:
     on the rig that holds the key) or not (anyone else). ``tick`` is then the plant's tick at the time."""
 
     def __init__(self, topic: str, msg_type: type, qos: Any, build: Callable[[Any], Any], signed: bool = True,
-                 at_s: float = _INJECT_AT) -> None:
-        self.topic, self.msg_type, self.qos, self.build, self.signed, self.at_s = \
-            topic, msg_type, qos, build, signed, at_s
+                 at_s: float = _INJECT_AT, repeat: bool = False) -> None:
+        self.topic, self.msg_type, self.qos, self.build, self.signed, self.at_s, self.repeat = \
+            topic, msg_type, qos, build, signed, at_s, repeat
         self.pub: Any = None
-        self.tick: int | None = None
+        self.tick: int | None = None       # the plant's tick at the (first) message
+        self.last_tick: int | None = None  # ... at the last one
         self.message: Any = None
 
     def __call__(self, observer: Any, _processes: Any) -> None:
+        """One message, or with ``repeat`` one each plant tick from ``at_s`` to the end."""
         if self.pub is None:
             self.pub = observer.create_publisher(self.msg_type, self.topic, self.qos)
-        if self.tick is not None or observer.plant_tick * T < self.at_s or self.pub.get_subscription_count() < 1:
+        if (self.tick is not None and not self.repeat) or observer.plant_tick * T < self.at_s \
+                or self.pub.get_subscription_count() < 1 or observer.plant_tick == self.last_tick:
             return
         msg = self.build(observer)
         if self.signed:
             observer.auth.sign(self.topic, msg)
         self.pub.publish(msg)
-        self.tick, self.message = observer.plant_tick, msg
+        self.message, self.last_tick = msg, observer.plant_tick
+        if self.tick is None:
+            self.tick = observer.plant_tick
 
 
 class _ParameterSetter:
@@ -529,11 +535,34 @@ def _served(rec: Recorded, after_tick: int, auth: Any) -> tuple[float, str]:
                    f'V at tick {stray[0].tick})' if stray else '')
 
 
+KEPT = 1.5
+"""A hostile message under preview control: the peak at the evaluation sensor stays within this factor of
+the clean run's (the offline simulator's of the same load: the graph equals it within 1 % of no control)."""
+
+
+def _kept(ctx: Context, rec: Recorded, control: str, within: float) -> tuple[bool, str]:
+    """Whether control was kept: the recorded peak at the evaluation sensor below no control's (offline, the
+    same load) and within ``within`` x the clean run's (the same controller, offline)."""
+    from movingmass_ros.core.simulate import simulate
+
+    cfg = ctx.cfg.updated({'controller.mode': control})
+    scenario = scenario_from_dict(_load(after=0.5), cfg, 'clean')
+    x = cfg.sensors.evaluation_position_m
+    key = f'{x:g}'
+    clean = simulate(cfg, scenario, control).metrics()['peak_deflection'][key]
+    none = simulate(cfg, scenario, 'none').metrics()['peak_deflection'][key]
+    j = int(np.argmin(np.abs(np.asarray(cfg.sensors.positions_m) - x)))
+    peak = max((abs(m.deflection[j]) for m in rec.deflection.values() if len(m.deflection) > j), default=math.nan)
+    ok = bool(peak <= none) and bool(peak <= within * clean)
+    return ok, (f'peak at {x:g} m {peak / clean:.2f}x the clean run\'s, {100 * peak / none:.0f} % of no control '
+                f'(at most {within:g}x and 100 %)')
+
+
 def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any], tuple[bool, str]],
                   control: str = 'tv') -> Callable[[Context], Outcome]:
-    """A realtime passage with one bad message: no node dies, the shaker applies only what the
-    controller commanded, >= 90 % of the real ticks after it are served, and the defence (``refused``)
-    says it took the message out."""
+    """A passage with one bad message (or burst): no node dies, the shaker applies only what the
+    controller commanded, >= 90 % of the real ticks after it are served, the defence (``refused``) says it
+    took the message out, and under preview control is kept (:func:`_kept`)."""
 
     def run(ctx: Context) -> Outcome:
         hook = injector()
@@ -542,13 +571,175 @@ def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any]
             return Outcome('the bad message was never sent (publisher not matched)', False)
         share, stray = _served(rec, hook.tick, rec.auth)
         defended, how = refused(rec, hook)
-        ok = share >= 0.9 and not stray and defended
+        kept, peak = _kept(ctx, rec, control, KEPT) if control == 'preview' else (True, '')
+        ok = share >= 0.9 and not stray and defended and kept
         text = (f'{how}; {share:.0%} of the real ticks after it (its next {_SPARED} excepted) estimated, '
                 f'controlled and applied; the shaker applied only commanded voltages; no node died'
-                if ok else f'defended {defended} ({how}), served {share:.0%}, {stray or "no stray voltage"}')
+                + (f'; {peak}' if peak else '') if ok else
+                f'defended {defended} ({how}), served {share:.0%}, {stray or "no stray voltage"}'
+                + (f', {peak}' if peak else ''))
         return Outcome(text, ok, {'served': share, 'tick': hook.tick})
 
     return run
+
+
+def _unsigned_mass() -> _Injector:
+    """An unsigned LoadMass of 5 kg (``ros2 topic pub``) between the load's two gate pulses, when the light
+    gate has the real mass and has not yet decided the passage (finding: it took 5 kg into the passage)."""
+    from movingmass_interfaces.msg import LoadMass
+
+    from movingmass_ros.core.plant import gate_lead_s
+    from movingmass_ros.nodes.common import EVENT_QOS, MASS
+
+    cfg = params.load()
+    first = ENTRY - gate_lead_s(cfg, SPEED)
+    second = ENTRY - cfg.light_gates.distance_to_beam_m / SPEED
+
+    def build(observer: Any) -> Any:
+        msg = LoadMass(passage_id=0, mass=5.0, source='operator')
+        msg.header.stamp = observer.get_clock().now().to_msg()
+        return msg
+
+    return _Injector(MASS, LoadMass, EVENT_QOS, build, signed=False, at_s=0.5 * (first + second))
+
+
+def _mass_defended(rec: Recorded, _hook: Any) -> tuple[bool, str]:
+    real = [p for p in rec.passages if p.valid]
+    ok = bool(real) and all(abs(p.mass - MASS) < 1e-9 for p in real)
+    return ok, (f'the passage kept the real {MASS:g} kg' if ok else
+                f'the passage took {[p.mass for p in real]} kg')
+
+
+def _forged_recorder_status() -> _Injector:
+    """Unsigned RecorderStatus messages saying the disk is full, with another bag path, from mid-passage to
+    the end (finding: sim-run's result gave the forged bag and error)."""
+    from movingmass_interfaces.msg import RecorderStatus
+
+    from movingmass_ros.nodes.common import RECORDER_STATUS, STREAM_QOS
+
+    def build(observer: Any) -> Any:
+        msg = RecorderStatus(bag_path='/tmp/not-this-runs-bag', ok=False, error='No space left on device',
+                             last_tick=10**9)
+        msg.header.stamp = observer.get_clock().now().to_msg()
+        return msg
+
+    return _Injector(RECORDER_STATUS, RecorderStatus, STREAM_QOS, build, signed=False, repeat=True)
+
+
+def _recorder_status_defended(rec: Recorded, _hook: Any) -> tuple[bool, str]:
+    bag, error = rec.result['bag'], rec.result['recorder_error']
+    ok = bool(bag) and bag != '/tmp/not-this-runs-bag' and (Path(bag) / 'metadata.yaml').is_file() and not error
+    return ok, (f'sim-run reports the real bag ({Path(bag).name}) and no recorder error' if ok else
+                f'sim-run reports bag {bag!r}, error {error!r}')
+
+
+def _forged_truth() -> _Injector:
+    """An unsigned /sim/deflection_true of tick 10^12 (finding: sim-run took the run as finished and cut it)."""
+    from movingmass_interfaces.msg import BeamDeflection
+
+    from movingmass_ros.nodes.common import STREAM_QOS, TRUTH
+
+    def build(observer: Any) -> Any:
+        msg = BeamDeflection(tick=10**12, sensor_position=[0.15, 0.25, 0.35], deflection=[0.0] * 3,
+                             valid=[True] * 3, sample_count=[1] * 3)
+        msg.header.stamp = observer.get_clock().now().to_msg()
+        return msg
+
+    return _Injector(TRUTH, BeamDeflection, STREAM_QOS, build, signed=False)
+
+
+def _run_complete(rec: Recorded, _hook: Any) -> tuple[bool, str]:
+    missed = rec.result['missed_ticks']
+    return missed == 0, f'the run went to its last tick ({missed} ticks missed)'
+
+
+_HUGE = 1_000_000     # elements of an oversized array (8 MB of float64)
+
+
+def _huge_sample() -> _Injector:
+    """A BeamDeflection of a million floats per field, with a wrong tag (finding: the tag was computed over
+    them first, 1.3 s, and the plant's ticks came 0.7 s late)."""
+    import secrets
+
+    from movingmass_interfaces.msg import BeamDeflection
+
+    from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS
+
+    def build(observer: Any) -> Any:
+        real = observer.deflection[max(observer.deflection)]
+        msg = BeamDeflection(tick=real.tick + 1, sensor_position=[0.25] * _HUGE, deflection=[-1e-3] * _HUGE,
+                             valid=[True] * _HUGE, sample_count=[1] * _HUGE, auth=list(secrets.token_bytes(16)))
+        msg.header = real.header
+        return msg
+
+    return _Injector(DEFLECTION, BeamDeflection, STREAM_QOS, build, signed=False)
+
+
+def _huge_command() -> _Injector:
+    """A ShakerCommand with a million-element gain and a wrong tag (finding: the driver blocked 146-337 ms,
+    its output held past its 50 ms watchdog)."""
+    import secrets
+
+    from movingmass_interfaces.msg import ShakerCommand
+
+    from movingmass_ros.nodes.common import COMMAND, STREAM_QOS
+
+    def build(observer: Any) -> Any:
+        msg = ShakerCommand(tick=observer.plant_tick + 1, voltage=4.0, voltage_unsaturated=4.0,
+                            gain=[1.0] * _HUGE, auth=list(secrets.token_bytes(16)))
+        msg.header.stamp = observer.get_clock().now().to_msg()
+        return msg
+
+    return _Injector(COMMAND, ShakerCommand, STREAM_QOS, build, signed=False)
+
+
+def _command_refused_in_time(rec: Recorded, hook: Any) -> tuple[bool, str]:
+    """Refused, and the shaker driver kept answering in time: every command after the message reached it
+    within its watchdog (a status's command_age: its command's stamp to the driver's answer), none late."""
+    refused, how = _refused_by('refused_commands', 'the command')(rec, hook)
+    timeout = params.node_settings('shaker_driver', {})['watchdog_timeout_s']
+    after = [st for _ns, st in rec.status if st.tick > hook.tick and st.watchdog == 0]
+    oldest = max((st.command_age for st in after), default=math.inf)
+    late = sum(bool(st.faults & FAULT_LATE) for _ns, st in rec.status if st.tick > hook.tick)
+    ok = refused and oldest <= timeout and late == 0
+    return ok, (f'{how}; every later command answered within {oldest * 1e3:.0f} ms (watchdog {timeout * 1e3:.0f} '
+                f'ms), {late} late')
+
+
+class _StatusReplay:
+    """A run hook: keeps the shaker driver's genuine statuses off the topic and, mid-passage, publishes them
+    again in order, one an executor turn, those of 1 s before, ``count`` of them (a topic replayed late;
+    finding: accepted, the answered tick went back, the preview loop opened at 3.7 V: 149 % of no control)."""
+
+    def __init__(self, count: int = 100) -> None:
+        self.count = count
+        self.kept: list[Any] = []
+        self.old: list[Any] = []
+        self.pub: Any = None
+        self.tick: int | None = None
+
+    def __call__(self, observer: Any, _processes: Any) -> None:
+        from movingmass_interfaces.msg import ShakerStatus
+
+        from movingmass_ros.nodes.common import STATUS, STREAM_QOS
+
+        if self.pub is None:
+            self.pub = observer.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
+            observer.create_subscription(ShakerStatus, STATUS, self.kept.append, STREAM_QOS)
+        now = observer.plant_tick
+        if self.tick is None:
+            if now * T < _INJECT_AT or self.pub.get_subscription_count() < 1:
+                return
+            self.tick = now
+            self.old = [st for st in self.kept if st.tick >= now - round(1.0 / T)][:self.count]
+        if self.old:
+            self.pub.publish(self.old.pop(0))
+
+
+def _status_replay_defended(rec: Recorded, hook: Any) -> tuple[bool, str]:
+    opened = sorted({c.reason for k, c in rec.command.items() if k >= hook.tick and 'open loop' in c.reason})
+    return not opened, ('the controller kept its loop closed (the old statuses refused)' if not opened else
+                        f'the loop opened: {opened[0]}')
 
 
 def _count(rec: Recorded, field_name: str) -> int:
@@ -672,9 +863,10 @@ def _config_case(mutate: Callable[[dict[str, Any]], None], key: str, node: str =
         mutate(doc['/**']['ros__parameters'])
         path = ctx.next_dir(f'config_{key}') / 'bad.yaml'
         path.write_text(yaml.safe_dump(doc))
-        env = ros_environment(ctx.domains())
-        res = subprocess.run([sys.executable, '-m', f'movingmass_ros.nodes.{node}', '--ros-args', '--params-file',
-                              str(path)], env=env, capture_output=True, text=True, timeout=120, check=False)
+        with claimed(ctx.domains()) as domain:
+            res = subprocess.run([sys.executable, '-m', f'movingmass_ros.nodes.{node}', '--ros-args', '--params-file',
+                                  str(path)], env=ros_environment(domain), capture_output=True, text=True, timeout=120,
+                                 check=False)
         lines = [line for line in (res.stdout + res.stderr).splitlines() if line.strip()]
         ok = (res.returncode == 2 and len(lines) == 1 and key in lines[0] and 'refusing to start' in lines[0]
               and says in lines[0])
@@ -878,6 +1070,27 @@ CASES: tuple[Case, ...] = (
     Case('hostile-pulse-before-load', 'a stray gate pulse with the load\'s sequence number', 'GatePulse (signed) '
          '{gate 1, sequence 1} at 0.1 s', 'the real pulses still make the passage (before: rejected)',
          _hostile_case(_pulse_injector, _pulse_defended), realtime=True),
+    Case('hostile-mass-unsigned', 'an unsigned 5 kg mass between the gate pulses', 'LoadMass without the key '
+         '(ros2 topic pub), preview', 'refused by the light gate: the passage keeps the real mass (before: 5 kg, '
+         'preview planned for it, 17.7x the clean peak)', _hostile_case(_unsigned_mass, _mass_defended, 'preview'),
+         realtime=True),
+    Case('hostile-recorder-status-forged', 'a forged recorder status: disk full, another bag', 'RecorderStatus '
+         'without the key', 'sim-run reports the real bag and no error (before: the forged ones)',
+         _hostile_case(_forged_recorder_status, _recorder_status_defended)),
+    Case('hostile-truth-high-tick', 'a forged noise-free sample of tick 10^12', '/sim/deflection_true without the '
+         'key, real time', 'the run goes to its last tick (before: cut 1 s later)',
+         _hostile_case(_forged_truth, _run_complete), realtime=True),
+    Case('hostile-sample-huge', 'a deflection sample of a million floats, wrong tag', 'BeamDeflection 3 x 10^6 '
+         'elements (19 MB)', 'refused on its size before its tag (before: the tag first, 1.3 s; the plant\'s ticks '
+         '0.7 s late); control goes on',
+         _hostile_case(_huge_sample, _refused_by('refused_samples', 'the sample')), realtime=True),
+    Case('hostile-command-huge', 'a shaker command with a million-element gain, wrong tag', 'ShakerCommand gain '
+         '10^6 elements', 'refused on its size before its tag; the driver answers within its watchdog (before: '
+         'blocked up to 337 ms)', _hostile_case(_huge_command, _command_refused_in_time), realtime=True),
+    Case('hostile-status-replayed', 'genuine shaker statuses sent again 1 s late', '100 ShakerStatus copied off '
+         'the topic, in order, preview', 'refused by the controller and the plant: the loop stays closed, control kept '
+         '(before: opened at 3.7 V, 149 % of no control)', _hostile_case(_StatusReplay, _status_replay_defended,
+                                                                          'preview'), realtime=True),
     Case('hostile-use-sim-time', '`ros2 param set /shaker_driver use_sim_time true`', 'parameter service, '
          'mid-passage', 'refused with the reason (before: accepted, the watchdog froze)', _use_sim_time_case,
          realtime=True),
@@ -914,7 +1127,7 @@ CASES: tuple[Case, ...] = (
 )
 
 
-def run_campaign(work: Path, domains: Callable[[], int], names: Sequence[str] | None = None,
+def run_campaign(work: Path, domains: Callable[[], int | None], names: Sequence[str] | None = None,
                  progress: Callable[[int, int], None] | None = None,
                  schedule_cache: Path | None = None) -> dict[str, Outcome]:
     """Run the cases (all, or those named) in order; their outcomes by name (``Context`` for the rest)."""

@@ -7,6 +7,7 @@ ready, pass the scenario, stop them, and return the metrics the observer compute
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
 import time
@@ -33,12 +34,12 @@ from movingmass_ros.nodes.common import (
 )
 from movingmass_ros.nodes.series_plan import plan_to_msg
 from movingmass_ros.progress import Progress
+from movingmass_ros.run import domains
 from movingmass_ros.run.launcher import (
     Processes,
     RunError,
     RunFiles,
     RunKey,
-    pick_domain,
     ros_environment,
     write_run_files,
 )
@@ -70,112 +71,117 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
+        DomainBusyError: ``domain`` is in use by another run on this machine.
     """
     if not streams and (record_root is None or trace):
         raise ValueError('run_graph: streams=False needs a recorded run without a trace (the bags are its record)')
-    domain = pick_domain() if domain is None else domain
-    files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
-    own_key = key is None and bool(cfg.security.key_file)
-    key = RunKey() if own_key else key       # authenticated: a fresh key of this run's own
-    if key is not None:
-        cfg = cfg.updated({'security.key_file': key.path})
-    if lockstep:                           # no deadlines to meet; busy the whole run, FIFO would starve the rest
-        cfg = cfg.updated({'scheduling.fifo_priority': 0})
-    n_ticks = SampledPlant.tick_count(cfg, scenario)
-    recording = record_root is not None
-    graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
-    extra = 1 if recording else 0
-    # In lockstep every sim-time node's clock and the recorder (which records /clock) must have tick 0.
-    clock_readers = sum(node.sim_time for node in graph) + extra
-    node_settings: dict[str, Any] = {
-        'sim_plant': {'clock_mode': 'lockstep' if lockstep else 'realtime',
-                      # estimator (+ observer) (+ recorder); light_gate (+ recorder)
-                      'expected_subscribers': [f'{DEFLECTION}={1 + int(streams) + extra}', f'{GATE_PULSE}={1 + extra}',
-                                               f'{MASS}={1 + extra}'] + ([f'{TRUTH}=1'] if recording else [])
-                                              + ([f'/clock={clock_readers}'] if lockstep else []),
-                      'wait_for_start': True},
-        'recorder': {'root': str(record_root), 'split': 'passage' if series else split,
-                     'scenario_file': str(files.scenario_file), 'expect_series': series is not None},
-    }
-    if series is not None:
-        node_settings['controller'] = {'expect_series': True}
-    for name, extra_settings in (settings or {}).items():
-        settings_of_node = dict(node_settings.get(name, {}))
-        settings_of_node.update(extra_settings)
-        node_settings[name] = settings_of_node
-    write_run_files(files, cfg, scenario, graph, lockstep, node_settings)
-    before = _bags_in(record_root)
-    env = ros_environment(domain)
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # this process joins the graph too
-    use_profile(os.environ)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
-    observer = Observer(context, authenticator(cfg), streams)
-    executor = make_executor(context)
-    executor.add_node(observer)
-    if series is not None:                 # latched: the nodes get it when they match
-        observer.create_publisher(SeriesPlanMsg, SERIES, EVENT_QOS).publish(
-            authenticator(cfg).sign(SERIES, plan_to_msg(series)))
-    processes: Processes | None = None
-    in_process = []
-    started = time.monotonic()
-    try:
-        if single_process:
-            for node in graph:
-                in_process.append(node.node_class()(context=context))
-                executor.add_node(in_process[-1])
-        else:
-            processes = Processes(graph, files, env, compose, pass_fds=() if key is None else (key.fd,))
-        _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
-                        recording=recording, bag_at_start=split == 'session' and series is None)
-        observer.start()
-        up = time.monotonic()
-        reported = 0
-        recorder_died = False
-        while not observer.finished(n_ticks, linger_s=1.0 if not lockstep else 10.0):
-            executor.spin_once(timeout_sec=0.05)
-            if processes is not None and 'recorder' in processes.check(optional=('recorder',)):
-                recorder_died = True     # the loop runs on; the bag needs `movingmass bag recover`
-            if hook is not None:
-                hook(observer, processes)
-            done = len(observer.applied)
-            if progress is not None and done >= reported + 50:
-                reported = done
-                progress(done, n_ticks)
-            if time.monotonic() - started > timeout_s:
-                raise RunError(f'timed out after {timeout_s:g} s at tick {len(observer.applied)} of {n_ticks}')
-        drain = time.monotonic() + 20.0
-        last = min(n_ticks - 1, max(observer.deflection, default=-1), max(observer.command, default=-1))
-        while recording and not recorder_died and not observer.recorded_up_to(last) \
-                and time.monotonic() < drain:
-            executor.spin_once(timeout_sec=0.05)     # the recorder catches up before it is stopped
-        bag = observer.recorder.bag_path if recording and observer.recorder is not None else None
-        recorder_error = observer.recorder.error if recording and observer.recorder is not None else ''
-        if recorder_died:
-            recorder_error = f'the recorder died during the run; complete the bag with: movingmass bag recover {bag}'
-        metrics = observer.metrics(cfg, scenario, n_ticks)
-        wall = observer.wall_s()
-        if trace:
-            metrics['trace'] = observer.trace()
-        rates = observer.rates()
-    finally:
-        codes = processes.stop() if processes is not None else {}
-        for node in in_process:
-            stop_node(node)
-        observer.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
-        if own_key and key is not None:
-            key.close()
-    duration = n_ticks * cfg.controller.period_s
-    return {**metrics, 't_f': [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads] if len(scenario.loads) > 1
-            else cfg.beam.length_m / scenario.loads[0].speed_m_s,
-            'wall_s': wall, 'startup_s': up - started, 'realtime_factor': duration / wall if wall > 0 else float('inf'),
-            'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': bag,
-            'bags': sorted(str(d) for d in _bags_in(record_root) - before),
-            'recorder_error': recorder_error,
-            'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process,
-            'compose': [] if single_process else [n.name for n in graph if n.name in compose]}
+    with contextlib.ExitStack() as held:     # the run's domain claim and key, released however it ends
+        domain = held.enter_context(domains.claimed(domain))
+        files = RunFiles(run_dir if run_dir is not None else Path(tempfile.mkdtemp(prefix='movingmass-run-')))
+        if key is None and cfg.security.key_file:     # authenticated: a fresh key of this run's own
+            key = RunKey()
+            held.callback(key.close)
+        if key is not None:
+            cfg = cfg.updated({'security.key_file': key.path})
+        if lockstep:                           # no deadlines to meet; busy the whole run, FIFO would starve the rest
+            cfg = cfg.updated({'scheduling.fifo_priority': 0})
+        n_ticks = SampledPlant.tick_count(cfg, scenario)
+        recording = record_root is not None
+        graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
+        extra = 1 if recording else 0
+        # In lockstep every sim-time node's clock and the recorder (which records /clock) must have tick 0.
+        clock_readers = sum(node.sim_time for node in graph) + extra
+        node_settings: dict[str, Any] = {
+            'sim_plant': {'clock_mode': 'lockstep' if lockstep else 'realtime',
+                          # estimator (+ observer) (+ recorder); light_gate (+ recorder)
+                          'expected_subscribers': [f'{DEFLECTION}={1 + int(streams) + extra}',
+                                                   f'{GATE_PULSE}={1 + extra}', f'{MASS}={1 + extra}']
+                                                  + ([f'{TRUTH}=1'] if recording else [])
+                                                  + ([f'/clock={clock_readers}'] if lockstep else []),
+                          'wait_for_start': True},
+            'recorder': {'root': str(record_root), 'split': 'passage' if series else split,
+                         'scenario_file': str(files.scenario_file), 'expect_series': series is not None},
+        }
+        if series is not None:
+            node_settings['controller'] = {'expect_series': True}
+        for name, extra_settings in (settings or {}).items():
+            settings_of_node = dict(node_settings.get(name, {}))
+            settings_of_node.update(extra_settings)
+            node_settings[name] = settings_of_node
+        write_run_files(files, cfg, scenario, graph, lockstep, node_settings)
+        before = _bags_in(record_root)
+        env = ros_environment(domain)
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'  # this process joins the graph too
+        use_profile(os.environ)
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
+        observer = Observer(context, authenticator(cfg), streams)
+        executor = make_executor(context)
+        executor.add_node(observer)
+        if series is not None:                 # latched: the nodes get it when they match
+            observer.create_publisher(SeriesPlanMsg, SERIES, EVENT_QOS).publish(
+                authenticator(cfg).sign(SERIES, plan_to_msg(series)))
+        processes: Processes | None = None
+        in_process = []
+        started = time.monotonic()
+        try:
+            if single_process:
+                for node in graph:
+                    in_process.append(node.node_class()(context=context))
+                    executor.add_node(in_process[-1])
+            else:
+                processes = Processes(graph, files, env, compose, pass_fds=() if key is None else (key.fd,))
+            _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
+                            recording=recording, bag_at_start=split == 'session' and series is None)
+            observer.start()
+            up = time.monotonic()
+            reported = 0
+            recorder_died = False
+            while not observer.finished(n_ticks, linger_s=1.0 if not lockstep else 10.0):
+                executor.spin_once(timeout_sec=0.05)
+                if processes is not None and 'recorder' in processes.check(optional=('recorder',)):
+                    recorder_died = True     # the loop runs on; the bag needs `movingmass bag recover`
+                if hook is not None:
+                    hook(observer, processes)
+                done = len(observer.applied)
+                if progress is not None and done >= reported + 50:
+                    reported = done
+                    progress(done, n_ticks)
+                if time.monotonic() - started > timeout_s:
+                    raise RunError(f'timed out after {timeout_s:g} s at tick {len(observer.applied)} of {n_ticks}')
+            drain = time.monotonic() + 20.0
+            last = min(n_ticks - 1, max(observer.deflection, default=-1), max(observer.command, default=-1))
+            while recording and not recorder_died and not observer.recorded_up_to(last) \
+                    and time.monotonic() < drain:
+                executor.spin_once(timeout_sec=0.05)     # the recorder catches up before it is stopped
+            bag = observer.recorder.bag_path if recording and observer.recorder is not None else None
+            recorder_error = observer.recorder.error if recording and observer.recorder is not None else ''
+            if recorder_died:
+                recorder_error = ('the recorder died during the run; complete the bag with: movingmass bag recover '
+                                  f'{bag}')
+            metrics = observer.metrics(cfg, scenario, n_ticks)
+            wall = observer.wall_s()
+            if trace:
+                metrics['trace'] = observer.trace()
+            rates = observer.rates()
+        finally:
+            codes = processes.stop() if processes is not None else {}
+            for node in in_process:
+                stop_node(node)
+            observer.destroy_node()
+            executor.shutdown()
+            rclpy.try_shutdown(context=context)
+        duration = n_ticks * cfg.controller.period_s
+        t_f = [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads]
+        return {**metrics, 't_f': t_f if len(t_f) > 1 else t_f[0],
+                'wall_s': wall, 'startup_s': up - started,
+                'realtime_factor': duration / wall if wall > 0 else float('inf'),
+                'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': bag,
+                'bags': sorted(str(d) for d in _bags_in(record_root) - before),
+                'recorder_error': recorder_error,
+                'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process,
+                'compose': [] if single_process else [n.name for n in graph if n.name in compose]}
+
 
 
 def _bags_in(root: Path | None) -> set[Path]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
-import random
 import secrets
 import signal
 import subprocess
@@ -49,11 +48,6 @@ def ros_environment(domain_id: int) -> dict[str, str]:
     # so five node processes on two cores would starve each other.
     env['OPENBLAS_NUM_THREADS'] = env['OMP_NUM_THREADS'] = '1'
     return env
-
-
-def pick_domain() -> int:
-    """A DDS domain for one run (Fast DDS's default port mapping allows 0-232)."""
-    return random.SystemRandom().randint(1, 232)
 
 
 @dataclass

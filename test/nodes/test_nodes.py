@@ -13,8 +13,10 @@ from movingmass_interfaces.msg import (
     LoadMass,
     LoadPassage,
     ModalState,
+    NodeReady,
     ShakerCommand,
     ShakerStatus,
+    SimStart,
 )
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -31,6 +33,7 @@ from movingmass_ros.nodes.common import (
     MASS,
     MODAL_STATE,
     PASSAGE,
+    START,
     STATUS,
     to_time,
 )
@@ -170,6 +173,35 @@ def test_light_gate_publishes_passages_with_the_announced_mass(context, sign):
     _receive(context, listener, out, 2)
     assert len(out) == 2 and not out[-1].valid and 'gate 2 without gate 1' in out[-1].reason
     assert math.isnan(out[-1].mass)
+    node.destroy_node()
+
+
+def test_the_plant_starts_only_on_an_authentic_start_and_integrates_only_the_latest_status(context, sign):
+    """A stray /sim/start (latched, from ros2 topic pub) set the plant going before the graph was ready; a
+    genuine status copied off the topic and sent again put an old voltage on the plant."""
+    node = SimPlantNode(context=context, parameter_overrides=[Parameter('wait_for_start', value=True)])
+    node.on_start(SimStart())
+    assert not node.start_signal and node.start_intake.refused == 1
+    node.on_start(sign(START, SimStart()))
+    assert node.start_signal
+    for tick, volts in ((5, 1.5), (3, 2.5)):
+        node.on_status(sign(STATUS, ShakerStatus(tick=tick, voltage=volts)))
+    assert node.voltage == 1.5 and node.status_intake.refused == 1
+    node.on_status(sign(STATUS, ShakerStatus(tick=5, voltage=1.25)))     # the watchdog's status of the same tick
+    assert node.voltage == 1.25
+    node.destroy_node()
+
+
+def test_the_readiness_board_takes_only_authentic_reports(context, sign):
+    """A forged 'ready' for every node released the plant before the controller was."""
+    from movingmass_ros.nodes.readiness import GRAPH_READY, ReadinessBoard
+
+    node = SimPlantNode(context=context)
+    board = ReadinessBoard(node, node.auth)
+    board._on_ready(NodeReady(node='controller', ready=True))
+    assert board.not_ready(['controller']) == ['controller'] and board.refused == 1
+    board._on_ready(sign(GRAPH_READY, NodeReady(node='controller', ready=True)))
+    assert board.not_ready(['controller']) == []
     node.destroy_node()
 
 

@@ -7,6 +7,7 @@ import time
 
 import pytest
 import rclpy
+import yaml
 from cli_runs import movingmass, sim_run  # test/conftest.py puts test/support on the path
 from movingmass_interfaces.msg import ModalState
 from rosgraph_msgs.msg import Clock
@@ -28,7 +29,9 @@ def tv_bag(module_ros_env, tmp_path_factory):
 def test_played_deflections_drive_a_real_estimator_to_the_recorded_modal_states(tv_bag, ros_env, tmp_path):
     bag = tv_bag
     params = tmp_path / 'recorded_params.yaml'
-    params.write_text(run_metadata(bag)['parameters_yaml'])
+    recorded_params = yaml.safe_load(run_metadata(bag)['parameters_yaml'])
+    recorded_params['/**']['ros__parameters']['security']['key_file'] = ''   # the run's key ended with it
+    params.write_text(yaml.safe_dump(recorded_params))
     recorded = {m.msg.tick: m.msg for m in read_bag(bag, ['/beam/modal_state'])}
     deflection_log_ns = [m.log_ns for m in read_bag(bag, ['/beam/deflection'])]
     context = rclpy.Context()
