@@ -136,6 +136,8 @@
                                         # time-varying plant (exact for the stiff actuator pole)
       t_after_s: 1.0                    # simulated time after the last load leaves the beam
       t_before_s: 0.1                   # simulated time before the first light-gate pulse
+      truth_file: ''                    # the simulated rig's truth apart from the model: YAML of beam.*, shaker.*,
+                                        # sensors.* (and simulation.n_modes) the plant uses instead (truth.py); '' = model
       sensor_noise_m: 0.0               # std of white sensor noise per tick (0 = ideal). The ILD1700 resolves ~1 um
       sensor_offset_m: [0.0, 0.0, 0.0]  # constant error per sensor (a tare error); 0 = ideal
       sensor_quantum_m: 0.0             # resolution; 0 = ideal. The lasers' 14 bits over 20 mm: 1.2e-6 m
@@ -146,7 +148,7 @@
                                         # Not in the paper: rclpy gives no publisher identity and the wheels' Fast DDS
                                         # has no security plugins, so without it any process on the lab network could
                                         # command the shaker. Created (mode 0600) by the first node that starts; every
-                                        # node of the rig reads the same file. sim-run writes a fresh key per run.
+                                        # node of the rig reads the same file. sim-run makes a fresh one per run, in memory.
                                         # '' turns authentication off.
 
     scheduling:

@@ -30,6 +30,8 @@ ARGUMENTS = [
              CLOCK_CHOICES),
     argument('runs_root', 'runs', 'directory the recorder writes the run\'s bag under'),
     argument('params_file', default_params_file(), 'ROS 2 parameter file of the rig'),
+    argument('truth_file', '', 'YAML of the simulated rig\'s truth apart from the model (beam.*, shaker.*, sensors.*: '
+             'movingmass_ros/truth.py); empty: simulation.truth_file of the parameter file'),
     argument('stay_up', 'false', 'true: the graph stays up after the scenario (stop it with Ctrl-C)',
              ('true', 'false')),
 ]
@@ -37,9 +39,10 @@ ARGUMENTS = [
 
 def nodes(context):
     value = {name: LaunchConfiguration(name).perform(context) for name in
-             ('scenario', 'control', 'clock_mode', 'runs_root', 'params_file')}
+             ('scenario', 'control', 'clock_mode', 'runs_root', 'params_file', 'truth_file')}
     lockstep = value['clock_mode'] == 'lockstep'
-    common = {'controller.mode': value['control'], **({'scheduling.fifo_priority': 0} if lockstep else {})}
+    common = {'controller.mode': value['control'], **({'scheduling.fifo_priority': 0} if lockstep else {}),
+              **({'simulation.truth_file': value['truth_file']} if value['truth_file'] else {})}
     own = {
         'sim_plant': {'clock_mode': value['clock_mode'], 'scenario_file': value['scenario'],
                       'mass_kg': positive_or_nan(context, 'mass'), 'speed_m_s': positive_or_nan(context, 'speed'),

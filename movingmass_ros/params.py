@@ -192,6 +192,9 @@ SPECS: tuple[ParamSpec, ...] = (
     _f('simulation.t_after_s', 's', 'simulated time after the last load leaves', 0.0),
     _f('simulation.t_before_s', 's', 'simulated time before the first light-gate pulse', 0.0),
     _f('simulation.sensor_noise_m', 'm', 'std of white sensor noise per sample', 0.0),
+    ParamSpec('simulation.truth_file', str, '', 'YAML of beam.*, shaker.*, sensors.* values (and simulation.n_modes) '
+              'the simulated plant uses instead of the model\'s: a rig whose truth differs from the model '
+              '(movingmass_ros/truth.py); empty: the model', default=''),
     ParamSpec('simulation.sensor_offset_m', 'float[]', 'm', 'constant error of each simulated sensor (tare error)'),
     _f('simulation.sensor_quantum_m', 'm', 'resolution of the simulated sensors (0: ideal)', 0.0),
     ParamSpec('simulation.seed', int, '', 'seed of the noise generator', bounds=(0, 2**31 - 1)),
@@ -399,6 +402,7 @@ class SimulationParams:
     max_step_s: float
     t_after_s: float
     t_before_s: float
+    truth_file: str
     sensor_noise_m: float
     sensor_offset_m: tuple[float, ...]
     sensor_quantum_m: float
@@ -795,8 +799,9 @@ def parameter_file(cfg: RigConfig, nodes: Mapping[str, Mapping[str, Any]] | None
     return doc
 
 
-def parse_override(text: str) -> tuple[str, Any]:
-    """``'controller.r_weight=1e-4'`` -> ``('controller.r_weight', 0.0001)`` (value parsed as YAML).
+def parse_override(text: str, option: str = '--set') -> tuple[str, Any]:
+    """``'controller.r_weight=1e-4'`` -> ``('controller.r_weight', 0.0001)`` (value parsed as YAML); ``option``
+    names the command-line option in the error.
 
     Raises:
         ConfigError: no '=' or an unknown parameter name.
@@ -804,9 +809,9 @@ def parse_override(text: str) -> tuple[str, Any]:
     name, sep, raw = text.partition('=')
     name = name.strip()
     if not sep or not name:
-        raise ConfigError(f'--set {text!r}: expected NAME=VALUE')
+        raise ConfigError(f'{option} {text!r}: expected NAME=VALUE')
     if name not in SPEC_BY_NAME:
-        raise ConfigError(f'--set {name}: unknown parameter')
+        raise ConfigError(f'{option} {name}: unknown parameter')
     spec = SPEC_BY_NAME[name]
     value = yaml.safe_load(raw)
     if spec.type is float:

@@ -85,6 +85,11 @@ class RecordedRun:
         return yaml.safe_load(self.metadata.get('scenario_yaml') or '') or {}
 
     @property
+    def truth(self) -> dict[str, Any]:
+        """A simulated run's truth apart from the model (parameter -> value; {} for the model or a rig's bag)."""
+        return yaml.safe_load(self.metadata.get('truth_yaml') or '') or {}
+
+    @property
     def commanded(self) -> slice:
         """The ticks from the first to the last recorded command. A passage bag is cut by the recorder's
         clock: its first or last sample may come without its command (another topic's message reached the

@@ -2,10 +2,12 @@
 
 A passage is one load (mass, speed) under one controller, with the controller's belief of the load
 off by a mass and a speed error (the gates report the believed speed), with one configuration
-override of the grid (``--set NAME=V1,V2``) and one noise seed. Passages are grouped by (override,
-load): a group builds its truth plant once (its tick maps depend on the load, not on the controller),
-its preview design and one gain schedule per belief, and runs its no-control passage per seed as
-the reference the others are measured against. Groups run on ``jobs`` processes.
+override of the grid (``--set NAME=V1,V2``: model and plant alike), one truth of the plant apart from
+the model (``--truth-set NAME=V1,V2``: the plant alone, ``movingmass_ros.truth``) and one noise seed.
+Passages are grouped by (override, truth, load): a group builds its truth plant once (its tick maps
+depend on the load, not on the controller), its preview design and one gain schedule per belief, and
+runs its no-control passage per seed as the reference the others are measured against. Groups run on
+``jobs`` processes.
 
 Every peak is the truth between samples (every integration piece, ``SimResult.w_fine``) while the
 load is on the beam; ``peak_beam`` is over the whole beam (61 points). ``stable``: every value is
@@ -33,6 +35,7 @@ from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for,
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.parallel import parallel_map
 from movingmass_ros.params import RigConfig
+from movingmass_ros.truth import truth_config
 
 STABLE_TAIL_S = 0.1
 """s at the end of the run over which the remaining vibration is judged."""
@@ -52,6 +55,7 @@ class Grid:
     sets: tuple[tuple[str, tuple[Any, ...]], ...] = ()
     seeds: int = 1
     noise_m: float | None = None
+    truths: tuple[tuple[str, tuple[Any, ...]], ...] = ()
 
     def __post_init__(self) -> None:
         unknown = [c for c in self.controls if c not in CONTROLS]
@@ -72,15 +76,24 @@ class Grid:
 
     def overrides(self) -> list[dict[str, Any]]:
         """Every combination of the --set values (one empty dict without --set)."""
-        names = [name for name, _values in self.sets]
-        return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*(v for _n, v in self.sets))]
+        return _combinations(self.sets)
+
+    def truth_overlays(self) -> list[dict[str, Any]]:
+        """Every combination of the --truth-set values: the plant's values apart from the model ({} without)."""
+        return _combinations(self.truths)
+
+
+def _combinations(axes: tuple[tuple[str, tuple[Any, ...]], ...]) -> list[dict[str, Any]]:
+    names = [name for name, _values in axes]
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*(v for _n, v in axes))]
 
 
 @dataclass(frozen=True)
 class Group:
-    """The passages of one (override, load): they share the truth plant and the references."""
+    """The passages of one (override, truth, load): they share the truth plant and the references."""
 
     overrides: Mapping[str, Any]
+    truth: Mapping[str, Any]
     mass_kg: float
     speed_m_s: float
     controls: tuple[str, ...]
@@ -103,6 +116,7 @@ class SweepResult:
     positions: tuple[str, ...] = ()
     set_names: tuple[str, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict)
+    truth_names: tuple[str, ...] = ()       # the --truth-set axes: a column 'truth.NAME' each
 
     @property
     def rtf(self) -> float:
@@ -111,11 +125,12 @@ class SweepResult:
 
 
 def groups(grid: Grid, base_seed: int) -> list[Group]:
-    """The grid's work, a group per (override, mass, speed)."""
+    """The grid's work, a group per (override, truth, mass, speed)."""
     beliefs = tuple(itertools.product(grid.mass_errors, grid.speed_errors))
     seeds = tuple(base_seed + i for i in range(grid.seeds))
-    return [Group(o, m, v, grid.controls, beliefs, seeds, grid.noise_m)
-            for o in grid.overrides() for m in grid.masses_kg for v in grid.speeds_m_s]
+    return [Group(o, truth, m, v, grid.controls, beliefs, seeds, grid.noise_m)
+            for o in grid.overrides() for truth in grid.truth_overlays() for m in grid.masses_kg
+            for v in grid.speeds_m_s]
 
 
 def _peaks(cfg: RigConfig, result: SimResult) -> tuple[list[float], float, bool]:
@@ -132,7 +147,7 @@ def run_group(cfg: RigConfig, group: Group) -> tuple[list[dict[str, Any]], float
     """The rows of a group's passages, and their simulated time (s)."""
     cfg = cfg.updated(dict(group.overrides)) if group.overrides else cfg
     scenario = Scenario.single(cfg, group.mass_kg, group.speed_m_s)
-    plant = SampledPlant(cfg, scenario)
+    plant = SampledPlant(truth_config(cfg, group.truth), scenario)     # the rig; the controller designs on cfg
     preview = PreviewDesign(cfg) if 'preview' in group.controls else None
     schedules: dict[tuple[float, float], GainSchedule] = {}
 
@@ -159,6 +174,7 @@ def run_group(cfg: RigConfig, group: Group) -> tuple[list[dict[str, Any]], float
             rows.append({
                 'mass_kg': group.mass_kg, 'speed_m_s': group.speed_m_s, 'control': control,
                 'belief_mass_error': mass_error, 'belief_speed_error': speed_error, **group.overrides,
+                **{f'truth.{name}': value for name, value in group.truth.items()},
                 'seed': seed, 'noise_m': cfg.simulation.sensor_noise_m if group.noise_m is None else group.noise_m,
                 'peak_m': per_sensor, 'peak_beam_m': beam,
                 'peak_pct': [100.0 * p / r if r > 0 else math.nan for p, r in zip(per_sensor, reference[0],
@@ -178,7 +194,8 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
           progress: Callable[[int, int, str], None] | None = None) -> SweepResult:
     """Run every passage of the grid on ``jobs`` processes (1: here)."""
     for overrides in grid.overrides():        # every combination must validate before the first passage
-        cfg.updated(overrides)
+        for truth in grid.truth_overlays():
+            truth_config(cfg.updated(overrides), truth)
     work = groups(grid, cfg.simulation.seed)
     total = sum(g.passages() for g in work)
     start = time.monotonic()
@@ -194,4 +211,4 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
             progress(done, total, f'passages ({group.mass_kg:g} kg, {group.speed_m_s:g} m/s)')
     positions = tuple(f'{x:g}' for x in cfg.sensors.positions_m)
     return SweepResult(rows, simulated, time.monotonic() - start, positions, tuple(n for n, _v in grid.sets),
-                       {'passages': total, 'jobs': jobs})
+                       {'passages': total, 'jobs': jobs}, tuple(n for n, _v in grid.truths))

@@ -16,6 +16,7 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
 from movingmass_ros.scenario import load_scenario
+from movingmass_ros.truth import truth_config, truth_overlay
 
 
 def positive(text: str) -> float:
@@ -75,6 +76,28 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--params', metavar='FILE', help='ROS 2 parameter file (default: config/rig.yaml)')
     parser.add_argument('--set', metavar='NAME=VALUE', action='append', default=[],
                         help='override one parameter, e.g. --set controller.r_weight=1e-4 (repeatable)')
+
+
+def add_truth_arguments(parser: argparse.ArgumentParser) -> None:
+    """--truth FILE and --truth-set NAME=VALUE (repeatable): the simulated rig's truth apart from the model."""
+    parser.add_argument('--truth', metavar='FILE',
+                        help='YAML of beam.*, shaker.*, sensors.* values the simulated plant uses instead of the '
+                             'model\'s (movingmass_ros/truth.py; default: simulation.truth_file); the controller '
+                             'designs on the model')
+    parser.add_argument('--truth-set', metavar='NAME=VALUE', action='append', default=[],
+                        help='one value of the truth, e.g. --truth-set shaker.force_constant=13.8 (repeatable)')
+
+
+def truth_of(args: argparse.Namespace, cfg: RigConfig) -> dict[str, Any]:
+    """The truth overlay of --truth/--truth-set (over ``simulation.truth_file``), checked against the parameter
+    table before any work.
+
+    Raises:
+        ConfigError: a bad file, name or value.
+    """
+    overlay = truth_overlay(cfg, args.truth, args.truth_set)
+    truth_config(cfg, overlay)
+    return overlay
 
 
 def add_controller_arguments(parser: argparse.ArgumentParser) -> None:

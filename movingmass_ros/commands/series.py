@@ -7,7 +7,14 @@ import argparse
 from pathlib import Path
 
 from movingmass_ros.commands import summary
-from movingmass_ros.commands.common import add_config_arguments, load_config, positive, to_json
+from movingmass_ros.commands.common import (
+    add_config_arguments,
+    add_truth_arguments,
+    load_config,
+    positive,
+    to_json,
+    truth_of,
+)
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import CONTROLS
 from movingmass_ros.progress import Progress
@@ -45,6 +52,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         '(default: runs/)')
     p.add_argument('--schedule-cache', metavar='DIR', help='--sim: the controller\'s gain-schedule cache')
     add_config_arguments(p)
+    add_truth_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(run=run)
 
@@ -71,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seed is not None:
         overrides['simulation.seed'] = args.seed
     cfg = load_config(args).updated(overrides) if overrides else load_config(args)
+    if (args.truth or args.truth_set) and not args.sim:
+        raise ConfigError('--truth/--truth-set: the simulated rig only (--sim); a rig is what it is')
     if not args.sim:
         from movingmass_ros.run.rig_series import run_rig_series
         result = run_rig_series(cfg, plan, Path(args.runs_root) / plan.series_id / 'report',
@@ -80,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
         result, _report = run_sim_series(cfg, plan, Path(args.runs_root), lockstep=args.clock != 'realtime',
                                 schedule_cache=args.schedule_cache or '',
                                 progress=None if args.json else Progress('series'),
-                                report_progress=None if args.json else Progress('report'))
+                                report_progress=None if args.json else Progress('report'),
+                                truth=truth_of(args, cfg))
     if args.json:
         print(to_json(result))
     else:

@@ -11,12 +11,14 @@ from movingmass_ros.commands.common import (
     add_controller_arguments,
     add_gain_mass_argument,
     add_load_arguments,
+    add_truth_arguments,
     controller_info,
     effective_params,
     load_config,
     positive,
     scenario_of,
     to_json,
+    truth_of,
 )
 from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.errors import ConfigError
@@ -60,6 +62,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='controller.mass_source: the announced mass, or the prior until the controller has '
                         'identified it from the deflection (default: the parameter file\'s)')
     add_config_arguments(p)
+    add_truth_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--trace', action='store_true', help='with --json: add the per-tick record (stamps, deflections, '
                                                         'voltage, law, load position, gain mass, gain)')
@@ -70,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args)
     cfg = cfg.updated({'controller.mode': args.control,
                        **({'controller.mass_source': args.mass_source} if args.mass_source else {})})
+    truth = truth_of(args, cfg)
     scenario = scenario_of(args, cfg)
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')
@@ -79,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
                        timeout_s=args.timeout, progress=None if args.json else Progress('sim-run'),
                        trace=args.trace, record_root=None if args.no_record else Path(args.runs_root),
                        split=args.split, compose=args.compose or (),
-                       settings=settings)
+                       settings=settings, truth=truth)
     result.update(control=args.control, params=effective_params(cfg), controller=controller_info(cfg, 'schedule'),
                   scenario=scenario_to_dict(scenario, cfg))
     if args.json:

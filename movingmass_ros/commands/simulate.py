@@ -10,6 +10,7 @@ from movingmass_ros.commands.common import (
     add_controller_arguments,
     add_gain_mass_argument,
     add_load_arguments,
+    add_truth_arguments,
     check_figure,
     controller_info,
     effective_params,
@@ -17,12 +18,14 @@ from movingmass_ros.commands.common import (
     positive,
     scenario_of,
     to_json,
+    truth_of,
 )
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import CONTROLS, MASS_SOURCES, Belief, gains_for, passages_of, simulate
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.scenario import scenario_to_dict
+from movingmass_ros.truth import truth_config
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--noise', type=float, metavar='M', help='sensor noise std, m (default: simulation.sensor_noise_m)')
     p.add_argument('--seed', type=int, help='noise seed (default: simulation.seed)')
     add_config_arguments(p)
+    add_truth_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object instead of the summary')
     p.add_argument('--plot', metavar='FILE.png', help='also plot deflection and voltage over time')
     p.set_defaults(run=run)
@@ -71,6 +75,7 @@ def belief_of(args: argparse.Namespace, scenario: Scenario) -> Belief:
 def run(args: argparse.Namespace) -> int:
     check_figure(args.plot, '--plot')
     cfg = load_config(args)
+    truth = truth_of(args, cfg)
     scenario = scenario_of(args, cfg)
     if args.noise is not None and not args.noise >= 0:
         raise ConfigError(f'--noise {args.noise}: expected >= 0')
@@ -80,14 +85,14 @@ def run(args: argparse.Namespace) -> int:
                            if args.mass_source == 'identified' else [])
     schedule = gains_for(cfg, designed, args.gains) if args.control in ('ti', 'tv') else None
     result = simulate(cfg, scenario, args.control, schedule=schedule, noise_m=args.noise, seed=args.seed,
-                      belief=belief, mass_source=args.mass_source, identify=True)
+                      belief=belief, mass_source=args.mass_source, identify=True, truth=truth_config(cfg, truth))
     metrics = result.metrics()
     t_f = [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads]
     first = believed[0] if believed else None
     out = {'t_f': t_f[0] if len(t_f) == 1 else t_f, **metrics,
            'belief': {'mass_kg': first.mass_kg, 'speed_m_s': first.speed_m_s} if first else None,
            'control': args.control, 'mass_source': args.mass_source, 'fallbacks': result.reasons,
-           'scenario': scenario_to_dict(scenario, cfg), 'params': effective_params(cfg),
+           'scenario': scenario_to_dict(scenario, cfg), 'params': effective_params(cfg), 'truth': truth,
            'controller': controller_info(cfg, args.gains)}
     if args.plot:
         from movingmass_ros.analysis.plots import plot_simulation

@@ -17,6 +17,7 @@ from movingmass_ros.commands.common import positive
 from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.progress import Progress
+from movingmass_ros.truth import overlay_of
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -36,6 +37,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--set', action='append', default=[], metavar='NAME=V1,V2',
                    help='a parameter and its values (one value: an override; several: crossed; repeatable, '
                         'every combination is run), e.g. --set controller.preview_r_weight=0.1,0.2,0.5')
+    p.add_argument('--truth-set', action='append', default=[], metavar='NAME=V1,V2',
+                   help='a value of the simulated rig apart from the model (beam.*, shaker.*, sensors.*: the plant '
+                        'alone, the controller designs on the model) and its values, crossed like --set; a column '
+                        'truth.NAME each, e.g. --truth-set shaker.force_constant=2.3,4.6,13.8')
     p.add_argument('--seeds', type=int, default=1, metavar='N', help='noise seeds per passage (default 1)')
     p.add_argument('--noise', type=float, metavar='M', help='sensor noise std, m (default: simulation.sensor_noise_m)')
     p.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
@@ -46,28 +51,32 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def parse_set(text: str) -> tuple[str, tuple[Any, ...]]:
-    """``NAME=V1,V2`` -> (NAME, (V1, V2)), each value checked against the parameter table.
+def parse_set(text: str, option: str = '--set') -> tuple[str, tuple[Any, ...]]:
+    """``NAME=V1,V2`` -> (NAME, (V1, V2)), each value checked against the parameter table (``option`` names
+    the command-line option in the error).
 
     Raises:
         ConfigError: an unknown name, a malformed or bad value.
     """
     name, sep, values = text.partition('=')
     if not sep or not values:
-        raise ConfigError(f'--set {text}: expected NAME=V1,V2,...')
-    parsed = tuple(params.parse_override(f'{name}={value}')[1] for value in values.split(','))
+        raise ConfigError(f'{option} {text}: expected NAME=V1,V2,...')
+    parsed = tuple(params.parse_override(f'{name}={value}', option)[1] for value in values.split(','))
     return name, parsed
 
 
 def grid_of(args: argparse.Namespace) -> Grid:
     sets = tuple(parse_set(text) for text in args.set)
-    names = [n for n, _v in sets]
-    if len(set(names)) != len(names):
-        raise ConfigError(f'--set {names}: a parameter named twice')
+    truths = tuple(parse_set(text, '--truth-set') for text in args.truth_set)
+    for option, axes in (('--set', sets), ('--truth-set', truths)):
+        names = [n for n, _v in axes]
+        if len(set(names)) != len(names):
+            raise ConfigError(f'{option} {names}: a parameter named twice')
+    overlay_of({n: v[0] for n, v in truths}, '--truth-set')      # names the truth may set
     if args.jobs < 1:
         raise ConfigError(f'--jobs {args.jobs}: expected >= 1')
     return Grid(tuple(args.mass), tuple(args.speed), tuple(dict.fromkeys(args.control)),
-                tuple(args.belief_mass_error), tuple(args.belief_speed_error), sets, args.seeds, args.noise)
+                tuple(args.belief_mass_error), tuple(args.belief_speed_error), sets, args.seeds, args.noise, truths)
 
 
 def columns(result: SweepResult) -> list[str]:
@@ -75,7 +84,8 @@ def columns(result: SweepResult) -> list[str]:
     peaks = [f'peak_{x}_m' for x in result.positions] + ['peak_beam_m']
     pct = [f'peak_{x}_pct' for x in result.positions] + ['peak_beam_pct']
     return (['mass_kg', 'speed_m_s', 'control', 'belief_mass_error', 'belief_speed_error', *result.set_names,
-             'seed', 'noise_m', *peaks, *pct, 'peak_voltage_v', 'control_energy_v2s', 'saturation_time_s', 'stable'])
+             *(f'truth.{n}' for n in result.truth_names), 'seed', 'noise_m', *peaks, *pct, 'peak_voltage_v',
+             'control_energy_v2s', 'saturation_time_s', 'stable'])
 
 
 def flat_row(row: dict[str, Any], result: SweepResult) -> dict[str, Any]:

@@ -149,7 +149,7 @@ MASS_SOURCES = ('announced', 'identified')
 def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: GainSchedule | None = None,
              plant: SampledPlant | None = None, noise_m: float | None = None, seed: int | None = None,
              belief: Belief = Belief(), preview: PreviewDesign | None = None,
-             mass_source: str = 'announced', identify: bool = False) -> SimResult:
+             mass_source: str = 'announced', identify: bool = False, truth: RigConfig | None = None) -> SimResult:
     """Run one scenario closed loop.
 
     Args:
@@ -169,6 +169,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
             until the identifier has the mass).
         identify: identify the masses with the announced source too (reported; an announced mass off
             by more than ``controller.mass_id_disagreement`` is named in the reasons).
+        truth: the configuration the plant integrates when the rig is not the model (``truth.truth_config``;
+            default ``cfg``); the controller, estimator and filter design on ``cfg`` alone.
     """
     if control not in CONTROLS:
         raise ValueError(f'control {control!r}: expected one of {", ".join(CONTROLS)}')
@@ -181,7 +183,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     believed = passages_of(cfg, scenario.loads, belief)
     prior = cfg.controller.mass_id_prior_kg
     announced = [(t, replace(p, mass_kg=prior)) for t, p in believed] if identifying else believed
-    plant = plant if plant is not None else SampledPlant(cfg, scenario)
+    plant = plant if plant is not None else SampledPlant(truth if truth is not None else cfg, scenario)
     if control == 'preview':
         law: ControlLaw | PreviewLaw = PreviewLaw(cfg, preview)
     elif control == 'none':                # 0 V throughout: no gains to design, no loads to check

@@ -74,6 +74,7 @@ from movingmass_ros.nodes.common import (
 from movingmass_ros.nodes.readiness import InputWatch
 from movingmass_ros.nodes.series_plan import plan_of_msg
 from movingmass_ros.series import SeriesCursor, bag_metadata
+from movingmass_ros.truth import truth_overlay
 
 # What is recorded: topic -> (message class, type name, QoS the publishers offer).
 RECORDED: dict[str, tuple[type, str, Any]] = {
@@ -216,6 +217,8 @@ class RecorderNode(Node):
         self.root = Path(self.settings['root'])
         self.mode = self.cfg.controller.mode
         self.scenario_yaml = Path(self.settings['scenario_file']).read_text() if self.settings['scenario_file'] else ''
+        truth = truth_overlay(self.cfg)         # a simulated rig's truth apart from the model (simulation.truth_file)
+        self.truth_yaml = yaml.safe_dump(truth, sort_keys=True) if truth else ''
         self.revision = git_revision()
         self.writer = _Writer(self.settings['queue_limit'], self.settings['flush_period_s'], typestore())
         self.writer.start()
@@ -275,7 +278,8 @@ class RecorderNode(Node):
         info.header.stamp = self.get_clock().now().to_msg()
         metadata = {'run_id': info.run_id, 'package_version': info.package_version, 'git_revision': info.git_revision,
                     'schedule_hash': info.schedule_hash, 'parameters_yaml': info.parameters_yaml,
-                    'scenario_yaml': info.scenario_yaml, 'started_utc': self._stamp(), **(series or {})}
+                    'scenario_yaml': info.scenario_yaml, 'truth_yaml': self.truth_yaml, 'started_utc': self._stamp(),
+                    **(series or {})}
         self.writer.put(('open', self.bag_dir, metadata))
         for item in self.pre:
             self.writer.put(('write', *item))

@@ -66,6 +66,7 @@ from movingmass_ros.nodes.intake import Intake
 from movingmass_ros.nodes.readiness import ReadinessBoard
 from movingmass_ros.params import RigConfig
 from movingmass_ros.scenario import load_scenario
+from movingmass_ros.truth import truth_config, truth_overlay
 
 _WATCH_S = 0.01  # wall period of the lockstep watchdog and of the start check
 _DELIVER_S = 5.0  # s a finished plant waits for its subscribers to acknowledge the last samples
@@ -104,7 +105,8 @@ class SimPlantNode(Node):
                     Scenario.single(cfg, _or(settings['mass_kg'], cfg.loads.masses_kg[0]),
                                     _or(settings['speed_m_s'], cfg.loads.speeds_m_s[0])))
         started = time.monotonic()
-        self.plant = SampledPlant(cfg, scenario)
+        self.truth = truth_overlay(cfg)          # the rig's truth apart from the model (simulation.truth_file)
+        self.plant = SampledPlant(truth_config(cfg, self.truth), scenario)
         self.sensors = SimulatedSensors.from_config(cfg)
         self.positions = list(cfg.sensors.positions_m)
         self.period = cfg.controller.period_s
@@ -159,8 +161,9 @@ class SimPlantNode(Node):
         self.watch = self.create_timer(_WATCH_S, self.on_watch)
         self.get_logger().info(
             f'{settings["clock_mode"]}: {len(scenario.loads)} load(s), {self.plant.n_ticks} ticks of '
-            f'{self.period * 1e3:g} ms, truth with {self.plant.model.n} modes (maps in '
-            f'{time.monotonic() - started:.2f} s); waiting for {dict(self.expected)}')
+            f'{self.period * 1e3:g} ms, truth with {self.plant.model.n} modes'
+            + (f', apart from the model in {self.truth}' if self.truth else '')
+            + f' (maps in {time.monotonic() - started:.2f} s); waiting for {dict(self.expected)}')
 
     def _expected(self, pairs: tuple[str, ...]) -> dict[str, int]:
         out = {}

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
+import yaml
 from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 
 from movingmass_ros.core.plant import SampledPlant, Scenario
@@ -45,6 +46,7 @@ from movingmass_ros.run.launcher import (
 )
 from movingmass_ros.run.observer import Observer
 from movingmass_ros.series import SeriesPlan
+from movingmass_ros.truth import truth_overlay
 
 
 def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_process: bool = False,
@@ -54,7 +56,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               hook: Callable[[Observer, Processes | None], None] | None = None,
               settings: Mapping[str, Mapping[str, Any]] | None = None,
               compose: Sequence[str] = (), series: SeriesPlan | None = None, streams: bool = True,
-              key: RunKey | None = None) -> dict[str, Any]:
+              key: RunKey | None = None, truth: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
@@ -67,7 +69,9 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     ``streams`` False: this process does not take the samples and commands (:class:`Observer`), and the
     metrics are the tick counts; for a recorded run, whose bags hold the rest. The run's control-path key
     is made for it and held in memory only; with ``key`` (the caller's, which it keeps and closes) another
-    process it starts can join the run authenticated (it inherits ``key.fd``).
+    process it starts can join the run authenticated (it inherits ``key.fd``). ``truth``: the plant's values
+    apart from the model (``movingmass_ros.truth``; default: ``simulation.truth_file``), written to the run
+    directory for the plant and the recorder; the result's 'truth' is the overlay the plant used.
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -83,6 +87,10 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
             held.callback(key.close)
         if key is not None:
             cfg = cfg.updated({'security.key_file': key.path})
+        truth = dict(truth) if truth is not None else truth_overlay(cfg)
+        if truth:
+            files.truth_file.write_text(yaml.safe_dump(truth, sort_keys=True))
+            cfg = cfg.updated({'simulation.truth_file': str(files.truth_file)})
         if lockstep:                           # no deadlines to meet; busy the whole run, FIFO would starve the rest
             cfg = cfg.updated({'scheduling.fifo_priority': 0})
         n_ticks = SampledPlant.tick_count(cfg, scenario)
@@ -177,6 +185,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                 'wall_s': wall, 'startup_s': up - started,
                 'realtime_factor': duration / wall if wall > 0 else float('inf'),
                 'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': bag,
+                'truth': truth,
                 'bags': sorted(str(d) for d in _bags_in(record_root) - before),
                 'recorder_error': recorder_error,
                 'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process,

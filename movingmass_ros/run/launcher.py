@@ -52,16 +52,19 @@ def ros_environment(domain_id: int) -> dict[str, str]:
 
 @dataclass
 class RunFiles:
-    """The files of a run in ``directory``: parameters, scenario, logs (the key is not among them: RunKey)."""
+    """The files of a run in ``directory``: parameters, scenario, the truth overlay, logs (the key is not among
+    them: RunKey)."""
 
     directory: Path
     params_file: Path = field(init=False)
     scenario_file: Path = field(init=False)
+    truth_file: Path = field(init=False)
 
     def __post_init__(self) -> None:
         self.directory.mkdir(parents=True, exist_ok=True)
         self.params_file = self.directory / 'params.yaml'
         self.scenario_file = self.directory / 'scenario.yaml'
+        self.truth_file = self.directory / 'truth.yaml'
 
     def log(self, node: str) -> Path:
         return self.directory / f'{node}.log'

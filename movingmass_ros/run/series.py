@@ -8,6 +8,7 @@ step (movingmass_ros.series). ``make demo`` and `movingmass series --sim` run th
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -49,10 +50,12 @@ def series_bags(bags: list[str], plan: SeriesPlan) -> list[Path]:
 
 def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockstep: bool = True,
                    schedule_cache: str = '', report_dir: Path | None = None, progress: Progress | None = None,
-                   report_progress: Progress | None = None) -> tuple[dict[str, Any], Report]:
+                   report_progress: Progress | None = None, truth: Mapping[str, Any] | None = None
+                   ) -> tuple[dict[str, Any], Report]:
     """Every passage of ``plan`` in one start of the simulated graph, each its own bag under
     ``runs_root``/<series id>/, and the report (in ``report_dir``, default its report/): the keys of
-    `movingmass series --json`, and the report.
+    `movingmass series --json`, and the report. ``truth``: the simulated rig apart from the model
+    (``movingmass_ros.truth``; default ``simulation.truth_file``).
 
     Raises:
         RunError: the graph failed, or a passage has no bag.
@@ -67,7 +70,7 @@ def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockste
         settings['controller'] = {'schedule_cache': schedule_cache}
     run = run_graph(cfg.updated({'controller.mode': 'none'}), scenario, lockstep=lockstep, record_root=root,
                     series=plan, settings=settings, progress=progress,
-                    timeout_s=max(600.0, 5.0 * scenario.duration_s), streams=False)
+                    timeout_s=max(600.0, 5.0 * scenario.duration_s), streams=False, truth=truth)
     if run['recorder_error']:
         raise RunError(f'series {plan.series_id}: {run["recorder_error"]}')
     bags = series_bags(run['bags'], plan)
@@ -75,7 +78,7 @@ def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockste
     return {'series_id': plan.series_id, 'graph_starts': 1, 'clock': run['clock'],
             'passages': passage_rows(plan, bags, report), 'ticks': run['ticks'], 'missed_ticks': run['missed_ticks'],
             'simulated_s': scenario.duration_s, 'graph_wall_s': run['wall_s'], 'wall_s': time.monotonic() - started,
-            'runs_root': str(root), **report_keys(report)}, report
+            'runs_root': str(root), 'truth': run['truth'], **report_keys(report)}, report
 
 
 def report_keys(report: Report) -> dict[str, Any]:

@@ -63,3 +63,22 @@ def test_a_bad_grid_is_refused_naming_the_value(change, message):
     values = {'masses_kg': (0.3,), 'speeds_m_s': (0.5,), 'controls': ('tv',), **change}
     with pytest.raises(ConfigError, match=message):
         Grid(**values)
+
+
+def test_a_truth_axis_is_a_column_and_each_row_the_passage_on_that_plant(cfg):
+    """--truth-set shaker.force_constant=...: the plant alone changes (the controller designs on the model);
+    a row per truth, each the passage `simulate --truth-set` gives."""
+    from movingmass_ros.truth import truth_config
+
+    grid = Grid(masses_kg=(0.509,), speeds_m_s=(0.3,), controls=('preview',), noise_m=1e-6,
+                truths=(('shaker.force_constant', (2.3, 4.6, 13.8)),))
+    result = sweep(cfg, grid, jobs=1)
+    assert result.truth_names == ('shaker.force_constant',) and result.meta['passages'] == 3 * 2
+    assert [r['truth.shaker.force_constant'] for r in result.rows] == [2.3, 4.6, 13.8]
+    scenario = Scenario.single(cfg, 0.509, 0.3)
+    for row in result.rows:
+        truth = truth_config(cfg, {'shaker.force_constant': row['truth.shaker.force_constant']})
+        alone = simulate(cfg, scenario, 'preview', noise_m=1e-6, seed=row['seed'], truth=truth).metrics()
+        assert row['peak_beam_m'] == alone['peak_deflection_beam']
+    pct = {r['truth.shaker.force_constant']: r['peak_beam_pct'] for r in result.rows}
+    assert pct[4.6] < 35.0 < pct[2.3] and pct[13.8] > 100.0, pct      # the model's shaker, half, three times

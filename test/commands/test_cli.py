@@ -58,6 +58,19 @@ def test_simulate_json_has_the_documented_keys_and_is_deterministic():
     assert len(first['params']['Q']) == 7 and first['params']['dt'] == 0.015
 
 
+def test_simulate_reports_the_truth_it_ran_on_and_sweep_writes_a_column_per_truth(tmp_path):
+    base = ('simulate', '--mass', '0.509', '--speed', '0.3', '--control', 'none', '--json')
+    assert json.loads(_cli(*base).stdout)['truth'] == {}
+    truth = json.loads(_cli(*base, '--truth-set', 'shaker.force_constant=2.3').stdout)['truth']
+    assert truth == {'shaker.force_constant': 2.3}
+    res = _cli('sweep', '--mass', '0.509', '--speed', '0.3', '--control', 'preview', '--truth-set',
+               'shaker.force_constant=2.3,4.6,13.8', '--out', tmp_path, '--no-figures', '--jobs', '1')
+    with (tmp_path / 'sweep.csv').open() as f:
+        header, *rows = [line.split(',') for line in f.read().splitlines()]
+    column = header.index('truth.shaker.force_constant')
+    assert [float(r[column]) for r in rows] == [2.3, 4.6, 13.8], res.stdout
+
+
 def test_bad_arguments_give_one_line_and_exit_2(tmp_path):
     res = _cli('simulate', '--mass', '0.5', check=False)
     assert res.returncode == 2 and res.stderr.strip().splitlines() == ['movingmass simulate: --mass and --speed are '

@@ -198,3 +198,24 @@ def test_a_passage_sharing_the_beam_is_not_identified_in_the_graph_and_keeps_its
     assert [m.passage_id for m in identified] == [1]
     log = (Path(out['run_dir']) / 'controller.log').read_text()
     assert 'passage 2: mass not identified: passage 1 is on the beam' in log
+
+
+def test_a_graph_on_a_truth_apart_from_the_model_equals_the_offline_simulator_and_its_bag_records_it(sim_run):
+    """--truth-set shaker.force_constant: the plant node integrates the truth, the controller designs on the
+    model (as offline); the bag's metadata holds the overlay."""
+    from movingmass_ros.analysis.replay import load_run
+    from movingmass_ros.truth import truth_config
+
+    cfg = params.load()
+    overlay = {'shaker.force_constant': 0.7 * cfg.shaker.force_constant, 'beam.damping_ratio': 0.04}
+    scenario = Scenario.single(cfg, 0.509, 0.3)
+    offline = simulate(cfg, scenario, 'preview', truth=truth_config(cfg, overlay)).metrics()
+    model = simulate(cfg, scenario, 'preview').metrics()
+    none = simulate(cfg, scenario, 'none').metrics()['peak_deflection']['0.25']
+    out = sim_run('--mass', '0.509', '--speed', '0.3', '--control', 'preview',
+                  *[a for name, value in overlay.items() for a in ('--truth-set', f'{name}={value!r}')])
+    assert out['truth'] == pytest.approx(overlay) and out['missed_ticks'] == 0
+    graph, expected = out['peak_deflection']['0.25'], offline['peak_deflection']['0.25']
+    assert abs(graph - expected) <= 0.01 * none, (graph, expected, none)
+    assert abs(expected - model['peak_deflection']['0.25']) > 0.02 * none      # the truth does change the passage
+    assert load_run(out['bag']).truth == pytest.approx(overlay)
