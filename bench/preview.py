@@ -12,8 +12,9 @@ design a plan (the light gates' lead at 1 m/s is 50 ms), and the delay margin: t
 5 ms) on plants whose command arrives 0-26 ms after its sample (from 15 ms on, a tick late: what the
 simulated plant does in real time with a command that misses its tick); and the divergence guard on
 loops made unstable on purpose (no rate weight and a command a tick late; the actuator 4x and 6x
-stronger than the model), with the guard and without it; and the frozen loop with the filter on the
-design model (why the guard watches the loop instead: that check cannot fail).
+stronger than the model), with the guard and without it; the frozen loop with the filter on the
+design model (why the guard watches the loop instead: that check cannot fail); and the model error: plants
+whose truth differs from the model (beam, shaker, modes, sensors) under the design on the model.
 """
 
 from __future__ import annotations
@@ -147,6 +148,75 @@ def guard_runs(cfg: params.RigConfig) -> list[tuple[str, float, float, list[tupl
     return out
 
 
+MODEL_ERROR_CASES = [(0.261, 0.6), (0.3, 0.55), (0.371, 0.45), (0.509, 0.3), (0.45, 0.25)]
+
+
+def _scaled(name: str, factor: float) -> tuple[str, dict[str, object]]:
+    """A truth whose ``name`` is ``factor`` times the model's (the label says so)."""
+    return f'{name} x{factor:g}', {name: factor}
+
+
+TRUTHS: list[tuple[str, dict[str, object]]] = [
+    _scaled('beam.flexural_rigidity_n_m2', 0.9), _scaled('beam.flexural_rigidity_n_m2', 1.1),
+    _scaled('beam.mass_per_length_kg_m', 0.95), _scaled('beam.mass_per_length_kg_m', 1.05),
+    _scaled('beam.damping_ratio', 0.5), _scaled('beam.damping_ratio', 2.0),
+    _scaled('shaker.force_constant', 0.5), _scaled('shaker.force_constant', 0.7),
+    _scaled('shaker.force_constant', 1.5), _scaled('shaker.force_constant', 2.5),
+    _scaled('shaker.force_constant', 3.0),
+    _scaled('shaker.pole_rad_s', 0.7), _scaled('shaker.pole_rad_s', 1.3),
+    _scaled('shaker.stiffness_n_m', 0.8), _scaled('shaker.stiffness_n_m', 1.2),
+    ('3 modes', {'simulation.n_modes': 3}), ('12 modes', {'simulation.n_modes': 12}),
+    ('sensors 2 mm off', {'sensors.positions_m': 0.002}),
+]
+"""Plants apart from the model (the controller designs on config/rig.yaml): a factor on a parameter, or a value
+(the modes), or an offset (the sensors)."""
+
+
+def _overlay(cfg: params.RigConfig, spec: dict[str, object]) -> dict[str, object]:
+    flat = cfg.flat()
+    out: dict[str, object] = {}
+    for name, change in spec.items():
+        if name == 'simulation.n_modes':
+            out[name] = change
+        elif name == 'sensors.positions_m':
+            out[name] = [x + float(change) for x in flat[name]]
+        else:
+            out[name] = float(change) * flat[name]
+    return out
+
+
+def model_error(cfg: params.RigConfig) -> list[dict[str, object]]:
+    """Preview designed on the model, run on each truth of TRUTHS (movingmass_ros.truth), for every load of
+    MODEL_ERROR_CASES (1 um noise, seed 1): the worst peaks over the loads in % of the no-control run on
+    the same truth, the largest voltage, the loads worse than no control anywhere, and the loops the
+    divergence guard opened."""
+    from movingmass_ros.truth import truth_config
+
+    design = PreviewDesign(cfg)
+    rows = []
+    for label, spec in [('the model', {}), *TRUTHS]:
+        truth = truth_config(cfg, _overlay(cfg, spec))
+        worst: dict[str, float] = {'0.25': 0.0, 'sensor': 0.0, 'beam': 0.0, 'u': 0.0}
+        worse, opened = [], 0
+        for m, v in MODEL_ERROR_CASES:
+            sc = Scenario.single(cfg, m, v)
+            plant = SampledPlant(truth, sc)
+            none = simulate(cfg, sc, 'none', plant=plant, noise_m=1e-6, seed=1).metrics()
+            run = simulate(cfg, sc, 'preview', plant=plant, noise_m=1e-6, seed=1, preview=design)
+            got = run.metrics()
+            pct = {x: 100 * got['peak_deflection_truth'][x] / none['peak_deflection_truth'][x]
+                   for x in got['peak_deflection_truth']}
+            beam = 100 * got['peak_deflection_beam'] / none['peak_deflection_beam']
+            worst = {'0.25': max(worst['0.25'], pct['0.25']), 'sensor': max(worst['sensor'], *pct.values()),
+                     'beam': max(worst['beam'], beam), 'u': max(worst['u'], got['peak_voltage'])}
+            if max(*pct.values(), beam) > 100.0:
+                worse.append(f'{m} kg at {v} m/s ({max(*pct.values(), beam):.0f} %)')
+            opened += bool(np.any(run.mode == 'none'))
+        rows.append({'truth': label, **worst, 'worse': worse, 'opened': opened})
+        print(f'model error: {label} done', file=sys.stderr, flush=True)
+    return rows
+
+
 def frozen_growth(cfg: params.RigConfig, m: float, v: float, samples: int = 16) -> float:
     """Largest spectral radius of the frozen closed loop (design model's tick map, the plan's gain, the
     Kalman filter with its steady-state gain for that map) at ``samples`` instants of the passage."""
@@ -231,7 +301,7 @@ def _table(rows: list[dict[str, object]]) -> list[str]:
 def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], times: list[tuple[float, int, float]],
              margin: list[tuple[str, float, float, list[tuple[float, float]]]],
              guarded: list[tuple[str, float, float, list[tuple[float, float, str]]]],
-             frozen: list[tuple[str, float]], command: str) -> str:
+             frozen: list[tuple[str, float]], model: list[dict[str, object]], command: str) -> str:
     lines = ['# Preview control against its targets', '',
              f'Produced by `{command}` on {time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}. '
              + (__doc__ or '').split('\n\n')[2].replace('\n', ' '), '', _summary(rows), '', *_table(rows), '',
@@ -260,6 +330,18 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
               '|---|---:|---:|---:|---:|---:|---:|---:|']
     lines += [f'| {label} | {m} | {v} | {off[0]:.1f} | {off[1]:.2f} | {on[0]:.1f} | {on[1]:.2f} | {on[2]} |'
               for label, m, v, (off, on) in guarded]
+    lines += ['', '## Model error: the rig is not the model', '',
+              'Preview designed on config/rig.yaml, run on a simulated rig whose truth differs '
+              '(`movingmass_ros/truth.py`; the controller, its estimator and filter see only the model), for '
+              f'{len(MODEL_ERROR_CASES)} loads (' + ', '.join(f'{m} kg at {v} m/s' for m, v in MODEL_ERROR_CASES)
+              + '), 1 um noise: the worst peak over the loads in % of no control on the same truth, the largest '
+              'voltage, the loads made worse than no control at a sensor or over the beam, and how many loops the '
+              'divergence guard opened. What the shaker\'s static gain does (the force constant) is what no one '
+              'knows before measuring a rig.', '',
+              r'| truth of the plant | 0.25 m | worst sensor | beam | max \|u\| (V) | guard opened | worse than no '
+              'control |', '|---|---:|---:|---:|---:|---:|---|']
+    lines += [f"| {r['truth']} | {r['0.25']:.1f} | {r['sensor']:.1f} | {r['beam']:.1f} | {r['u']:.2f} | "
+              f"{r['opened']} of {len(MODEL_ERROR_CASES)} | {', '.join(r['worse']) or '-'} |" for r in model]
     lines += ['', '## Frozen loop with the filter, on the design model', '',
               'Largest spectral radius of the frozen closed loop (the design model\'s tick map, the plan\'s gain, '
               'the Kalman filter with its steady-state gain) at 16 instants of the passage. On its own model the '
@@ -276,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     cfg = params.load()
     text = markdown(evaluate(cfg), evaluate(cfg, HOLDOUT, HOLDOUT_VARIANTS), design_times(cfg), delay_margin(cfg),
-                    guard_runs(cfg), frozen_cases(cfg),
+                    guard_runs(cfg), frozen_cases(cfg), model_error(cfg),
                     'bench/preview.py' + (f' --out {args.out}' if args.out else ''))
     if args.out:
         args.out.write_text(text)
