@@ -116,7 +116,8 @@ def delay_margin(cfg: params.RigConfig) -> list[tuple[str, float, float, list[tu
     return out
 
 
-GUARD_OFF = {'controller.preview_guard_nyquist_v': 1e9, 'controller.preview_guard_saturated_s': 1e9}
+GUARD_OFF = {'controller.preview_guard_nyquist_v': 1e9, 'controller.preview_guard_saturated_s': 0.0,
+             'controller.preview_guard_deflection': 1e9}
 GUARD_CASES = [('no rate weight, command 18 ms (a tick late)', 0.371, 0.55, {'controller.preview_rate_weight': 0.0},
                 0.018, 1.0),
                ('no rate weight, command 18 ms (a tick late)', 0.509, 0.25, {'controller.preview_rate_weight': 0.0},
@@ -189,7 +190,7 @@ def model_error(cfg: params.RigConfig) -> list[dict[str, object]]:
     """Preview designed on the model, run on each truth of TRUTHS (movingmass_ros.truth), for every load of
     MODEL_ERROR_CASES (1 um noise, seed 1): the worst peaks over the loads in % of the no-control run on
     the same truth, the largest voltage, the loads worse than no control anywhere, and the loops the
-    divergence guard opened."""
+    guards opened."""
     from movingmass_ros.truth import truth_config
 
     design = PreviewDesign(cfg)
@@ -322,8 +323,9 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
               '|---|---:|---:|' + '---:|' * len(DELAYS_S)]
     lines += [f'| {label} | {m} | {v} | ' + ' | '.join(f'{p:.1f} / {u:.2f}' for p, u in row) + ' |'
               for label, m, v, row in margin]
-    lines += ['', '## Divergence guard', '', 'Loops made unstable on purpose, without the guard and with it '
-              '(`core/divergence.py`: the voltage alternating tick to tick, or against its limit, opens the loop '
+    lines += ['', '## Divergence guard', '', 'Loops made unstable on purpose, without the guards and with them '
+              '(`core/divergence.py`: the voltage alternating tick to tick, or a sensor beyond '
+              '`controller.preview_guard_deflection` of the no-control peak the model predicts, opens the loop '
               'and ramps it to 0 V). 0.25 m peak in % of no control, max |u| (V), and when it tripped (from the '
               "load's entry).", '',
               r'| case | m (kg) | v (m/s) | without: 0.25 m | max \|u\| | with: 0.25 m | max \|u\| | tripped |',
@@ -336,7 +338,7 @@ def markdown(rows: list[dict[str, object]], held_out: list[dict[str, object]], t
               f'{len(MODEL_ERROR_CASES)} loads (' + ', '.join(f'{m} kg at {v} m/s' for m, v in MODEL_ERROR_CASES)
               + '), 1 um noise: the worst peak over the loads in % of no control on the same truth, the largest '
               'voltage, the loads made worse than no control at a sensor or over the beam, and how many loops the '
-              'divergence guard opened. What the shaker\'s static gain does (the force constant) is what no one '
+              'guards opened. What the shaker\'s static gain does (the force constant) is what no one '
               'knows before measuring a rig.', '',
               r'| truth of the plant | 0.25 m | worst sensor | beam | max \|u\| (V) | guard opened | worse than no '
               'control |', '|---|---:|---:|---:|---:|---:|---|']

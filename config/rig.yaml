@@ -91,8 +91,14 @@
                                         # designed loop's largest is 0.014 V over docs/preview.md; unstable loops pass
                                         # 0.2 V while the deflection is below the no-control peak): 0 V until the next load
       preview_guard_nyquist_s: 0.045    # s: three ticks in a row, so one disturbed tick (a late command) does not trip it
-      preview_guard_saturated_s: 0.1    # s: the design keeps 3.2 V of the 4 V; against the limit for 0.1 s it is not
-                                        # the designed loop any more
+      preview_guard_saturated_s: 0.0    # s; 0 = off: a push against the limit still reduces the deflection (a shaker
+                                        # half as strong as the model: with 0.1 s it opened working loops, 95-105 % of
+                                        # no control; off, <= 44 %: docs/preview.md "Model error"); a loop that runs
+                                        # into the limit is caught by the deflection guard
+      preview_guard_deflection: 0.5     # a sensor beyond half the no-control peak the model predicts for the plan opens
+                                        # the loop: the designed loop stays below 28 % there, with the belief 20 % off
+                                        # below 35 % of the predicted peak; a loop the shaker's gain has made unstable
+                                        # passes it long before its own peak (docs/preview.md)
       preview_guard_release_s: 0.2      # s: tripped, the voltage ramps to 0 V over 0.2 s (8 periods of the loaded first
                                         # mode): released at once the feedforward's push drops the load onto the beam
                                         # like a step (up to 150 % of the no-control peak), ramped 86-103 % (docs/preview.md)

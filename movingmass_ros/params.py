@@ -159,8 +159,10 @@ SPECS: tuple[ParamSpec, ...] = (
          'above its limit'),
     _pos('controller.preview_guard_release_s', 's', 'preview divergence guard: the voltage goes to 0 V over this '
          'time once it trips'),
-    _pos('controller.preview_guard_saturated_s', 's', 'preview divergence guard: how long the voltage may stay beyond '
-         'shaker.voltage_limit_v'),
+    _pos('controller.preview_guard_deflection', '', 'preview deflection guard: the loop opens when a sensor sees more '
+         'than this fraction of the no-control peak the model predicts for the plan'),
+    _f('controller.preview_guard_saturated_s', 's', 'preview divergence guard: how long the voltage may stay beyond '
+       'shaker.voltage_limit_v; 0: off (a saturated push that still reduces the deflection is kept)', 0.0),
     _f('controller.preview_settle_s', 's', 'preview horizon after the last load has left', 0.0),
     # estimator
     ParamSpec('estimator.lowpass_order', int, '', 'order of the Butterworth low-pass on dw/dt', bounds=(1, 20)),
@@ -365,6 +367,7 @@ class ControllerParams:
     preview_guard_nyquist_v: float
     preview_guard_nyquist_s: float
     preview_guard_saturated_s: float
+    preview_guard_deflection: float
     preview_guard_release_s: float
     preview_settle_s: float
 
@@ -755,6 +758,7 @@ BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_guard_nyquist_s': 0.045,
     'controller.preview_guard_saturated_s': 1e9,
     'controller.preview_guard_release_s': 0.2,
+    'controller.preview_guard_deflection': 1e9,     # no deflection guard
 }
 """Parameters added after runs were recorded, with the value that reproduces how such a run's controller
 worked before they existed: replay and report fill a recording's missing keys from here."""

@@ -10,7 +10,11 @@ limit. Two signs, both on the law's unclipped voltage u_k, trip the guard:
   ticks in a row. The designed loop's largest is 0.014 V over every case, belief corner and actuator
   error of docs/preview.md; unstable loops pass 0.2 V while the deflection is still below the
   no-control peak;
-- |u_k| beyond the limit for ``saturated_ticks`` ticks in a row (the design keeps 3.2 V of the 4 V).
+- |u_k| beyond the limit for ``saturated_ticks`` ticks in a row (``controller.preview_guard_saturated_s``;
+  0 turns this rule off, as config/rig.yaml does: a saturated push still reduces the deflection).
+
+The preview law adds a third, on the beam itself (``core.preview_law``): a sensor beyond
+``controller.preview_guard_deflection`` of the no-control peak the model predicts trips it too.
 
 Tripped, the feedback stops and the voltage goes to 0 V in a straight line over ``release_s`` from
 the mean of the last two (the tick-to-tick alternation removed). At once would release the
@@ -41,7 +45,8 @@ class DivergenceGuard:
         ctl = cfg.controller
         self.nyquist_v = ctl.preview_guard_nyquist_v
         self.nyquist_ticks = max(1, round(ctl.preview_guard_nyquist_s / ctl.period_s))
-        self.saturated_ticks = max(1, round(ctl.preview_guard_saturated_s / ctl.period_s))
+        self.saturated_ticks = max(1, round(ctl.preview_guard_saturated_s / ctl.period_s)) \
+            if ctl.preview_guard_saturated_s > 0.0 else math.inf      # 0: no saturation rule
         self.u_max = cfg.shaker.voltage_limit_v
         self.release_ticks = max(1, round(ctl.preview_guard_release_s / ctl.period_s))
         self.reset()

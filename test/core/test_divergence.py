@@ -28,11 +28,21 @@ def test_a_smooth_or_a_little_alternating_voltage_does_not_trip_it(cfg, guard):
     assert all(guard.command(float(x)) == (float(x), '') for x in u)
 
 
-def test_a_voltage_held_beyond_the_limit_trips_it(cfg, guard):
-    ticks = round(cfg.controller.preview_guard_saturated_s / cfg.controller.period_s)
+def test_a_voltage_held_beyond_the_limit_trips_it_when_that_rule_is_on(cfg):
+    on = cfg.updated({'controller.preview_guard_saturated_s': 0.1})
+    guard = DivergenceGuard(on)
+    ticks = round(0.1 / cfg.controller.period_s)
     over = 1.1 * cfg.shaker.voltage_limit_v
     whys = [guard.command(over)[1] for _ in range(ticks)]
     assert whys[:-1] == [''] * (ticks - 1) and whys[-1].startswith('divergence guard: the voltage beyond')
+
+
+def test_the_rig_keeps_a_saturated_push_the_saturation_rule_is_off(cfg, guard):
+    """config/rig.yaml: preview_guard_saturated_s 0 (a shaker weaker than the model pushes against its limit and
+    still helps: docs/preview.md, "Model error")."""
+    assert cfg.controller.preview_guard_saturated_s == 0.0
+    over = 1.1 * cfg.shaker.voltage_limit_v
+    assert all(guard.command(over) == (over, '') for _ in range(400))
 
 
 def test_tripped_the_voltage_ramps_from_the_mean_of_the_last_two_to_zero_and_stays_until_reset(cfg, guard):
@@ -50,17 +60,17 @@ def test_tripped_the_voltage_ramps_from_the_mean_of_the_last_two_to_zero_and_sta
 
 
 def test_the_preview_law_with_a_runaway_loop_is_opened_and_ends_near_the_no_control_peak(cfg):
-    """An actuator 4x stronger than the model makes the preview loop unstable: without the guard it
-    oscillates into saturation; with it the loop opens and the peak stays near the no-control one."""
+    """An actuator 4x stronger than the model makes the preview loop unstable: without the guards it
+    oscillates into saturation; with them the loop opens and the peak stays near the no-control one."""
     sc = Scenario.single(cfg, 0.371, 0.55)
     strong = SampledPlant(cfg.updated({'shaker.input_gain': 4 * cfg.shaker.input_gain}), sc)
     none = simulate(cfg, sc, 'none').metrics()['peak_deflection_truth']['0.25']
-    off = cfg.updated({'controller.preview_guard_nyquist_v': 1e9, 'controller.preview_guard_saturated_s': 1e9})
+    off = cfg.updated({'controller.preview_guard_nyquist_v': 1e9, 'controller.preview_guard_deflection': 1e9})
     unguarded = simulate(off, sc, 'preview', plant=strong)
     guarded = simulate(cfg, sc, 'preview', plant=strong)
     assert unguarded.metrics()['peak_deflection_truth']['0.25'] > 3 * none
     assert unguarded.metrics()['saturation_time'] > 0.1
-    assert any(r.startswith('divergence guard') for r in guarded.reasons)
+    assert any(r.startswith(('divergence guard', 'deflection guard')) for r in guarded.reasons), guarded.reasons
     assert guarded.metrics()['peak_deflection_truth']['0.25'] < 2.2 * none
     assert guarded.metrics()['saturation_time'] == 0.0
     assert abs(guarded.u[-20:]).max() == 0.0

@@ -1,0 +1,67 @@
+"""Preview on a rig whose truth is not its model: a shaker weaker than the model, a lower voltage limit, a
+shaker stronger than the model. Loads and beliefs other than those the guards were set on (config/rig.yaml:
+0.509 kg at 0.3 m/s and docs/preview.md's five loads)."""
+
+import pytest
+
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.simulate import Belief, simulate
+from movingmass_ros.truth import truth_config
+
+LOADS = [(0.43, 0.27), (0.28, 0.33), (0.49, 0.58)]
+
+
+def _worst_pct(cfg, scenario, truth, **kw):
+    """The worst peak at a sensor or over the beam in % of no control on the same truth, and the run."""
+    none = simulate(cfg, scenario, 'none', truth=truth, noise_m=1e-6, seed=5).metrics()
+    run = simulate(cfg, scenario, 'preview', truth=truth, noise_m=1e-6, seed=5, **kw)
+    got = run.metrics()
+    pct = [100 * got['peak_deflection_truth'][x] / none['peak_deflection_truth'][x] for x in got['peak_deflection']]
+    return max(*pct, 100 * got['peak_deflection_beam'] / none['peak_deflection_beam']), run
+
+
+@pytest.fixture(scope='module')
+def design(cfg):
+    return PreviewDesign(cfg)
+
+
+@pytest.mark.parametrize('factor', [0.4, 0.5])
+@pytest.mark.parametrize(('mass', 'speed'), LOADS)
+def test_a_shaker_weaker_than_the_model_still_helps_at_every_sensor_and_over_the_beam(cfg, design, factor, mass,
+                                                                                      speed):
+    """It pushes against its limit for a heavy slow load; the loop is kept (before: opened, 95-105 %)."""
+    truth = truth_config(cfg, {'shaker.force_constant': factor * cfg.shaker.force_constant})
+    for belief in (Belief(), Belief(1.2, 0.95)):
+        worst, run = _worst_pct(cfg, Scenario.single(cfg, mass, speed), truth, preview=design, belief=belief)
+        assert worst <= 50.0, (factor, mass, speed, belief, worst, run.reasons)
+
+
+def test_a_lower_voltage_limit_keeps_the_loop_inside_it_and_well_below_no_control(cfg):
+    """shaker.voltage_limit_v 2 V (the plan wants 2.5 V): before, the guard read the saturated push as a runaway
+    (103.6 % of no control)."""
+    low = cfg.updated({'shaker.voltage_limit_v': 2.0})
+    scenario = Scenario.single(low, 0.509, 0.3)
+    none = simulate(low, scenario, 'none', noise_m=1e-6, seed=1).metrics()
+    got = simulate(low, scenario, 'preview', noise_m=1e-6, seed=1).metrics()
+    pct = 100 * got['peak_deflection_truth']['0.25'] / none['peak_deflection_truth']['0.25']
+    assert pct <= 30.0 and got['peak_voltage'] <= 2.0, (pct, got['peak_voltage'])
+
+
+@pytest.mark.parametrize(('mass', 'speed'), LOADS)
+def test_the_deflection_guard_does_not_open_a_loop_on_the_model_even_with_the_belief_off(cfg, design, mass, speed):
+    for belief in (Belief(1.2, 0.95), Belief(0.8, 1.05)):
+        worst, run = _worst_pct(cfg, Scenario.single(cfg, mass, speed), None, preview=design, belief=belief)
+        assert not any('guard' in r for r in run.reasons), run.reasons
+        assert worst <= 35.0, (mass, speed, belief, worst)
+
+
+def test_a_loop_a_stronger_shaker_makes_unstable_is_opened_by_the_deflection_guard(cfg, design):
+    """A shaker 3x the model: the loop oscillates at ~22 Hz, which the Nyquist rule does not see; the deflection
+    guard opens it, and the peak is far below the unguarded loop's."""
+    truth = truth_config(cfg, {'shaker.force_constant': 3.0 * cfg.shaker.force_constant})
+    scenario = Scenario.single(cfg, 0.371, 0.45)
+    guarded, run = _worst_pct(cfg, scenario, truth, preview=design)
+    unguarded, _ = _worst_pct(cfg.updated({'controller.preview_guard_deflection': 1e9}), scenario, truth)
+    assert any(r.startswith('deflection guard') for r in run.reasons), run.reasons
+    assert guarded < 0.6 * unguarded, (guarded, unguarded)
