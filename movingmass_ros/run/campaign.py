@@ -116,7 +116,8 @@ class Context:
     def run(self, name: str, doc: Mapping[str, Any], *, control: str = 'tv',
             single_process: bool = True, overrides: Mapping[str, Any] | None = None,
             settings: Mapping[str, Mapping[str, Any]] | None = None,
-            hook: Callable[[Any, Any], None] | None = None, record_root: Path | None = None) -> Recorded:
+            hook: Callable[[Any, Any], None] | None = None, record_root: Path | None = None,
+            truth: Mapping[str, Any] | None = None) -> Recorded:
         cfg = self.cfg.updated({'controller.mode': control, **(overrides or {})})
         scenario = scenario_from_dict(doc, cfg, name)
         d = self.next_dir(name)
@@ -133,7 +134,7 @@ class Context:
 
         result = run_graph(cfg, scenario, lockstep=not self.realtime, single_process=single_process, run_dir=d / 'run',
                            domain=self.domains(), timeout_s=300.0, record_root=root, hook=watch,
-                           settings=settings)
+                           settings=settings, truth=truth)
         rec = _read(result)
         rec.auth = keys[0] if keys else Authenticator(None)
         return rec
@@ -326,6 +327,39 @@ def _schedule_case(mass: float, overrides: Mapping[str, Any], reason: str) -> Ca
         ok = bool(hit) and modes.get('tv', 0) == 0 and modes.get('ti', 0) > 0
         text = f'refused: "{hit[0]}"; on the beam {modes.get("ti", 0)} ticks ti, 0 tv' if ok else f'modes {modes}'
         return Outcome(text, ok, {'modes_on_beam': modes, 'reasons': sorted(reasons)})
+
+    return run
+
+
+# ---- the rig is not the model ----------------------------------------------------------------
+
+def _model_error_case(truth: Mapping[str, float], overrides: Mapping[str, Any], within_pct: float,
+                      reason: str = '') -> Callable[[Context], Outcome]:
+    """Preview designed on the model on a simulated rig whose ``truth`` differs (and the configuration's
+    ``overrides``, model and rig alike): the peak at every sensor within ``within_pct`` of no control on the
+    same rig, the applied voltage within the limit, and (``reason``) the reason of a loop the guards opened."""
+
+    def run(ctx: Context) -> Outcome:
+        from movingmass_ros.core.simulate import simulate
+        from movingmass_ros.truth import truth_config
+
+        cfg = ctx.cfg.updated({'controller.mode': 'preview', **overrides})
+        doc = _load(after=0.5)
+        rec = ctx.run('model_error', doc, control='preview', overrides=overrides, truth=truth)
+        scenario = scenario_from_dict(doc, cfg, 'model error')
+        none = simulate(cfg, scenario, 'none', truth=truth_config(cfg, truth)).metrics()['peak_deflection']
+        pos = [f'{x:g}' for x in cfg.sensors.positions_m]
+        peak = [max((abs(m.deflection[j]) for m in rec.deflection.values()), default=math.nan)
+                for j in range(len(pos))]
+        pct = {x: 100 * p / none[x] for x, p in zip(pos, peak, strict=True)}
+        u_max = max((abs(st.voltage) for _ns, st in rec.status), default=0.0)
+        limit = cfg.shaker.voltage_limit_v
+        opened = sorted({c.reason for c in rec.command.values() if 'guard' in c.reason})
+        ok = (max(pct.values()) <= within_pct and u_max <= limit + 1e-9 and rec.result['missed_ticks'] == 0
+              and (not reason or any(reason in r for r in opened)))
+        text = (', '.join(f'{x} m: {v:.0f} %' for x, v in pct.items()) + f' of no control (at most {within_pct:g} %),'
+                f' |u| <= {u_max:.2f} V (limit {limit:g} V)' + (f'; {opened[0]}' if opened else '; the loop kept'))
+        return Outcome(text.replace('|', '\\|'), ok, {'pct': pct, 'u_max': u_max, 'opened': opened})
 
     return run
 
@@ -1037,6 +1071,16 @@ CASES: tuple[Case, ...] = (
          'estimator.max_deflection_m 0.05', 'the guard predicts the scheduled loop unstable: tv refused, ti',
          _schedule_case(8.0, {'controller.schedule_masses_kg': [0.25, 0.55, 4.0, 8.0],
                               'estimator.max_deflection_m': 0.05}, 'predicted unstable')),
+    Case('model-shaker-weak', 'a shaker half as strong as the model', 'truth shaker.force_constant x0.5, preview',
+         'it pushes against its limit and the loop is kept: every sensor below 40 % of no control (before: the '
+         'saturation rule opened it, 104 %)', _model_error_case({'shaker.force_constant': 2.3}, {}, 40.0)),
+    Case('model-shaker-strong', 'a shaker three times as strong as the model', 'truth shaker.force_constant x3, '
+         'preview', 'the loop it makes unstable is opened by the deflection guard: every sensor below no control '
+         '(before: 315 %)', _model_error_case({'shaker.force_constant': 13.8}, {}, 100.0, 'deflection guard')),
+    Case('model-voltage-limit-2v', 'a 2 V voltage limit (the plan wants 2.5 V)', 'shaker.voltage_limit_v 2.0, '
+         'preview', 'the push held at 2 V, never beyond: every sensor below 40 % of no control (before: 103.6 % at '
+         '0.25 m)',
+         _model_error_case({}, {'shaker.voltage_limit_v': 2.0}, 40.0)),
     Case('controller-killed', 'the controller is killed mid-passage, restarted', 'SIGKILL 1 s after entry, real '
          'time, 0.1 m/s, then a new process (schedule from the cache)', 'watchdog 0 V within timeout + ramp; the new '
          'controller commands again while the load is on the beam, without a jump (tv once the latched passage '
