@@ -164,17 +164,13 @@ def plot_sampled_rho(t: Array, rho: Array, path: str | Path, title: str = '') ->
 
 
 def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel: str, title: str = '',
-              scale: float = 1e3, vlines: Sequence[float] = (), xlabel: str = 'time (s)',
-              hlines: Sequence[float] = (), hline_label: str = '',
-              spans: Sequence[tuple[float, float, str]] = ()) -> Path:
+              scale: float = 1e3, xlabel: str = 'time (s)', spans: Sequence[tuple[float, float, str]] = ()) -> Path:
     """Several runs' sampled signals over time on one axis, each held over its sample period (steps;
     paper Fig. 12 style).
 
     Args:
         runs: label ('none', 'ti', 'tv' or free text) -> (t in s, values).
         scale: factor applied to the values (1e3: m -> mm).
-        vlines: times to mark (load entry and exit).
-        hlines: levels to mark (e.g. the saturation limits), in the values' unit before ``scale``.
         spans: (start, end, label) intervals to shade, in s (e.g. a fault, the load on the beam).
     """
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -183,10 +179,6 @@ def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel:
     for label, (t, y) in runs.items():
         name, color, ls = _STYLE.get(label, (label, None, '-'))
         ax.step(t, np.asarray(y) * scale, ls, where='post', color=color, label=name, lw=1.2)
-    for x in vlines:
-        ax.axvline(x, color='k', lw=0.6, ls=':')
-    for i, y in enumerate(hlines):
-        ax.axhline(y * scale, color='0.4', lw=0.8, ls='--', label=hline_label if i == 0 and hline_label else None)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
