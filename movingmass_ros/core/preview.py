@@ -24,6 +24,7 @@ recursion gives u_j = -K_j xi_j, whose last column is the feedforward.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -79,6 +80,7 @@ class PreviewPlan:
     gains: Array
     maps: DelayedMaps
     loads: tuple[Load, ...]
+    none_peak_m: float = math.inf    # the no-control peak at the sensors the model predicts over the horizon
 
     def index(self, t_s: float) -> int | None:
         """The tick of the plan at t_s (None outside the horizon)."""
@@ -159,7 +161,18 @@ class PreviewDesign:
         loads = tuple(loads)
         t = self.horizon(loads, t0_s)
         maps = self.maps(loads, t)
-        return PreviewPlan(t0_s, self.period, self.riccati(maps), maps, loads)
+        return PreviewPlan(t0_s, self.period, self.riccati(maps), maps, loads, self.none_peak(maps))
+
+    def none_peak(self, maps: DelayedMaps) -> float:
+        """The largest deflection at the sensors the model predicts without control over these ticks (the
+        loads' gravity on the tick maps, from rest at 0 V), m: the preview law's deflection guard's bound."""
+        C = self.model.output_matrix(self.cfg.sensors.positions_m)
+        x = np.zeros(C.shape[1])
+        peak = 0.0
+        for Phi, g in zip(maps.Phi, maps.g, strict=True):
+            x = Phi @ x + g
+            peak = max(peak, float(np.max(np.abs(C @ x))))
+        return peak
 
     def riccati(self, maps: DelayedMaps) -> Array:
         """Gains (K, D) of the finite-horizon problem on these maps, terminal weight the empty beam's."""

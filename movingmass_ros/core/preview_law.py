@@ -103,11 +103,7 @@ class PreviewLaw:
         self.n = cfg.controller.n_modes
         self.filter = LoadKalmanFilter(cfg)
         self.guard = DivergenceGuard(cfg)
-        model = self.design.model
-        self.C = np.zeros((len(cfg.sensors.positions_m), model.n_states))   # the sensors' deflection of x
-        self.C[:, :model.n] = model.psi(np.asarray(cfg.sensors.positions_m, dtype=float))
         self.deflection_limit = cfg.controller.preview_guard_deflection
-        self.none_peak = np.inf                 # the no-control peak at the sensors the model predicts for the plan
         self.plan: PreviewPlan | None = None
         self.plan_ids: tuple[int, ...] = ()     # the passages of the current plan
         self.pending: tuple[PreviewPlan | None, tuple[int, ...], float] | None = None   # (plan, ids, from t)
@@ -178,7 +174,6 @@ class PreviewLaw:
             self.plan, self.plan_ids, _ = self.pending
             self.pending = None
             self.guard.reset()                   # a new load: the loop starts afresh
-            self.none_peak = self._none_peak(self.plan) if self.plan is not None else np.inf
             for pid, load in zip(self.plan_ids, self.plan.loads if self.plan is not None else (), strict=True):
                 before = old.get(pid)
                 x = load.position(t_s)
@@ -186,28 +181,20 @@ class PreviewLaw:
                     g = self.design.model.beam.gravity_m_s2     # the force the old plan lacked: -(m - m_old) g psi
                     self.filter.explain(-(load.mass_kg - before.mass_kg) * g * self.design.model.psi(x))
 
-    def _none_peak(self, plan: PreviewPlan) -> float:
-        """The largest deflection at the sensors the model predicts without control over the plan's horizon
-        (its loads' gravity on its own tick maps, from rest at 0 V), m."""
-        x = np.zeros(self.C.shape[1])
-        peak = 0.0
-        for Phi, g in zip(plan.maps.Phi, plan.maps.g, strict=True):
-            x = Phi @ x + g
-            peak = max(peak, float(np.max(np.abs(self.C @ x))))
-        return peak
-
-    def _deflection_guard(self, w: Array, valid: Sequence[bool]) -> None:
+    def _deflection_guard(self, plan: PreviewPlan, w: Array, valid: Sequence[bool]) -> None:
         """Open the loop when a sensor sees more than ``preview_guard_deflection`` of the no-control peak
-        the model predicts: whatever the model got wrong (the shaker's gain above all), the beam is then
-        on its way to worse than no control, and no control is what opening the loop leaves (the voltage
-        ramps to 0 V from the last one applied: a step to the plan's feedforward kicked the beam harder)."""
+        the model predicts for ``plan`` (``PreviewPlan.none_peak_m``, from its design): whatever the model
+        got wrong (the shaker's gain above all), the beam is then on its way to worse than no control, and
+        no control is what opening the loop leaves (the voltage ramps to 0 V from the last one applied: a
+        step to the plan's feedforward kicked the beam harder)."""
         ok = np.asarray(valid, dtype=bool) & np.isfinite(np.asarray(w, dtype=float))
-        if not ok.any() or self.guard.tripped or not np.isfinite(self.none_peak):
+        if not ok.any() or self.guard.tripped or not np.isfinite(plan.none_peak_m):
             return
         seen = float(np.max(np.abs(np.asarray(w, dtype=float)[ok])))
-        if seen > self.deflection_limit * self.none_peak:
-            self.guard.trip(f'deflection guard: {seen * 1e3:.3f} mm at a sensor, {100 * seen / self.none_peak:.0f} % '
-                            'of the no-control peak the model predicts', self.u_prev)
+        if seen > self.deflection_limit * plan.none_peak_m:
+            self.guard.trip(f'deflection guard: {seen * 1e3:.3f} mm at a sensor, '
+                            f'{100 * seen / plan.none_peak_m:.0f} % of the no-control peak the model predicts',
+                            self.u_prev)
 
     def step(self, t_s: float, w: Array, valid: Sequence[bool], announced: Sequence[tuple[float, Passage]] = (),
              install: bool = True, wait: bool = True) -> Command:
@@ -226,7 +213,7 @@ class PreviewLaw:
             self._install(t_s)
         j = self.plan.index(t_s) if self.plan is not None else None
         if j is not None:
-            self._deflection_guard(w, valid)
+            self._deflection_guard(self.plan, w, valid)
             K, reason = self.plan.gains[j], ''
         else:
             K = self.design.empty_gain()
