@@ -74,9 +74,7 @@ class MassIdentifier:
         self.prior = prior_kg
         self.fraction = fraction
         self.settle = settle_s
-        model = design.model
-        self.C = np.zeros((len(design.cfg.sensors.positions_m), model.n_states))
-        self.C[:, :model.n] = model.psi(np.asarray(design.cfg.sensors.positions_m, dtype=float))
+        self.C = design.model.output_matrix(design.cfg.sensors.positions_m)
         self.passage: Passage | None = None
         self.done: set[int] = set()
 

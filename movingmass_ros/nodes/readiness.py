@@ -24,6 +24,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.subscription import Subscription
 
 from movingmass_ros.auth import Authenticator
+from movingmass_ros.graph import NODES
+from movingmass_ros.nodes.intake import Intake
 
 GRAPH_READY = '/graph/ready'
 # Publishers keep their latest state for late subscribers. A subscriber needs room for a message of
@@ -69,20 +71,18 @@ class ReadinessBoard:
     graph); a message that is not authentic is refused (counted in ``refused``, logged)."""
 
     def __init__(self, node: Node, auth: Authenticator) -> None:
-        self.node = node
-        self.auth = auth
+        self.intake = Intake(node, GRAPH_READY, auth, tuple(NODES))
         self.latest: dict[str, NodeReady] = {}
-        self.refused = 0
         node.create_subscription(NodeReady, GRAPH_READY, self._on_ready, READY_LISTEN_QOS)
 
+    @property
+    def refused(self) -> int:
+        """Reports refused so far (not authentic)."""
+        return self.intake.refused
+
     def _on_ready(self, msg: NodeReady) -> None:
-        why = self.auth.problem(GRAPH_READY, msg)
-        if why:
-            self.refused += 1
-            self.node.get_logger().warning(f'{GRAPH_READY}: message for node {msg.node!r} refused: {why}',
-                                           throttle_duration_sec=1.0)
-            return
-        self.latest[msg.node] = msg
+        if self.intake.authentic(msg):
+            self.latest[msg.node] = msg
 
     def not_ready(self, names: Sequence[str]) -> list[str]:
         """Of these nodes, those that have not reported every input matched ('node (waiting for ...)')."""

@@ -84,6 +84,12 @@ class Recorded:
     diagnostics: list[Any] = field(default_factory=list)               # every ControllerDiagnostics
     auth: Authenticator = field(default_factory=lambda: Authenticator(None))   # the run's key
 
+    def peaks(self, n_sensors: int) -> list[float]:
+        """The recorded peak |w| at each of ``n_sensors`` sensors over the run, m, from the samples of that
+        layout (an injected sample of another size is left out; NaN without samples)."""
+        rows = [list(m.deflection) for m in self.deflection.values() if len(m.deflection) == n_sensors]
+        return list(np.nanmax(np.abs(np.array(rows, dtype=float)), axis=0)) if rows else [math.nan] * n_sensors
+
     def ticks_on_beam(self, entry_s: float = ENTRY, speed: float = SPEED, length: float = 0.6) -> list[int]:
         return [k for k in sorted(self.command) if entry_s <= k * T < entry_s + length / speed]
 
@@ -349,9 +355,7 @@ def _model_error_case(truth: Mapping[str, float], overrides: Mapping[str, Any], 
         scenario = scenario_from_dict(doc, cfg, 'model error')
         none = simulate(cfg, scenario, 'none', truth=truth_config(cfg, truth)).metrics()['peak_deflection']
         pos = [f'{x:g}' for x in cfg.sensors.positions_m]
-        peak = [max((abs(m.deflection[j]) for m in rec.deflection.values()), default=math.nan)
-                for j in range(len(pos))]
-        pct = {x: 100 * p / none[x] for x, p in zip(pos, peak, strict=True)}
+        pct = {x: 100 * p / none[x] for x, p in zip(pos, rec.peaks(len(pos)), strict=True)}
         u_max = max((abs(st.voltage) for _ns, st in rec.status), default=0.0)
         limit = cfg.shaker.voltage_limit_v
         opened = sorted({c.reason for c in rec.command.values() if 'guard' in c.reason})
@@ -586,7 +590,7 @@ def _kept(ctx: Context, rec: Recorded, control: str, within: float) -> tuple[boo
     clean = simulate(cfg, scenario, control).metrics()['peak_deflection'][key]
     none = simulate(cfg, scenario, 'none').metrics()['peak_deflection'][key]
     j = int(np.argmin(np.abs(np.asarray(cfg.sensors.positions_m) - x)))
-    peak = max((abs(m.deflection[j]) for m in rec.deflection.values() if len(m.deflection) > j), default=math.nan)
+    peak = rec.peaks(len(cfg.sensors.positions_m))[j]
     ok = bool(peak <= none) and bool(peak <= within * clean)
     return ok, (f'peak at {x:g} m {peak / clean:.2f}x the clean run\'s, {100 * peak / none:.0f} % of no control '
                 f'(at most {within:g}x and 100 %)')
