@@ -713,37 +713,6 @@ def _huge_sample() -> _Injector:
     return _Injector(DEFLECTION, BeamDeflection, STREAM_QOS, build, signed=False)
 
 
-def _huge_command() -> _Injector:
-    """A ShakerCommand with a million-element gain and a wrong tag (finding: the driver blocked 146-337 ms,
-    its output held past its 50 ms watchdog)."""
-    import secrets
-
-    from movingmass_interfaces.msg import ShakerCommand
-
-    from movingmass_ros.nodes.common import COMMAND, STREAM_QOS
-
-    def build(observer: Any) -> Any:
-        msg = ShakerCommand(tick=observer.plant_tick + 1, voltage=4.0, voltage_unsaturated=4.0,
-                            gain=[1.0] * _HUGE, auth=list(secrets.token_bytes(16)))
-        msg.header.stamp = observer.get_clock().now().to_msg()
-        return msg
-
-    return _Injector(COMMAND, ShakerCommand, STREAM_QOS, build, signed=False)
-
-
-def _command_refused_in_time(rec: Recorded, hook: Any) -> tuple[bool, str]:
-    """Refused, and the shaker driver kept answering in time: every command after the message reached it
-    within its watchdog (a status's command_age: its command's stamp to the driver's answer), none late."""
-    refused, how = _refused_by('refused_commands', 'the command')(rec, hook)
-    timeout = params.node_settings('shaker_driver', {})['watchdog_timeout_s']
-    after = [st for _ns, st in rec.status if st.tick > hook.tick and st.watchdog == 0]
-    oldest = max((st.command_age for st in after), default=math.inf)
-    late = sum(bool(st.faults & FAULT_LATE) for _ns, st in rec.status if st.tick > hook.tick)
-    ok = refused and oldest <= timeout and late == 0
-    return ok, (f'{how}; every later command answered within {oldest * 1e3:.0f} ms (watchdog {timeout * 1e3:.0f} '
-                f'ms), {late} late')
-
-
 class _StatusReplay:
     """A run hook: keeps the shaker driver's genuine statuses off the topic and, mid-passage, publishes them
     again in order, one an executor turn, those of 1 s before, ``count`` of them (a topic replayed late;
@@ -1132,9 +1101,6 @@ CASES: tuple[Case, ...] = (
          'elements (19 MB)', 'refused on its size before its tag (before: the tag first, 1.3 s; the plant\'s ticks '
          '0.7 s late); control goes on',
          _hostile_case(_huge_sample, _refused_by('refused_samples', 'the sample')), realtime=True),
-    Case('hostile-command-huge', 'a shaker command with a million-element gain, wrong tag', 'ShakerCommand gain '
-         '10^6 elements', 'refused on its size before its tag; the driver answers within its watchdog (before: '
-         'blocked up to 337 ms)', _hostile_case(_huge_command, _command_refused_in_time), realtime=True),
     Case('hostile-status-replayed', 'genuine shaker statuses sent again 1 s late', '100 ShakerStatus copied off '
          'the topic, in order, preview', 'refused by the controller and the plant: the loop stays closed, control kept '
          '(before: opened at 3.7 V, 149 % of no control)', _hostile_case(_StatusReplay, _status_replay_defended,

@@ -530,3 +530,22 @@ def test_a_mode_that_yaml_made_a_boolean_is_refused_at_start_with_the_reason(ros
             ControllerNode(context=ctx)
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def test_an_oversized_command_or_sample_is_refused_on_its_size_before_any_tag_is_computed(context, monkeypatch):
+    """A 10^6-element gain or deflection with a wrong tag: refused by the size check, the HMAC over its million
+    elements never computed (it took the shaker driver 146-337 ms, past its watchdog)."""
+    huge = 1_000_000
+    for node, topic, msg, handler in (
+            (ShakerDriverNode(context=context), COMMAND,
+             ShakerCommand(tick=3, voltage=4.0, gain=[1.0] * huge, auth=list(range(16))), 'on_command'),
+            (EstimatorNode(context=context), DEFLECTION,
+             BeamDeflection(tick=3, sensor_position=[0.25] * huge, deflection=[0.0] * huge, valid=[True] * huge,
+                            sample_count=[1] * huge, auth=list(range(16))), 'on_deflection')):
+        tags: list[str] = []
+        monkeypatch.setattr(node.auth, 'problem', lambda t, _m, seen=tags: seen.append(t) or 'checked')
+        msg.header.stamp = node.get_clock().now().to_msg()
+        getattr(node, handler)(msg)
+        refused = node.intake.refused
+        assert refused == 1 and tags == [], (topic, refused, tags)
+        node.destroy_node()
