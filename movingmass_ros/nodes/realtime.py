@@ -32,7 +32,7 @@ def use_fifo(priority: int) -> str:
 def freeze_heap() -> None:
     """Leave every object made so far (the modules, the gain schedule, the nodes) out of all later
     garbage collections. A full collection of them took 17-143 ms in a node process here (tracked with
-    ``gc.callbacks`` in a real-time series, 2026-12-22), longer than a tick and up to three times the
+    ``gc.callbacks`` in a real-time series), longer than a tick and up to three times the
     shaker's watchdog; the collections after this one look only at what the loop made since."""
     gc.collect()
     gc.freeze()

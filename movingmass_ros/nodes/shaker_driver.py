@@ -1,8 +1,10 @@
 """shaker_driver: shaker command -> output voltage, saturated at +-u_0, with a command watchdog.
 
-Every command is answered at once with a /shaker/status; a timer at the control period (node clock:
-sim time in lockstep) checks the command's age and, once it is older than ``watchdog_timeout_s``,
-ramps the output to 0 V over ``ramp_time_s`` and reports it. A command that is already older than the
+Every command is answered at once with a /shaker/status; a watchdog at the control period checks the
+command's age and, once it is older than ``watchdog_timeout_s``, ramps the output to 0 V over
+``ramp_time_s`` and reports it. In real time the watchdog is a thread of its own on the steady clock
+(``nodes.watchdog``), so it acts while a callback blocks the executor; in lockstep (``use_sim_time``)
+it is a timer on sim time, which stands still while the loop does. A command that is already older than the
 watchdog timeout when it arrives (its stamp, the sample it was computed from, against the node clock:
 the rig's nodes share one machine's clock, or /clock) is history, e.g. the controller's latched
 backlog that a restarted driver receives, or a loop running late: it is not applied, and its status
@@ -15,14 +17,15 @@ Only the controller's commands are applied: a command without the controller's a
 (``movingmass_ros.auth``), one whose tick runs ahead of its stamp or whose stamp is ahead of the
 clock (``core.admission``) is refused: not applied, not answered, counted in
 ShakerStatus.refused_commands and logged. A late command is answered but its tick is not adopted.
-In real time (no ``use_sim_time``) the watchdog runs on the steady clock, so no change of the system
-clock can hold a voltage; ``use_sim_time`` cannot change while the node runs.
+No change of the system clock can hold a voltage (the steady clock); ``use_sim_time`` cannot change
+while the node runs.
 """
 
 from __future__ import annotations
 
 import contextlib
 import math
+import threading
 from typing import Any
 
 from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
@@ -47,6 +50,7 @@ from movingmass_ros.nodes.common import (
 )
 from movingmass_ros.nodes.intake import Failures, Intake
 from movingmass_ros.nodes.readiness import InputWatch
+from movingmass_ros.nodes.watchdog import WatchdogThread
 
 _MAX_LEAD_S = 0.1  # a command stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 
@@ -68,6 +72,7 @@ class ShakerDriverNode(Node):
         self.n_states = 2 * cfg.controller.n_modes + 1    # the gain's length: [q, q_dot, z]
         self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s))
         self.failures = Failures(self)
+        self.lock = threading.Lock()     # the output, the device and the status: the executor's and the watchdog's
         # The watchdog's clock: sim time in lockstep (the plant pauses with the loop), else the steady clock.
         sim_time = self.get_parameter('use_sim_time').value
         self.watch_clock = self.get_clock() if sim_time else Clock(clock_type=ClockType.STEADY_TIME)
@@ -75,7 +80,13 @@ class ShakerDriverNode(Node):
         self.inputs = InputWatch(self, {COMMAND: self.create_subscription(
             ShakerCommand, COMMAND, self.failures.wrap(self.on_command, self.on_command_failed), STREAM_QOS)},
             self.auth)
-        self.create_timer(cfg.controller.period_s, self.on_timer, clock=self.watch_clock)
+        self.watchdog: WatchdogThread | None = None
+        if sim_time:
+            self.create_timer(cfg.controller.period_s, self.on_timer, clock=self.watch_clock)
+        else:
+            self.watchdog = WatchdogThread(cfg.controller.period_s, self.failures.wrap(self.on_timer),
+                                           f'{self.NODE_NAME}_watchdog')
+            self.watchdog.start()
         self.get_logger().info(f'backend {self.backend}, limit +-{limit:g} V, watchdog '
                                f'{settings["watchdog_timeout_s"]:g} s')
 
@@ -88,6 +99,10 @@ class ShakerDriverNode(Node):
         return self.intake.sequence.tick or 0
 
     def on_command(self, msg: ShakerCommand) -> None:
+        with self.lock:
+            self._command(msg)
+
+    def _command(self, msg: ShakerCommand) -> None:
         now = now_s(self)
         stamped = msg.header.stamp.sec != 0 or msg.header.stamp.nanosec != 0
         age = now - seconds(msg.header.stamp) if stamped else math.nan
@@ -120,13 +135,15 @@ class ShakerDriverNode(Node):
 
     def on_command_failed(self, _reason: str, _msg: ShakerCommand) -> None:
         """A command that could not be handled: the output goes to 0 V at once (not after the watchdog)."""
-        self.output.command(0.0, self._watch_s(), math.nan)
-        self.apply(self.output.tick(self._watch_s()), None, self.tick)
+        with self.lock:
+            self.output.command(0.0, self._watch_s(), math.nan)
+            self.apply(self.output.tick(self._watch_s()), None, self.tick)
 
     def on_timer(self) -> None:
-        out = self.output.tick(self._watch_s())
-        if out.watchdog != 0:
-            self.apply(out, None, self.tick)
+        with self.lock:
+            out = self.output.tick(self._watch_s())
+            if out.watchdog != 0:
+                self.apply(out, None, self.tick)
 
     def apply(self, out: Output, cmd: ShakerCommand | None, tick: int) -> None:
         faults = out.faults
@@ -153,9 +170,18 @@ class ShakerDriverNode(Node):
         self.pub.publish(self.auth.sign(STATUS, msg))
 
     def close(self) -> None:
+        self._stop_watchdog()
         with contextlib.suppress(DeviceError):
             self.device.write(0.0)
         self.device.close()
+
+    def destroy_node(self) -> None:
+        self._stop_watchdog()
+        super().destroy_node()
+
+    def _stop_watchdog(self) -> None:
+        if self.watchdog is not None:
+            self.watchdog.stop()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,6 +1,7 @@
 """Node logic: real nodes from the real parameter file, callbacks called directly (no spinning)."""
 
 import math
+import threading
 import time
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from movingmass_ros.nodes.common import (
     PASSAGE,
     START,
     STATUS,
+    STREAM_QOS,
     to_time,
 )
 from movingmass_ros.nodes.controller import ControllerNode
@@ -70,6 +72,13 @@ def context(ros_domain, key_file):
 def _set_clock(node, t_s):
     """The sim time of a use_sim_time node, as a /clock message would set it."""
     node._time_source.clock_callback(Clock(clock=to_time(t_s)))
+
+
+def _callbacks_only(driver):
+    """A shaker driver whose statuses are only its answers to the commands a test calls it with: its
+    watchdog thread (a test of its own) stopped before it reports anything."""
+    driver.watchdog.stop()
+    return driver
 
 
 def _passage(cfg_gates, entry_s, speed, mass, passage_id=1):
@@ -263,7 +272,8 @@ def test_shaker_driver_answers_a_late_command_without_applying_it(context, sign)
                                    ShakerStatus.FAULT_LATE_COMMAND)
     # A watchdog of 2 s, the late command 5 s old: the fresh command's 1.5 V is still held (not ramping)
     # when the late one is answered, however slowly a loaded machine runs the two calls.
-    node = ShakerDriverNode(context=context, parameter_overrides=[Parameter('watchdog_timeout_s', value=2.0)])
+    node = _callbacks_only(ShakerDriverNode(context=context, parameter_overrides=[
+        Parameter('watchdog_timeout_s', value=2.0)]))
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
     now = node.get_clock().now().nanoseconds * 1e-9
@@ -277,6 +287,49 @@ def test_shaker_driver_answers_a_late_command_without_applying_it(context, sign)
     assert not sent[0].faults and sent[1].faults == ShakerStatus.FAULT_LATE_COMMAND
     assert sent[1].command_age >= 0.5 and sent[1].commanded_voltage == 1.5 and node.ignored == 1
     node.destroy_node()
+
+
+def test_shaker_watchdog_ramps_a_held_voltage_to_zero_while_the_executor_is_blocked(context, sign):
+    """The watchdog is not a callback of the node's executor: a command of 2 V is applied, then the
+    executor is stuck (nothing spins the driver for 0.6 s, as a hanging device write or a huge message
+    being taken would hold it). Statuses still come, over DDS: ramping from the command's age of
+    ``watchdog_timeout_s`` (50 ms) and 0 V, tripped, by timeout + ramp (80 ms) plus slack for a loaded
+    machine."""
+    node = ShakerDriverNode(context=context)
+    listener = rclpy.create_node('status_listener', context=context)
+    got: list[tuple[float, ShakerStatus]] = []
+    listener.create_subscription(ShakerStatus, STATUS, lambda m: got.append((time.monotonic(), m)), STREAM_QOS)
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(listener)
+    done = threading.Event()
+    spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.02) for _ in iter(done.is_set, True)])
+    spinner.start()
+    try:
+        deadline = time.monotonic() + 10.0
+        while node.pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        cmd = ShakerCommand(tick=1, voltage=2.0)
+        cmd.header.stamp = node.get_clock().now().to_msg()
+        node.on_command(sign(COMMAND, cmd))        # as the executor would, then it blocks
+        applied = time.monotonic()
+        time.sleep(0.6)
+    finally:
+        done.set()
+        spinner.join()
+        executor.remove_node(listener)
+    after = [(t - applied, m) for t, m in got if t >= applied and m.tick == 1]
+    ramping = [(dt, m.voltage) for dt, m in after if m.watchdog == ShakerStatus.WATCHDOG_RAMPING]
+    tripped = [(dt, m.voltage) for dt, m in after if m.watchdog == ShakerStatus.WATCHDOG_TRIPPED]
+    assert after and after[0][1].voltage == 2.0 and after[0][1].watchdog == ShakerStatus.WATCHDOG_OK, after[:1]
+    assert ramping and all(0.0 < v < 2.0 for _, v in ramping), f'ramp while blocked: {ramping}'
+    assert tripped and tripped[0][1] == 0.0 and tripped[0][0] <= 0.3, \
+        f'0 V {tripped[0][0] if tripped else None} s after the command (bound 0.3 s; before the watchdog had ' \
+        'its own thread: no status at all until the executor ran again)'
+    assert node.watchdog is not None and node.watchdog.running
+    node.close()
+    assert not node.watchdog.running
+    node.destroy_node()
+    listener.destroy_node()
 
 
 # ---- careless or hostile messages (issue: one message must not take the shaker) --------------
@@ -367,7 +420,8 @@ def test_shaker_driver_applies_only_the_controllers_commands_and_never_adopts_a_
     # A watchdog of 2 s: the 0.5 V of the first command is still held when the late one is answered however
     # slowly this loaded machine runs the calls in between (with the 50 ms default they once took 112 ms, and
     # the held output had ramped to 0 V); the late command is 5 s old, late against it.
-    node = ShakerDriverNode(context=context, parameter_overrides=[Parameter('watchdog_timeout_s', value=2.0)])
+    node = _callbacks_only(ShakerDriverNode(context=context, parameter_overrides=[
+        Parameter('watchdog_timeout_s', value=2.0)]))
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
     def command(tick, voltage, age=0.004):
@@ -503,7 +557,7 @@ def test_controller_in_preview_still_opens_the_loop_after_the_tick_stream_restar
 def test_shaker_driver_follows_the_real_stream_after_a_late_command_and_a_stale_zero(context, sign):
     """Found by the campaign: a command that came late (not adopted), then the controller's stale 0 V (the
     last state's tick, stamped when sent), then the real stream again: every real command is applied."""
-    node = ShakerDriverNode(context=context)
+    node = _callbacks_only(ShakerDriverNode(context=context))
     sent: list[ShakerStatus] = []
     node.pub.publish = sent.append
     def command(tick, voltage, age_s, stale=False):
