@@ -152,51 +152,17 @@ def guard_runs(cfg: params.RigConfig) -> list[tuple[str, float, float, list[tupl
 MODEL_ERROR_CASES = [(0.261, 0.6), (0.3, 0.55), (0.371, 0.45), (0.509, 0.3), (0.45, 0.25)]
 
 
-def _scaled(name: str, factor: float) -> tuple[str, dict[str, object]]:
-    """A truth whose ``name`` is ``factor`` times the model's (the label says so)."""
-    return f'{name} x{factor:g}', {name: factor}
-
-
-TRUTHS: list[tuple[str, dict[str, object]]] = [
-    _scaled('beam.flexural_rigidity_n_m2', 0.9), _scaled('beam.flexural_rigidity_n_m2', 1.1),
-    _scaled('beam.mass_per_length_kg_m', 0.95), _scaled('beam.mass_per_length_kg_m', 1.05),
-    _scaled('beam.damping_ratio', 0.5), _scaled('beam.damping_ratio', 2.0),
-    _scaled('shaker.force_constant', 0.5), _scaled('shaker.force_constant', 0.7),
-    _scaled('shaker.force_constant', 1.5), _scaled('shaker.force_constant', 2.5),
-    _scaled('shaker.force_constant', 3.0),
-    _scaled('shaker.pole_rad_s', 0.7), _scaled('shaker.pole_rad_s', 1.3),
-    _scaled('shaker.stiffness_n_m', 0.8), _scaled('shaker.stiffness_n_m', 1.2),
-    ('3 modes', {'simulation.n_modes': 3}), ('12 modes', {'simulation.n_modes': 12}),
-    ('sensors 2 mm off', {'sensors.positions_m': 0.002}),
-]
-"""Plants apart from the model (the controller designs on config/rig.yaml): a factor on a parameter, or a value
-(the modes), or an offset (the sensors)."""
-
-
-def _overlay(cfg: params.RigConfig, spec: dict[str, object]) -> dict[str, object]:
-    flat = cfg.flat()
-    out: dict[str, object] = {}
-    for name, change in spec.items():
-        if name == 'simulation.n_modes':
-            out[name] = change
-        elif name == 'sensors.positions_m':
-            out[name] = [x + float(change) for x in flat[name]]
-        else:
-            out[name] = float(change) * flat[name]
-    return out
-
-
 def model_error(cfg: params.RigConfig) -> list[dict[str, object]]:
-    """Preview designed on the model, run on each truth of TRUTHS (movingmass_ros.truth), for every load of
+    """Preview designed on the model, run on each truth of movingmass_ros.truth.MODEL_ERRORS, for every load of
     MODEL_ERROR_CASES (1 um noise, seed 1): the worst peaks over the loads in % of the no-control run on
     the same truth, the largest voltage, the loads worse than no control anywhere, and the loops the
     guards opened."""
-    from movingmass_ros.truth import truth_config
+    from movingmass_ros.truth import MODEL_ERRORS, error_overlay, truth_config
 
     design = PreviewDesign(cfg)
     rows = []
-    for label, spec in [('the model', {}), *TRUTHS]:
-        truth = truth_config(cfg, _overlay(cfg, spec))
+    for label, spec in [('the model', {}), *MODEL_ERRORS]:
+        truth = truth_config(cfg, error_overlay(cfg, spec))
         worst: dict[str, float] = {'0.25': 0.0, 'sensor': 0.0, 'beam': 0.0, 'u': 0.0}
         worse, opened = [], 0
         for m, v in MODEL_ERROR_CASES:

@@ -82,11 +82,12 @@
       preview_qdot_weight: 1.0e+2       # s^2/m^2 per modal velocity: a little damping of the free vibration after exit
       preview_r_weight: 0.2             # 1/V^2: the heaviest ball needs |u| <= 3.1 V (beta 20 % low), inside the 3.2 V
                                         # target (u_0 = 4 V); 0.15 buys 0.4 % of peak for the same voltage
-      preview_rate_weight: 5.0          # 1/V^2 on (u_k - u_{k-1})^2: without it the loop is stable only for a delay
-                                        # of 3-12 ms (the third mode, 150-185 Hz with the load, aliases near the 33 Hz
-                                        # Nyquist frequency, where a few ms shift its phase by half a turn) and a late
-                                        # command made a real-time run oscillate; with 5 it holds 0-26 ms at <= 0.3 % of
-                                        # peak (docs/preview.md, "Delay margin"); 10 costs another 0.3 %
+      preview_rate_weight: 20.0         # 1/V^2 on (u_k - u_{k-1})^2: it keeps the law's gain low near the 33 Hz
+                                        # Nyquist frequency. Without it the loop is stable only for a delay of 3-12 ms
+                                        # (the third mode, 150-185 Hz with the load, aliases there); 20 gives it the
+                                        # gain margin for a shaker 0.5-3x the model's static gain, which no one knows
+                                        # before measuring a rig (5 held 0-26 ms of delay but not 3x: 111-172 % of no
+                                        # control); it costs up to 1.8 points at 0.25 m (the bench's worst: 7.8 -> 9.6 %)
       preview_guard_nyquist_v: 0.2      # V: a voltage alternating tick to tick this much is a loop running away (the
                                         # designed loop's largest is 0.014 V over docs/preview.md; unstable loops pass
                                         # 0.2 V while the deflection is below the no-control peak): 0 V until the next load

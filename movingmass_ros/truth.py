@@ -81,3 +81,43 @@ def truth_config(cfg: RigConfig, overlay: Mapping[str, Any]) -> RigConfig:
         ConfigError: an overlay value out of its range (named as the parameter table names it).
     """
     return cfg.updated(dict(overlay)) if overlay else cfg
+
+
+ModelError = tuple[str, dict[str, Any]]
+"""A truth apart from the model, by what it changes: (label, {name: change}); a change is a factor on the
+model's value, a value (``simulation.n_modes``) or an offset in m (``sensors.positions_m``)."""
+
+
+def scaled(name: str, factor: float) -> ModelError:
+    """A truth whose ``name`` is ``factor`` times the model's (the label says so)."""
+    return f'{name} x{factor:g}', {name: factor}
+
+
+MODEL_ERRORS: tuple[ModelError, ...] = (
+    scaled('beam.flexural_rigidity_n_m2', 0.9), scaled('beam.flexural_rigidity_n_m2', 1.1),
+    scaled('beam.mass_per_length_kg_m', 0.95), scaled('beam.mass_per_length_kg_m', 1.05),
+    scaled('beam.damping_ratio', 0.5), scaled('beam.damping_ratio', 2.0),
+    scaled('shaker.force_constant', 0.5), scaled('shaker.force_constant', 0.7),
+    scaled('shaker.force_constant', 1.5), scaled('shaker.force_constant', 2.5),
+    scaled('shaker.force_constant', 3.0),
+    scaled('shaker.pole_rad_s', 0.7), scaled('shaker.pole_rad_s', 1.3),
+    scaled('shaker.stiffness_n_m', 0.8), scaled('shaker.stiffness_n_m', 1.2),
+    ('3 modes', {'simulation.n_modes': 3}), ('12 modes', {'simulation.n_modes': 12}),
+    ('sensors 2 mm off', {'sensors.positions_m': 0.002}),
+)
+"""The model-error table (docs/preview.md, test/core/test_model_error.py): the beam, the shaker, the modes
+and the sensors apart from config/rig.yaml, each alone."""
+
+
+def error_overlay(cfg: RigConfig, changes: Mapping[str, Any]) -> dict[str, Any]:
+    """The truth overlay of a model error's changes on ``cfg``'s values."""
+    flat = cfg.flat()
+    out: dict[str, Any] = {}
+    for name, change in changes.items():
+        if name == 'simulation.n_modes':
+            out[name] = change
+        elif name == 'sensors.positions_m':
+            out[name] = [x + float(change) for x in flat[name]]
+        else:
+            out[name] = float(change) * flat[name]
+    return overlay_of(out, 'model error')

@@ -1048,8 +1048,9 @@ CASES: tuple[Case, ...] = (
          'it pushes against its limit and the loop is kept: every sensor below 40 % of no control (before: the '
          'saturation rule opened it, 104 %)', _model_error_case({'shaker.force_constant': 2.3}, {}, 40.0)),
     Case('model-shaker-strong', 'a shaker three times as strong as the model', 'truth shaker.force_constant x3, '
-         'preview', 'the loop it makes unstable is opened by the deflection guard: every sensor below no control '
-         '(before: 315 %)', _model_error_case({'shaker.force_constant': 13.8}, {}, 100.0, 'deflection guard')),
+         'preview', 'the loop holds it (the rate weight gives it the gain margin): every sensor below 40 % of no '
+         'control (before: 315 %, then opened by the deflection guard near 90 %)',
+         _model_error_case({'shaker.force_constant': 13.8}, {}, 40.0)),
     Case('model-voltage-limit-2v', 'a 2 V voltage limit (the plan wants 2.5 V)', 'shaker.voltage_limit_v 2.0, '
          'preview', 'the push held at 2 V, never beyond: every sensor below 40 % of no control (before: 103.6 % at '
          '0.25 m)',

@@ -81,5 +81,6 @@ def test_a_truth_axis_is_a_column_and_each_row_the_passage_on_that_plant(cfg):
         alone = simulate(cfg, scenario, 'preview', noise_m=1e-6, seed=row['seed'], truth=truth).metrics()
         assert row['peak_beam_m'] == alone['peak_deflection_beam']
     pct = {r['truth.shaker.force_constant']: r['peak_beam_pct'] for r in result.rows}
-    # the model's shaker; half as strong (4 V against its limit); three times (the deflection guard opens it)
-    assert pct[4.6] < 35.0 and pct[2.3] != pct[4.6] and 2 * pct[4.6] < pct[13.8] <= 100.0, pct
+    # the model's shaker; half as strong (4 V against its limit); three times: three different passages, each
+    # far below no control over the beam
+    assert len(set(pct.values())) == 3 and max(pct.values()) < 35.0, pct

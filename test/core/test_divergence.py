@@ -60,10 +60,11 @@ def test_tripped_the_voltage_ramps_from_the_mean_of_the_last_two_to_zero_and_sta
 
 
 def test_the_preview_law_with_a_runaway_loop_is_opened_and_ends_near_the_no_control_peak(cfg):
-    """An actuator 4x stronger than the model makes the preview loop unstable: without the guards it
-    oscillates into saturation; with them the loop opens and the peak stays near the no-control one."""
+    """An actuator 6x stronger than the model (beyond the loop's gain margin: 3x holds on every load
+    measured, 4x on most, 5-6x not) makes the preview loop unstable: without the guards it oscillates
+    into saturation; with them the loop opens and the peak stays near the no-control one."""
     sc = Scenario.single(cfg, 0.371, 0.55)
-    strong = SampledPlant(cfg.updated({'shaker.input_gain': 4 * cfg.shaker.input_gain}), sc)
+    strong = SampledPlant(cfg.updated({'shaker.input_gain': 6 * cfg.shaker.input_gain}), sc)
     none = simulate(cfg, sc, 'none').metrics()['peak_deflection_truth']['0.25']
     off = cfg.updated({'controller.preview_guard_nyquist_v': 1e9, 'controller.preview_guard_deflection': 1e9})
     unguarded = simulate(off, sc, 'preview', plant=strong)

@@ -1,13 +1,14 @@
-"""Preview on a rig whose truth is not its model: a shaker weaker than the model, a lower voltage limit, a
-shaker stronger than the model. Loads and beliefs other than those the guards were set on (config/rig.yaml:
-0.509 kg at 0.3 m/s and docs/preview.md's five loads)."""
+"""Preview on a rig whose truth is not its model: a shaker weaker or stronger than the model, a lower voltage
+limit, the whole model-error table with the guards on and off. Loads and beliefs other than those the
+weights and guards were set on (config/rig.yaml: 0.509 kg at 0.3 m/s and docs/preview.md's five loads)."""
 
+import numpy as np
 import pytest
 
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.simulate import Belief, simulate
-from movingmass_ros.truth import truth_config
+from movingmass_ros.truth import MODEL_ERRORS, error_overlay, truth_config
 
 LOADS = [(0.43, 0.27), (0.28, 0.33), (0.49, 0.58)]
 
@@ -56,10 +57,55 @@ def test_the_deflection_guard_does_not_open_a_loop_on_the_model_even_with_the_be
         assert worst <= 35.0, (mass, speed, belief, worst)
 
 
+@pytest.mark.parametrize('factor', [0.5, 2.5, 3.0])
+@pytest.mark.parametrize(('mass', 'speed'), [(0.509, 0.3), (0.33, 0.21), (0.41, 0.85)])
+def test_preview_stays_far_below_no_control_on_a_shaker_half_to_three_times_the_model(cfg, design, factor, mass,
+                                                                                        speed):
+    """At every sensor and over the beam (the issue's bound: 100 %; measured over 20 loads 0.26-0.51 kg at
+    0.2-1 m/s: at most 38 %). Before the rate weight was raised for it (5 -> 20), x3 gave 111-172 % on six of
+    those loads: the loop's gain margin was below 3."""
+    truth = truth_config(cfg, {'shaker.force_constant': factor * cfg.shaker.force_constant})
+    worst, run = _worst_pct(cfg, Scenario.single(cfg, mass, speed), truth, preview=design)
+    assert worst <= 50.0, f'{worst:.1f} % of no control (bound 50 %), shaker x{factor}, {mass} kg at {speed} m/s'
+
+
+@pytest.mark.parametrize('factor', [0.7, 1.5])
+@pytest.mark.parametrize(('mass', 'speed'), [(0.509, 0.3), (0.33, 0.21), (0.41, 0.85)])
+def test_a_shaker_somewhat_off_the_model_keeps_the_evaluation_sensor_within_15_percent(cfg, design, factor, mass,
+                                                                                      speed):
+    truth = truth_config(cfg, {'shaker.force_constant': factor * cfg.shaker.force_constant})
+    scenario = Scenario.single(cfg, mass, speed)
+    none = simulate(cfg, scenario, 'none', truth=truth, noise_m=1e-6, seed=5).metrics()['peak_deflection_truth']
+    got = simulate(cfg, scenario, 'preview', truth=truth, noise_m=1e-6, seed=5,
+                   preview=design).metrics()['peak_deflection_truth']
+    pct = 100 * got['0.25'] / none['0.25']
+    assert pct <= 15.0, f'{pct:.1f} % at 0.25 m (bound 15 %), shaker x{factor}, {mass} kg at {speed} m/s'
+
+
+_UNGUARDED = {'controller.preview_guard_deflection': 1e9, 'controller.preview_guard_nyquist_v': 1e9}
+
+
+@pytest.mark.parametrize(('label', 'changes'), MODEL_ERRORS, ids=[label for label, _ in MODEL_ERRORS])
+def test_no_guard_opens_a_loop_that_would_have_stayed_below_no_control(cfg, design, label, changes):
+    """Each truth of the model-error table and each of its loads (docs/preview.md), with the guards on: a run
+    whose loop a guard opened is run again without the guards, and that run must have been worse than no
+    control somewhere (a run no guard opened is the unguarded run). Also: no load ends worse than no control."""
+    truth = truth_config(cfg, error_overlay(cfg, changes))
+    unguarded = cfg.updated(_UNGUARDED)
+    for mass, speed in [(0.261, 0.6), (0.3, 0.55), (0.371, 0.45), (0.509, 0.3), (0.45, 0.25)]:
+        scenario = Scenario.single(cfg, mass, speed)
+        worst, run = _worst_pct(cfg, scenario, truth, preview=design)
+        assert worst <= 100.0, f'{label}, {mass} kg at {speed} m/s: {worst:.1f} % of no control (bound 100 %)'
+        if np.any(run.mode == 'none'):
+            without, _ = _worst_pct(unguarded, scenario, truth)
+            assert without > 100.0, (f'{label}, {mass} kg at {speed} m/s: a guard opened the loop ({run.reasons}) '
+                                     f'that stayed at {without:.1f} % of no control without it')
+
+
 def test_a_loop_a_stronger_shaker_makes_unstable_is_opened_by_the_deflection_guard(cfg, design):
-    """A shaker 3x the model: the loop oscillates at ~22 Hz, which the Nyquist rule does not see; the deflection
-    guard opens it, and the peak is far below the unguarded loop's."""
-    truth = truth_config(cfg, {'shaker.force_constant': 3.0 * cfg.shaker.force_constant})
+    """A shaker 5x the model (beyond the loop's gain margin): the deflection guard opens it, and the peak is far
+    below the unguarded loop's."""
+    truth = truth_config(cfg, {'shaker.force_constant': 5.0 * cfg.shaker.force_constant})
     scenario = Scenario.single(cfg, 0.371, 0.45)
     guarded, run = _worst_pct(cfg, scenario, truth, preview=design)
     unguarded, _ = _worst_pct(cfg.updated({'controller.preview_guard_deflection': 1e9}), scenario, truth)
