@@ -65,7 +65,7 @@ def test_preview_stays_far_below_no_control_on_a_shaker_half_to_three_times_the_
     0.2-1 m/s: at most 38 %). Before the rate weight was raised for it (5 -> 20), x3 gave 111-172 % on six of
     those loads: the loop's gain margin was below 3."""
     truth = truth_config(cfg, {'shaker.force_constant': factor * cfg.shaker.force_constant})
-    worst, run = _worst_pct(cfg, Scenario.single(cfg, mass, speed), truth, preview=design)
+    worst, _ = _worst_pct(cfg, Scenario.single(cfg, mass, speed), truth, preview=design)
     assert worst <= 50.0, f'{worst:.1f} % of no control (bound 50 %), shaker x{factor}, {mass} kg at {speed} m/s'
 
 
