@@ -10,6 +10,7 @@ Prints Markdown tables.
 
 from __future__ import annotations
 
+import argparse
 import time
 
 import numpy as np
@@ -113,7 +114,8 @@ def stretch_tracking(cfg: params.RigConfig) -> None:
     print()
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    argparse.ArgumentParser(description=(__doc__ or '').split('\n\n')[0]).parse_args(argv)
     cfg = params.load()
     plant_convergence(cfg)
     riccati_accuracy(cfg)

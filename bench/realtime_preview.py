@@ -30,18 +30,19 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview_law import PLAN_PENDING
 from movingmass_ros.core.simulate import simulate
 from movingmass_ros.io.bag import read_bag
-from movingmass_ros.run.launcher import pick_domain, ros_environment
 
 MASS, SPEED, NOISE = 0.371, 0.55, 1e-6
 TARGETS = {'0.25': 10.0, 'sensor': 25.0, 'voltage': 3.2}
 
 
-def one_run(work: Path, domain: int) -> dict:
+def one_run(work: Path) -> dict:
+    """One sim-run (in a DDS domain of its own, claimed machine-wide, on loopback)."""
     out = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', '--mass', str(MASS), '--speed',
                           str(SPEED), '--control', 'preview', '--clock', 'realtime', '--set',
                           f'simulation.sensor_noise_m={NOISE}', '--runs-root', str(work / 'runs'),
                           '--schedule-cache', str(work / 'schedules'), '--json'],
-                         env=ros_environment(domain), capture_output=True, text=True, check=True).stdout
+                         env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'), capture_output=True,
+                         text=True, check=True).stdout
     result = json.loads(out)
     ages = np.array([m.msg.command_age for m in read_bag(result['bag'], ['/shaker/status'])
                      if m.msg.watchdog == 0 and np.isfinite(m.msg.command_age)])
@@ -67,7 +68,7 @@ def main() -> None:
     busy = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(args.busy)]
     try:
         for i in range(args.runs):
-            rows.append(_row(i, one_run(work, pick_domain()), none))
+            rows.append(_row(i, one_run(work), none))
             met += rows[-1].endswith('yes |')
             print(rows[-1], flush=True)
     finally:

@@ -50,8 +50,8 @@ from movingmass_ros.core.stability import stability_map
 from movingmass_ros.dds import use_profile
 from movingmass_ros.graph import CONTROL_PATH
 from movingmass_ros.io.bag import read_bag
+from movingmass_ros.run import domains
 from movingmass_ros.run.graph import run_graph
-from movingmass_ros.run.launcher import pick_domain
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'test' / 'support'))   # for host_cpu (main)
@@ -492,18 +492,18 @@ def main() -> None:
     use_profile(os.environ)             # as every process of the package (the floor's two included)
     cfg = params.load()
     work = Path(tempfile.mkdtemp(prefix='movingmass-bench-'))
-    domain = pick_domain() % 200 + 1
+    base = [domains.pick() for _ in range(7)]   # claimed machine-wide for the bench's life (re-entrant for its runs)
     started = time.monotonic()
 
     def say(what: str) -> None:
         print(f'bench: {what} ({time.monotonic() - started:.0f} s)', flush=True)
 
-    floor, delivery_cpu = middleware_floor(domain, cfg.controller.period_s)
+    floor, delivery_cpu = middleware_floor(base[0], cfg.controller.period_s)
     wake = wake_cpu(cfg.controller.period_s)
-    floor_in = inprocess_floor(domain + 6, cfg.controller.period_s)
+    floor_in = inprocess_floor(base[6], cfg.controller.period_s)
     say('middleware floor')
-    latency, bag, period = pipeline_latency(cfg, work, domain + 1)
-    latency_composed, _bag, _period = pipeline_latency(cfg, work, domain + 4, CONTROL_PATH)
+    latency, bag, period = pipeline_latency(cfg, work, base[1])
+    latency_composed, _bag, _period = pipeline_latency(cfg, work, base[4], CONTROL_PATH)
     say('tick latency')
     compute = compute_per_tick(bag)
     say('compute per tick')
@@ -513,9 +513,9 @@ def main() -> None:
     say('stability map')
     off = offline_rtf(cfg)
     breakdown = offline_breakdown(cfg)
-    lock, lock_cpu = lockstep_rtf(cfg, work, domain + 2)
-    lock_single, lock_single_cpu = lockstep_rtf(cfg, work, domain + 3, single_process=True)
-    lock_composed, lock_composed_cpu = lockstep_rtf(cfg, work, domain + 5, compose=CONTROL_PATH)
+    lock, lock_cpu = lockstep_rtf(cfg, work, base[2])
+    lock_single, lock_single_cpu = lockstep_rtf(cfg, work, base[3], single_process=True)
+    lock_composed, lock_composed_cpu = lockstep_rtf(cfg, work, base[5], compose=CONTROL_PATH)
     sweep_result = sweep_speed(cfg)
     cli_s, cli_import_s = wall_s(SIMULATE_CLI), wall_s(SIMULATE_IMPORTS)
     say('simulation speed')
