@@ -105,6 +105,10 @@
                                         # like a step (up to 150 % of the no-control peak), ramped 86-103 % (docs/preview.md)
       preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
                                         # 1/e in 0.2 s; the empty-beam law takes over after it
+      preview_voltage_fraction: 1.0     # the plan may use the whole limit: a load that needs more gets the best plan
+                                        # inside it (a QP). A margin for the feedback costs peak: 0.9 (1.8 V of a 2 V
+                                        # limit) left 32 % at 0.25 m for 0.509 kg at 0.3 m/s, 1.0 24.5 % (as clipping
+                                        # the plan does, at half the time against the limit: 0.36 s, not 0.75 s)
 
     estimator:
       lowpass_order: 10                 # Butterworth low-pass on the deflection derivative: 10th order (paper 5.1)

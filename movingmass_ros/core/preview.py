@@ -19,7 +19,9 @@ change from tick to tick (``controller.preview_rate_weight``: it keeps the law's
 Nyquist frequency, where the third mode's alias makes the loop sensitive to the command's delay). F is
 the empty beam's stationary solution, so the gain does not spike at the end, and after the horizon the
 empty-beam law u = -K_0 [x; u_{k-1}] runs (also before a load is announced). The backward Riccati
-recursion gives u_j = -K_j xi_j, whose last column is the feedforward.
+recursion gives u_j = -K_j xi_j, whose last column is the feedforward. A plan whose own voltage (from
+rest, on the model) would go beyond ``controller.preview_voltage_fraction`` of the shaker's limit gets
+the best feedforward inside it instead (``core.preview_limit``).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from numpy.typing import NDArray
 
 from movingmass_ros.core.beam import BeamModel, Load
 from movingmass_ros.core.delayed import DelayedMaps, delayed_maps
+from movingmass_ros.core.preview_limit import within_limit
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
@@ -81,6 +84,7 @@ class PreviewPlan:
     maps: DelayedMaps
     loads: tuple[Load, ...]
     none_peak_m: float = math.inf    # the no-control peak at the sensors the model predicts over the horizon
+    constrained: bool = False        # the feedforward was planned inside the voltage bound (core.preview_limit)
 
     def index(self, t_s: float) -> int | None:
         """The tick of the plan at t_s (None outside the horizon)."""
@@ -104,6 +108,7 @@ class PreviewDesign:
         self.r = cfg.controller.preview_r_weight
         self.r_rate = cfg.controller.preview_rate_weight
         self.settle = cfg.controller.preview_settle_s
+        self.bound_v = cfg.controller.preview_voltage_fraction * cfg.shaker.voltage_limit_v
         self.Q = state_weight(self.model, cfg)
         self.empty = delayed_maps(self.model, (), np.zeros(1), self.period, self.delay, MAX_STEP_S, ORDER)
         N = self.model.n_states
@@ -161,7 +166,17 @@ class PreviewDesign:
         loads = tuple(loads)
         t = self.horizon(loads, t0_s)
         maps = self.maps(loads, t)
-        return PreviewPlan(t0_s, self.period, self.riccati(maps), maps, loads, self.none_peak(maps))
+        A, B = _augment(maps)
+        Q, s = self._weights(self.dim)
+        limited = within_limit(self.riccati(maps), A, B, Q, s, self.r + self.r_rate, self._terminal(), self.bound_v)
+        return PreviewPlan(t0_s, self.period, limited.gains, maps, loads, self.none_peak(maps), limited.constrained)
+
+    def _terminal(self) -> Array:
+        """The terminal weight over xi: the empty beam's stationary solution on [x; u_prev]."""
+        N = self.model.n_states
+        P = np.zeros((self.dim, self.dim))
+        P[:N + 1, :N + 1] = self.P_empty
+        return P
 
     def none_peak(self, maps: DelayedMaps) -> float:
         """The largest deflection at the sensors the model predicts without control over these ticks (the
@@ -177,11 +192,10 @@ class PreviewDesign:
     def riccati(self, maps: DelayedMaps) -> Array:
         """Gains (K, D) of the finite-horizon problem on these maps, terminal weight the empty beam's."""
         A, B = _augment(maps)
-        D, N = self.dim, self.model.n_states
+        D = self.dim
         Qa, sa = self._weights(D)
         R = self.r + self.r_rate
-        P = np.zeros((D, D))
-        P[:N + 1, :N + 1] = self.P_empty
+        P = self._terminal()
         gains = np.empty((A.shape[0], D))
         for j in range(A.shape[0] - 1, -1, -1):
             PB = P @ B[j]

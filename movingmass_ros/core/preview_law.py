@@ -41,6 +41,9 @@ PLAN_PENDING = 'preview plan pending'
 """The start of the reason of a tick whose plan was due but not designed yet (the law it had runs on)."""
 UNCONFIRMED = 'the shaker driver confirmed none of the last'
 """The start of the reason of a loop the node opened because the driver did not answer its commands."""
+LIMITED = 'the load needs more than the voltage limit: its plan keeps within'
+"""The start of the reason of a preview tick whose plan was designed inside the limit (``core.preview_limit``):
+the shaker, as the model knows it, is too weak for this load."""
 
 
 @dataclass(frozen=True)
@@ -214,7 +217,8 @@ class PreviewLaw:
         j = self.plan.index(t_s) if self.plan is not None else None
         if j is not None:
             self._deflection_guard(self.plan, w, valid)
-            K, reason = self.plan.gains[j], ''
+            K = self.plan.gains[j]
+            reason = f'{LIMITED} {self.design.bound_v:g} V' if self.plan.constrained else ''
         else:
             K = self.design.empty_gain()
             reason = self.reason or (NO_LOAD if self.plan is None else 'after the preview horizon')

@@ -7,6 +7,7 @@ import pytest
 
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.preview_law import LIMITED
 from movingmass_ros.core.simulate import Belief, simulate
 from movingmass_ros.truth import MODEL_ERRORS, error_overlay, truth_config
 
@@ -40,13 +41,16 @@ def test_a_shaker_weaker_than_the_model_still_helps_at_every_sensor_and_over_the
 
 def test_a_lower_voltage_limit_keeps_the_loop_inside_it_and_well_below_no_control(cfg):
     """shaker.voltage_limit_v 2 V (the plan wants 2.5 V): before, the guard read the saturated push as a runaway
-    (103.6 % of no control)."""
+    (103.6 % of no control); measured now 24.5 %."""
     low = cfg.updated({'shaker.voltage_limit_v': 2.0})
     scenario = Scenario.single(low, 0.509, 0.3)
     none = simulate(low, scenario, 'none', noise_m=1e-6, seed=1).metrics()
-    got = simulate(low, scenario, 'preview', noise_m=1e-6, seed=1).metrics()
+    run = simulate(low, scenario, 'preview', noise_m=1e-6, seed=1)
+    got = run.metrics()
     pct = 100 * got['peak_deflection_truth']['0.25'] / none['peak_deflection_truth']['0.25']
     assert pct <= 30.0 and got['peak_voltage'] <= 2.0, (pct, got['peak_voltage'])
+    # the plan itself keeps within the limit (core.preview_limit), and the run says the load needs more
+    assert any(r.startswith(LIMITED) for r in run.reasons), run.reasons
 
 
 @pytest.mark.parametrize(('mass', 'speed'), LOADS)
