@@ -105,6 +105,9 @@
                                         # like a step (up to 150 % of the no-control peak), ramped 86-103 % (docs/preview.md)
       preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
                                         # 1/e in 0.2 s; the empty-beam law takes over after it
+      preview_model_nrmse: 0.5          # model check (core/model_check.py): a model that misses half the range of a
+                                        # no-control passage is wrong, not imprecise (a correct one: 0.01 with 1 um
+                                        # noise; EI x0.6: 0.17 with preview still at 30 % of no control)
       preview_voltage_fraction: 1.0     # the plan may use the whole limit: a load that needs more gets the best plan
                                         # inside it (a QP). A margin for the feedback costs peak: 0.9 (1.8 V of a 2 V
                                         # limit) left 32 % at 0.25 m for 0.509 kg at 0.3 m/s, 1.0 24.5 % (as clipping

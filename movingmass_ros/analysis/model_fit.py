@@ -6,7 +6,7 @@ The simulation takes what the bag says of the run: its configuration (or one cha
 announced: measured speed, predicted entry, announced mass), its controller (or another one), its
 sensor noise settings (``simulation.*``: a simulated bag with its own settings is reproduced
 sample for sample). Ticks are matched by number, tick 0 at the run's first tick minus its number.
-The fit per sensor is the normalised RMS error
+The fit per sensor is the normalised RMS error (``core.model_check.nrmse``)
 
     NRMSE = sqrt(mean((w_sim - w_meas)^2)) / (max w_meas - min w_meas)
 
@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from movingmass_ros.analysis.replay import RecordedRun
 from movingmass_ros.core.beam import Load
+from movingmass_ros.core.model_check import nrmse
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import SimResult, gains_for, simulate
 from movingmass_ros.errors import BagError
@@ -81,10 +82,5 @@ def fit(run: RecordedRun, cfg: RigConfig | None = None, control: str | None = No
     w_sim[inside] = sim.w[index[inside]]
     measured = np.where(run.valid, run.w, np.nan)
     pos = [f'{x:g}' for x in cfg.sensors.positions_m]
-    nrmse = {}
-    for j, name in enumerate(pos):
-        both = np.isfinite(measured[:, j]) & np.isfinite(w_sim[:, j])
-        span = float(np.ptp(measured[both, j])) if both.any() else 0.0
-        err = float(np.sqrt(np.mean((w_sim[both, j] - measured[both, j]) ** 2))) if both.any() else np.nan
-        nrmse[name] = err / span if span > 0 else np.nan
-    return ModelFit(run, sim, control, run.t, measured, w_sim, nrmse)
+    fits = dict(zip(pos, nrmse(w_sim, measured).tolist(), strict=True))
+    return ModelFit(run, sim, control, run.t, measured, w_sim, fits)

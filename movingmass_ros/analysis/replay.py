@@ -29,7 +29,7 @@ from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.divergence import OPENED
 from movingmass_ros.core.estimator import ModalEstimator
 from movingmass_ros.core.guard import StabilityGuard
-from movingmass_ros.core.preview_law import NO_LOAD, PLAN_PENDING, UNCONFIRMED, PreviewLaw
+from movingmass_ros.core.preview_law import MODEL_CHECK, NO_LOAD, PLAN_PENDING, UNCONFIRMED, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.errors import BagError
 from movingmass_ros.io.bag import read_bag, run_metadata
@@ -279,6 +279,8 @@ def replay(run: RecordedRun, cfg: RigConfig | None = None, schedule: GainSchedul
             # designed the plan: in a fast lockstep run the passage can come a tick later than the rule's,
             # in real time the plan several; its commands until then said NO_LOAD or PLAN_PENDING
             held = run.reason[i] == NO_LOAD or run.reason[i].startswith(PLAN_PENDING)
+            if run.reason[i].startswith(MODEL_CHECK):     # the node's check of an earlier no-control passage
+                preview.model_refusal = run.reason[i].rsplit('; ', 1)[0]
             if run.reason[i].startswith(UNCONFIRMED):     # the node opened the loop: its driver did not answer
                 preview.open_loop(run.reason[i].removesuffix(OPENED))
             cmd = preview.step(float(run.t[i]), run.w[i], run.valid[i], announced, install=not held)

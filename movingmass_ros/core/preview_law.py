@@ -5,9 +5,11 @@ It runs the load-aware Kalman filter (``core.kalman``) on the samples and the pr
 for the loads known then (their believed mass and speed, and the entry time the gates predict), over
 the ticks from that one until the last of them has left and the beam settled; the filter predicts
 with the same model (gravity of the believed loads, the delay, the voltages the shaker got). Outside
-a plan (before a load, after the horizon, a load of unknown mass) the empty-beam law runs. It fails
-safe like :class:`core.control.ControlLaw`: an invalid or non-finite state commands 0 V, and so does a
-loop that runs away (``core.divergence``), until the next load.
+a plan (before a load, after the horizon, a load of unknown mass) the empty-beam law runs. A model
+that did not explain the last no-control passage (``core.model_check``, set as ``model_refusal`` by
+whoever runs the check) gets no plan: the post-passage law runs instead (``controller.post_passage``:
+ti, the empty-beam law; none, 0 V). It fails safe like :class:`core.control.ControlLaw`: an invalid or
+non-finite state commands 0 V, and so does a loop that runs away (``core.divergence``), until the next load.
 
 Who designs the plan is a :class:`Planner`: :class:`InlinePlanner` designs it when asked (offline,
 replay); the controller node hands it to a worker process (``core.plan_worker``), so the design does
@@ -41,6 +43,8 @@ PLAN_PENDING = 'preview plan pending'
 """The start of the reason of a tick whose plan was due but not designed yet (the law it had runs on)."""
 UNCONFIRMED = 'the shaker driver confirmed none of the last'
 """The start of the reason of a loop the node opened because the driver did not answer its commands."""
+MODEL_CHECK = 'model check:'
+"""The start of the reason of a tick refused preview because the model did not fit the last no-control passage."""
 LIMITED = 'the load needs more than the voltage limit: its plan keeps within'
 """The start of the reason of a preview tick whose plan was designed inside the limit (``core.preview_limit``):
 the shaker, as the model knows it, is too weak for this load."""
@@ -117,6 +121,8 @@ class PreviewLaw:
         self.t_last: float | None = None
         self.last_estimate: ModalEstimate | None = None
         self.reason = ''                        # why the current plan is not a preview (e.g. mass unknown)
+        self.model_refusal = ''                 # why the model may not be used for a plan (core.model_check)
+        self.post_passage = cfg.controller.post_passage
 
     def _maps(self, t_s: float) -> DelayedMaps:
         """The filter's model over the tick starting at t_s: the plan's, or the empty beam's."""
@@ -149,9 +155,11 @@ class PreviewLaw:
         ids = tuple(p.passage_id for p in live)
         unknown = [p.passage_id for p in live if not np.isfinite(p.mass_kg)]
         self.reason = f'passage {unknown[0]}: mass unknown, no preview' if unknown else ''
+        if live and self.model_refusal:
+            self.reason = f'{self.model_refusal}; {self.post_passage} instead'
         self.awaited = None
-        if unknown or not live:
-            self.pending = (None, ids, t_s)
+        if unknown or not live or self.model_refusal:
+            self.pending = (None, (), t_s)            # no plan: no passage of it
             return
         self.awaited = PlanRequest(tuple(Load(p.mass_kg, p.speed_m_s, p.entry_s) for p in live), t_s, ids)
         self.planner.submit(self.awaited)
@@ -166,7 +174,7 @@ class PreviewLaw:
             if request != self.awaited:
                 continue                         # superseded by a later announcement
             self.awaited = None
-            self.pending = (plan, request.ids, request.t0_s)
+            self.pending = (plan, request.ids if plan is not None else (), request.t0_s)
             self.reason = f'passage {request.ids[-1]}: preview plan failed ({error}), no preview' if error else ''
 
     def _install(self, t_s: float) -> None:
@@ -227,6 +235,8 @@ class PreviewLaw:
         xi = np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]])
         mode, state_ok = 'preview', True
         u_raw = -float(K @ xi)
+        if j is None and reason.startswith(MODEL_CHECK) and self.post_passage == 'none':
+            mode, u_raw = 'none', 0.0
         if not estimate.valid:
             mode, reason, u_raw, state_ok = 'none', f'state invalid: {estimate.status}', 0.0, False
         elif not np.isfinite(u_raw):

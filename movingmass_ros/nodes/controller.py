@@ -57,6 +57,7 @@ from movingmass_ros.core.estimator import ModalEstimate
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
 from movingmass_ros.core.mass_id import MassIdentifier, MassRefusal, disagreement
+from movingmass_ros.core.model_check import ModelCheck
 from movingmass_ros.core.plan_worker import WorkerPlanner
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PLAN_PENDING, UNCONFIRMED, PreviewLaw
@@ -117,7 +118,9 @@ class ControllerNode(Node):
         self.cfg = cfg
         self.planner: WorkerPlanner | None = None    # started when the mode first is preview
         self.worker_logged = False
-        self.preview = self._preview_law(PreviewDesign(cfg))
+        design = PreviewDesign(cfg)
+        self.model_check = ModelCheck(design, cfg.controller.preview_model_nrmse)   # preview's fitness, each passage
+        self.preview = self._preview_law(design)
         self.wait_for_plans = bool(self.get_parameter('use_sim_time').value)
         self.plan_late_s: float | None = None        # sample time of the first tick a due plan was not there
         ctl = cfg.controller
@@ -189,7 +192,7 @@ class ControllerNode(Node):
             self.next_mode = value                 # from the next tick on (_begin_tick)
             self.get_logger().info(f'mode -> {value}')
         elif name == 'controller.post_passage':
-            self.law.post_passage = value
+            self.law.post_passage = self.preview.post_passage = value
         elif name == 'controller.mass_source':
             self.mass_source = value
             self.get_logger().info(f'mass source -> {value} (from the next passage)')
@@ -202,7 +205,10 @@ class ControllerNode(Node):
         """A new preview law on ``design`` (its plans from the worker, started here if the mode is preview)."""
         if self.mode == 'preview':
             self._start_planner()
-        return PreviewLaw(self.cfg, design, self.planner)
+        law = PreviewLaw(self.cfg, design, self.planner)
+        law.post_passage = self.law.post_passage
+        law.model_refusal = self.model_check.refusal
+        return law
 
     def _start_planner(self) -> None:
         """The plan worker, once (it takes a second or two to start: before the preview passages)."""
@@ -372,8 +378,16 @@ class ControllerNode(Node):
             self.get_logger().error(f'{why}: preview loop opened, 0 V until the next load')
 
     def _identify(self, t_s: float, w: np.ndarray, valid: list[bool], voltage: float) -> None:
-        """The identifier's tick (after the command: it needs the voltage); an estimate is published,
-        and taken up or compared as controller.mass_source says."""
+        """The identifier's and the model check's tick (after the command: they need the voltage); an
+        estimate is published, and taken up or compared as controller.mass_source says."""
+        if (verdict := self.model_check.observe(self._announced(), t_s, w, valid, voltage)) is not None:
+            self.preview.model_refusal = verdict.refusal
+            fit = ', '.join(f'{f:.3f}' for f in verdict.nrmse)
+            if verdict.refusal:
+                self.get_logger().error(f'{verdict.refusal} (NRMSE per sensor {fit})')
+            else:
+                self.get_logger().info(f'model check: no-control passage {verdict.passage_id} fitted, NRMSE per '
+                                       f'sensor {fit}')
         est = self.identifier.observe(self._announced(), t_s, w, valid, self.identify_u_prev, voltage)
         self.identify_u_prev = voltage
         if est is None:

@@ -505,6 +505,55 @@ def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan
     node.destroy_node()
 
 
+def test_controller_refuses_preview_after_a_no_control_passage_its_model_does_not_explain(context, sign):
+    """Mode none: a passage whose 0.25 m laser reads with the wrong sign (the truth plant's samples, 1 um
+    noise) is judged by the model check at its end; then, in preview, the next passage gets no plan but the
+    post-passage law (ti: the empty-beam law), the reason in its commands."""
+    from movingmass_ros.core.plant import Scenario
+    from movingmass_ros.core.simulate import simulate
+
+    cfg = params.load()
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                                Parameter('controller.mode', value='none')])
+    sent: list[ShakerCommand] = []
+    node.pub.publish = sent.append
+    scenario = Scenario.single(cfg, 0.371, 0.45)
+    run = simulate(cfg, scenario, 'none', noise_m=1e-6, seed=2)
+    entry = scenario.loads[0].entry_s
+    decided = entry - cfg.light_gates.distance_to_beam_m / 0.45
+    for k, t in enumerate(run.t):
+        _set_clock(node, float(t))
+        if t - 0.015 < decided <= t:
+            node.on_passage(sign(PASSAGE, _passage(cfg.light_gates, entry, 0.45, 0.371)))
+        sample = _sample(k)
+        sample.deflection = [run.w[k, 0], -run.w[k, 1], run.w[k, 2]]
+        sample.header.stamp = to_time(float(t))
+        node.on_sample(sign(DEFLECTION, sample))
+        state = _state(k)
+        state.header.stamp = to_time(float(t))
+        node.on_state(sign(MODAL_STATE, state))
+    assert node.model_check.refusal.startswith('model check') and 'at 0.25 m' in node.model_check.refusal
+    node.set_parameters([Parameter('controller.mode', value='preview')])
+    k0 = len(run.t)
+    entry2 = 0.015 * k0 + 0.4
+    decided2 = entry2 - cfg.light_gates.distance_to_beam_m / 0.45
+    for k in range(k0, k0 + 60):
+        _set_clock(node, 0.015 * k)
+        if 0.015 * (k - 1) < decided2 <= 0.015 * k:
+            node.on_passage(sign(PASSAGE, _passage(cfg.light_gates, entry2, 0.45, 0.371, passage_id=2)))
+        sample = _sample(k, q=(0.0, 0.0, 0.0))
+        sample.header.stamp = to_time(0.015 * k)
+        node.on_sample(sign(DEFLECTION, sample))
+        answer = ShakerStatus(tick=k, voltage=sent[-1].voltage, watchdog=ShakerStatus.WATCHDOG_OK)
+        answer.header.stamp = sample.header.stamp
+        node.on_status(sign(STATUS, answer))
+    preview = [c for c in sent if 0.015 * c.tick >= entry2]
+    assert preview and all(c.reason.startswith('model check') and c.reason.endswith('ti instead') for c in preview), \
+        preview[-1].reason
+    node.close()
+    node.destroy_node()
+
+
 def test_controller_in_preview_opens_the_loop_when_the_driver_stops_confirming_its_commands(context, sign):
     """A driver that answers no command for three samples (starved, or refusing them as late): the law
     would wind up on commands it takes for applied, so the loop opens and ramps to 0 V; answered
