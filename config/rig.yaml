@@ -105,6 +105,9 @@
                                         # like a step (up to 150 % of the no-control peak), ramped 86-103 % (docs/preview.md)
       preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
                                         # 1/e in 0.2 s; the empty-beam law takes over after it
+      preview_coast_s: 0.1              # s: a stalled host (a 19 MB hostile message took the samples 71 ms) holds the
+                                        # last voltage this long: 0 V after a 2 V feedforward let the heavy load's whole
+                                        # weight land on the beam (143 % of no control); a longer gap is a dead sensor
       preview_model_nrmse: 0.5          # model check (core/model_check.py): a model that misses half the range of a
                                         # no-control passage is wrong, not imprecise (a correct one: 0.01 with 1 um
                                         # noise; EI x0.6: 0.17 with preview still at 30 % of no control)

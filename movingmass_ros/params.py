@@ -164,6 +164,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _f('controller.preview_guard_saturated_s', 's', 'preview divergence guard: how long the voltage may stay beyond '
        'shaker.voltage_limit_v; 0: off (a saturated push that still reduces the deflection is kept)', 0.0),
     _f('controller.preview_settle_s', 's', 'preview horizon after the last load has left', 0.0),
+    _f('controller.preview_coast_s', 's', 'preview: while no sample comes, the last voltage is held this long (a '
+       'stalled host), then 0 V', 0.0),
     _pos('controller.preview_model_nrmse', '', 'model check: preview is refused while the model fits the last '
          'no-control passage worse than this NRMSE (worst sensor; replay --simulate reports the same figure)'),
     _pos('controller.preview_voltage_fraction', '', 'preview plan: its nominal voltage stays within this fraction '
@@ -375,6 +377,7 @@ class ControllerParams:
     preview_guard_deflection: float
     preview_guard_release_s: float
     preview_settle_s: float
+    preview_coast_s: float
     preview_model_nrmse: float
     preview_voltage_fraction: float
 
@@ -768,6 +771,7 @@ BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_guard_deflection': 1e9,     # no deflection guard
     'controller.preview_voltage_fraction': 1e9,     # the plan ignored the voltage limit
     'controller.preview_model_nrmse': 1e9,          # no model check
+    'controller.preview_coast_s': 0.0,              # 0 V as soon as no sample came for stale_after_s
 }
 """Parameters added after runs were recorded, with the value that reproduces how such a run's controller
 worked before they existed: replay and report fill a recording's missing keys from here."""

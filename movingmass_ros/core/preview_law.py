@@ -123,6 +123,7 @@ class PreviewLaw:
         self.reason = ''                        # why the current plan is not a preview (e.g. mass unknown)
         self.model_refusal = ''                 # why the model may not be used for a plan (core.model_check)
         self.post_passage = cfg.controller.post_passage
+        self.coast = cfg.controller.preview_coast_s
 
     def _maps(self, t_s: float) -> DelayedMaps:
         """The filter's model over the tick starting at t_s: the plan's, or the empty beam's."""
@@ -133,6 +134,18 @@ class PreviewLaw:
         """Stop the feedback for ``reason`` (the shaker does not confirm the commands it gets): the
         voltage ramps to 0 V from the last one applied, until the next load (``core.divergence``)."""
         self.guard.trip(reason, self.u_prev)
+
+    def stale(self, age_s: float) -> Command:
+        """The command while no sample comes (the last one is ``age_s`` old, s): the last voltage held while
+        ``age_s`` <= ``controller.preview_coast_s`` (a stalled host: a step to 0 V mid-passage lets the load's
+        whole weight land on the beam at once), then 0 V (the sensors are gone). The law is not stepped: its
+        next sample continues it."""
+        hold = age_s <= self.coast and np.isfinite(self.u_prev)
+        u = self.u_prev if hold else 0.0
+        return Command(voltage=u, voltage_unsaturated=u, requested_mode='preview', mode='preview' if hold else 'none',
+                       reason=f'no sample for {age_s * 1e3:.0f} ms: ' + ('the last voltage held' if hold else '0 V'),
+                       passage_id=0, schedule_mass_kg=np.nan, schedule_speed_m_s=np.nan, load_position_m=np.nan,
+                       gain=np.zeros(2 * self.n + 1), state_ok=False, stale=True)
 
     def set_applied(self, voltage_v: float) -> None:
         """The voltage the shaker really applied for the last tick (its driver's status), when it differs

@@ -16,7 +16,8 @@ schedule is computed at start-up, or read from ``schedule_cache`` keyed by the c
 A state repeated with the same tick is answered with the same command again; one older than
 ``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
 ``stale_after_s`` (the sensors or the estimator stopped): 0 V is commanded every period until one
-comes, so the shaker does not wait for its watchdog. Diagnostics every ``diagnostics_period_s``:
+comes, so the shaker does not wait for its watchdog (in preview the last voltage is held for
+``controller.preview_coast_s`` first: a stalled host). Diagnostics every ``diagnostics_period_s``:
 periods on the node's clock, compute time, missed deadlines, refused messages, faults.
 
 What it takes: modal states only from the estimator and passages only from the light gate
@@ -168,6 +169,7 @@ class ControllerNode(Node):
         self.max_age = settings['max_state_age_s']
         self.period = cfg.controller.period_s
         self.stale_sent_s = 0.0
+        self.last_stale_mode = ''                    # of the last stale command (a change is logged)
         self.last_state_s: float | None = None    # node-clock time of the last state
         self.pub = self.create_publisher(ShakerCommand, COMMAND, STREAM_QOS)
         self.diag_pub = self.create_publisher(ControllerDiagnostics, DIAGNOSTICS, STREAM_QOS)
@@ -523,7 +525,8 @@ class ControllerNode(Node):
         self.last = out
 
     def on_watch(self) -> None:
-        """0 V while no state comes (once the first one came: before it, the shaker is idle anyway)."""
+        """0 V while no state comes (once the first one came: before it, the shaker is idle anyway); in preview
+        the last voltage for ``controller.preview_coast_s`` first (``PreviewLaw.stale``)."""
         if self.last_state_s is None or self.last is None:
             return
         now = now_s(self)
@@ -533,10 +536,12 @@ class ControllerNode(Node):
             return
         self.stale_sent_s = now
         header = Header(stamp=self.get_clock().now().to_msg())
-        self.publish(self.law.stale(age), header, self.last.tick)  # the same tick: the plant does not step
+        cmd = self.preview.stale(age) if self.mode == 'preview' else self.law.stale(age)
+        self.publish(cmd, header, self.last.tick)  # the same tick: the plant does not step
         self.stats.stale()
-        if first:
-            self.get_logger().warning(f'{self.last.reason} (last tick {self.last.tick}): commanding 0 V')
+        if first or cmd.mode != self.last_stale_mode:
+            self.get_logger().warning(f'{cmd.reason} (last tick {self.last.tick}): commanding {cmd.voltage:.2f} V')
+        self.last_stale_mode = cmd.mode
 
     def publish_diagnostics(self) -> None:
         window = self.stats.take_window(now_s(self))

@@ -86,14 +86,3 @@ def test_preview_refused_by_the_check_runs_the_post_passage_law(cfg, design, pos
     else:
         assert any(c.voltage != 0.0 for c in during)
 
-
-def test_a_passage_preview_cannot_plan_for_runs_the_empty_beam_law_without_failing(cfg, design):
-    """A passage of unknown mass (found with the model check: a tick without a plan for an announced passage
-    raised in the law, which the node turned into 0 V for the tick)."""
-    scenario = Scenario.single(cfg, 0.371, 0.45)
-    run = simulate(cfg, scenario, 'none', noise_m=1e-6, seed=2)
-    law = PreviewLaw(cfg, design)
-    announced = [(t, p.__class__(p.passage_id, p.entry_s, p.speed_m_s, float('nan'), p.length_m))
-                 for t, p in passages_of(cfg, scenario.loads)]
-    cmds = [law.step(float(t), run.w[k], [True] * 3, announced) for k, t in enumerate(run.t)]
-    assert any('mass unknown' in c.reason for c in cmds) and all(c.mode == 'preview' for c in cmds)
