@@ -67,3 +67,51 @@ def test_messages_between_processes_use_no_shared_memory_port(ros_env, ros_domai
         rclpy.try_shutdown(context=context)
     count, ports = out.split(' ', 1)
     assert int(count) >= 3 and ports.strip() == '[]', out
+
+
+_SIZE_PROBE = """
+import rclpy, time
+from movingmass_interfaces.msg import ShakerCommand
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+rclpy.init()
+node = rclpy.create_node('size_probe')
+got = []
+qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+node.create_subscription(ShakerCommand, 'size_probe', lambda m: got.append(len(m.gain)), qos)
+pub = node.create_publisher(ShakerCommand, 'size_probe', qos)
+deadline = time.monotonic() + 30
+while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+for size in (7, 1_000_000):
+    pub.publish(ShakerCommand(tick=1, voltage=1.0, gain=[1.0] * size, auth=list(range(16))))
+deadline = time.monotonic() + 5
+while len(got) < 2 and time.monotonic() < deadline:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print(sorted(got))
+"""
+
+_PREALLOCATED = """<?xml version="1.0" encoding="UTF-8" ?>
+<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <data_reader profile_name="bounded" is_default_profile="true">
+    <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
+  </data_reader>
+</profiles>
+"""
+
+
+def test_no_xml_profile_bounds_a_readers_sample_size_without_refusing_every_sample(ros_env, tmp_path):
+    """docs/reliability.md "Message sizes": with the default history a reader takes a normal command and a
+    10^6-element one; the preallocated history an XML profile can ask for holds the type's fixed part
+    only (27 bytes for ShakerCommand) and takes neither. If a later Fast DDS takes the normal one and
+    refuses the huge one, the nodes' own size checks can have a DDS bound beside them: revisit."""
+    profile = tmp_path / 'bounded.xml'
+    profile.write_text(_PREALLOCATED)
+    runs = {}
+    for name, extra in (('default', {}), ('preallocated', {'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile),
+                                                           'RMW_FASTRTPS_USE_QOS_FROM_XML': '1'})):
+        res = subprocess.run([sys.executable, '-c', _SIZE_PROBE], env={**ros_env, **extra}, capture_output=True,
+                             text=True, timeout=120, check=True)
+        runs[name] = [line for line in res.stdout.splitlines() if line.startswith('[')][-1]   # Fast DDS logs too
+        logged = res.stdout + res.stderr
+    assert runs == {'default': '[7, 1000000]', 'preallocated': '[]'}, runs
+    assert "history payload size of '27' bytes" in logged, logged[-2000:]

@@ -1194,6 +1194,20 @@ enclaves would add encryption; the tags stay useful against a process that runs 
 without the key file."""
 
 
+SIZES = """## Message sizes: bounded by the nodes, not by DDS
+
+A reader of Fast DDS 2.14 takes a sample of any size: the package's messages have unbounded fields (every
+one a `std_msgs/Header`, whose `frame_id` is an unbounded string, and the arrays), and rmw_fastrtps gives
+their readers a history that grows with what comes (`PREALLOCATED_WITH_REALLOC`). The one bound the XML
+profile can set is a preallocated history (`<historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>` with
+`RMW_FASTRTPS_USE_QOS_FROM_XML=1`): its payload size is the type's fixed part, 27 bytes for ShakerCommand,
+so it refuses every command, a normal 84-byte one as well as a 10^6-element one (measured:
+`test/test_dds.py`). The bound is therefore the nodes': each judges a message's array sizes against the
+configured layout before its tag is computed (`hostile-sample-huge`; a 10^6-element gain at the shaker
+driver: its watchdog's statuses 15-29 ms apart instead of 15 ms, and the watchdog on a thread of its own).
+What no node can spare is the deserialisation of such a message in every process that subscribes to it."""
+
+
 def markdown(outcomes: Mapping[str, Outcome], command: str, images: Mapping[str, str] | None = None) -> str:
     """docs/reliability.md: the table of the campaign (and its figures, paths relative to the file)."""
     lines = ['# Reliability: the fault campaign', '',
@@ -1207,7 +1221,7 @@ def markdown(outcomes: Mapping[str, Outcome], command: str, images: Mapping[str,
             o = outcomes[case.name]
             lines.append(f'| {case.fault} | {case.injected} | {case.expected} | {o.measured} | '
                          f'{"yes" if o.ok else "**no**"} |')
-    lines += ['', SECURITY]
+    lines += ['', SECURITY, '', SIZES]
     if images:
         lines += ['', '## What the shaker got', '',
                   'The voltage applied to the shaker (its driver\'s status) in the runs above; red: the fault, '
