@@ -105,6 +105,14 @@
                                         # like a step (up to 150 % of the no-control peak), ramped 86-103 % (docs/preview.md)
       preview_settle_s: 0.5             # horizon after the load has left: the first mode (~25 Hz, zeta 0.03) decays by
                                         # 1/e in 0.2 s; the empty-beam law takes over after it
+      excitation_signal: multisine      # excite (core/excitation.py): periodic, so whole periods have no leakage
+      excitation_band_hz: [2.0, 33.0]   # Hz: up to the ticks' Nyquist frequency (33.3 Hz); the first mode is ~25 Hz
+      excitation_amplitude_v: 1.0       # V: a quarter of the limit; the simulated beam moves 0.37-0.58 mm at the sensors
+      excitation_duration_s: 40.0       # s: four periods of the multisine, so the spectrum averages over three
+      excitation_period_s: 10.0         # s: the multisine's lines 0.1 Hz apart (the first mode's half-power width
+                                        # at zeta 0.03 is ~1.5 Hz: about 15 lines across it)
+      excitation_ramp_s: 0.5            # s: fade in and out (no step kicks the beam), and the ramp when refused
+      excitation_seed: 1                # prbs start state, steps' levels
       preview_coast_s: 0.1              # s: a stalled host (a 19 MB hostile message took the samples 71 ms) holds the
                                         # last voltage this long: 0 V after a 2 V feedforward let the heavy load's whole
                                         # weight land on the beam (143 % of no control); a longer gap is a dead sensor

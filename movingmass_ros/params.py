@@ -79,7 +79,11 @@ def _pos(name: str, unit: str, description: str, hi: float | None = None, **kw: 
 CONTROLS = ('none', 'ti', 'tv', 'preview')
 """The controller modes, one vocabulary everywhere (parameter, CLI, launch, bags, tables); none of
 them is a YAML 1.1 boolean as off/on/yes/no are (ROS 2 reads parameters as YAML 1.1)."""
-MODE_OF_CODE = dict(enumerate(CONTROLS))
+MODES = (*CONTROLS, 'excite')
+"""The controller's modes: the controls of a passage, and ``excite`` (a test signal on the empty beam,
+``core.excitation``), which no passage is run with."""
+EXCITATION_SIGNALS = ('multisine', 'chirp', 'prbs', 'steps')
+MODE_OF_CODE = dict(enumerate(MODES))
 """ShakerCommand's mode codes (MODE_NONE = 0 ... MODE_PREVIEW = 3, msg/ShakerCommand.msg) -> mode names."""
 
 SPECS: tuple[ParamSpec, ...] = (
@@ -116,8 +120,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('controller.design', str, '', 'discrete: exact ZOH model at the period; continuous: '
               'Riccati ODE, gains sampled', choices=('discrete', 'continuous')),
     ParamSpec('controller.mode', str, '', 'control mode: none, ti (time-invariant), tv (time-varying), preview '
-              '(preview LQ of the announced load with a Kalman filter)',
-              choices=CONTROLS, read_only=False),
+              '(preview LQ of the announced load with a Kalman filter), excite (the test signal, empty beam)',
+              choices=MODES, read_only=False),
     ParamSpec('controller.post_passage', str, '', 'law between passages and after t_f', choices=('ti', 'none'),
               read_only=False),
     _pos('controller.mass_id_prior_kg', 'kg', 'mass identification: the mass whose dynamics the regression uses, '
@@ -164,6 +168,18 @@ SPECS: tuple[ParamSpec, ...] = (
     _f('controller.preview_guard_saturated_s', 's', 'preview divergence guard: how long the voltage may stay beyond '
        'shaker.voltage_limit_v; 0: off (a saturated push that still reduces the deflection is kept)', 0.0),
     _f('controller.preview_settle_s', 's', 'preview horizon after the last load has left', 0.0),
+    ParamSpec('controller.excitation_signal', str, '', 'excite: the test signal', default='multisine',
+              choices=EXCITATION_SIGNALS),
+    ParamSpec('controller.excitation_band_hz', 'float[]', 'Hz', 'excite: [f_min, f_max] of the signal (f_max at most '
+              'the ticks\' Nyquist frequency)', default=(2.0, 33.0), length=2, bounds=(0.0, None)),
+    _pos('controller.excitation_amplitude_v', 'V', 'excite: the largest voltage of the signal', default=1.0),
+    _pos('controller.excitation_duration_s', 's', 'excite: how long the signal plays', default=40.0),
+    _pos('controller.excitation_period_s', 's', 'excite: the multisine\'s period (its lines 1 / period apart)',
+         default=10.0),
+    _f('controller.excitation_ramp_s', 's', 'excite: fade in and out (and the ramp to 0 V when refused)', 0.0,
+       default=0.5),
+    ParamSpec('controller.excitation_seed', int, '', 'excite: seed of the prbs start state and the steps\' levels',
+              default=1, bounds=(0, 2**31 - 1)),
     _f('controller.preview_coast_s', 's', 'preview: while no sample comes, the last voltage is held this long (a '
        'stalled host), then 0 V', 0.0),
     _pos('controller.preview_model_nrmse', '', 'model check: preview is refused while the model fits the last '
@@ -377,6 +393,13 @@ class ControllerParams:
     preview_guard_deflection: float
     preview_guard_release_s: float
     preview_settle_s: float
+    excitation_signal: str
+    excitation_band_hz: tuple[float, ...]
+    excitation_amplitude_v: float
+    excitation_duration_s: float
+    excitation_period_s: float
+    excitation_ramp_s: float
+    excitation_seed: int
     preview_coast_s: float
     preview_model_nrmse: float
     preview_voltage_fraction: float

@@ -8,6 +8,7 @@ uint8 MODE_NONE = 0           # no control: 0 V
 uint8 MODE_TI = 1             # time-invariant LQR (paper eq. 16)
 uint8 MODE_TV = 2             # time-varying finite-horizon LQR from the gain schedule (paper eq. 11-12)
 uint8 MODE_PREVIEW = 3        # preview LQ of the announced load with its Kalman filter (core/preview.py)
+uint8 MODE_EXCITE = 4         # the test signal on the empty beam (core/excitation.py)
 uint8 requested_mode          # mode set by the operator (parameter "mode")
 uint8 mode                    # law actually applied this tick (differs from requested on fallback)
 string reason                 # empty when mode == requested_mode; otherwise why the fallback law was used

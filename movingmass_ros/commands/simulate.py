@@ -22,8 +22,9 @@ from movingmass_ros.commands.common import (
 )
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.plant import Scenario
-from movingmass_ros.core.simulate import CONTROLS, MASS_SOURCES, Belief, gains_for, passages_of, simulate
+from movingmass_ros.core.simulate import MASS_SOURCES, Belief, gains_for, passages_of, simulate
 from movingmass_ros.errors import ConfigError
+from movingmass_ros.params import MODES
 from movingmass_ros.scenario import scenario_to_dict
 from movingmass_ros.truth import truth_config
 
@@ -34,7 +35,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    'the control period, as the ROS nodes run. Prints peak deflections per sensor, '
                                    'peak voltage and control energy.')
     add_load_arguments(p)
-    p.add_argument('--control', choices=CONTROLS, default='tv', help='controller (default: tv)')
+    p.add_argument('--control', choices=MODES, default='tv',
+                   help='controller (default: tv); excite: the test signal (controller.excitation_*), on the empty '
+                        'beam unless a load is given (which refuses it)')
     p.add_argument('--gains', choices=('exact', 'schedule'), default='exact',
                    help='time-varying gains designed for each load (exact, default) or the configured schedule '
                         'interpolated in mass and time-stretched to the speed (schedule, as the controller node)')
@@ -76,7 +79,10 @@ def run(args: argparse.Namespace) -> int:
     check_figure(args.plot, '--plot')
     cfg = load_config(args)
     truth = truth_of(args, cfg)
-    scenario = scenario_of(args, cfg)
+    if args.control == 'excite' and args.scenario is None and args.mass is None and args.speed is None:
+        scenario = Scenario((), cfg.controller.excitation_duration_s + 1.0)     # the empty beam, and its rest after
+    else:
+        scenario = scenario_of(args, cfg)
     if args.noise is not None and not args.noise >= 0:
         raise ConfigError(f'--noise {args.noise}: expected >= 0')
     belief = belief_of(args, scenario)

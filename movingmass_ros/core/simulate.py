@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.control import ControlLaw, Passage
 from movingmass_ros.core.estimator import ModalEstimator
+from movingmass_ros.core.excitation import ExcitationLaw
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier, MassRefusal, disagreement
 from movingmass_ros.core.plant import SampledPlant, Scenario
@@ -39,7 +40,7 @@ from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
-from movingmass_ros.params import CONTROLS, RigConfig
+from movingmass_ros.params import CONTROLS, MODES, RigConfig  # noqa: F401 (CONTROLS: the passage controls, for the commands)
 
 Array = NDArray[np.float64]
 
@@ -155,7 +156,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     Args:
         cfg: configuration.
         scenario: the loads and the duration.
-        control: ``none``, ``ti`` or ``tv``.
+        control: ``none``, ``ti``, ``tv``, ``preview``, or ``excite`` (the test signal from the first tick).
         schedule: gains to use (default: exact gains for the scenario's loads).
         plant: the sampled truth plant of this scenario, when already computed (it does not depend on
             the controller, so several controllers can share it).
@@ -172,8 +173,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
         truth: the configuration the plant integrates when the rig is not the model (``truth.truth_config``;
             default ``cfg``); the controller, estimator and filter design on ``cfg`` alone.
     """
-    if control not in CONTROLS:
-        raise ValueError(f'control {control!r}: expected one of {", ".join(CONTROLS)}')
+    if control not in MODES:
+        raise ValueError(f'control {control!r}: expected one of {", ".join(MODES)}')
     if mass_source not in MASS_SOURCES:
         raise ValueError(f'mass source {mass_source!r}: expected one of {", ".join(MASS_SOURCES)}')
     identifying = mass_source == 'identified'
@@ -185,7 +186,9 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     announced = [(t, replace(p, mass_kg=prior)) for t, p in believed] if identifying else believed
     plant = plant if plant is not None else SampledPlant(truth if truth is not None else cfg, scenario)
     if control == 'preview':
-        law: ControlLaw | PreviewLaw = PreviewLaw(cfg, preview)
+        law: ControlLaw | PreviewLaw | ExcitationLaw = PreviewLaw(cfg, preview)
+    elif control == 'excite':              # the test signal (refused while a load is announced or on the beam)
+        law = ExcitationLaw(cfg)
     elif control == 'none':                # 0 V throughout: no gains to design, no loads to check
         law = ControlLaw(cfg, schedule)
         law.set_mode('none')

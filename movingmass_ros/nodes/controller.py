@@ -1,7 +1,8 @@
 """controller: modal state + announced passages -> shaker command, every tick (paper 5.2-5.3).
 
-Modes none / ti / tv / preview (parameter ``controller.mode``, changeable at run time). In preview the
-node runs ``core.preview_law`` on the deflection samples themselves (its Kalman filter replaces the
+Modes none / ti / tv / preview / excite (parameter ``controller.mode``, changeable at run time; excite
+plays the test signal of ``core.excitation`` on the empty beam, from its start each time the mode is
+set). In preview the node runs ``core.preview_law`` on the deflection samples themselves (its Kalman filter replaces the
 estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's status) and has the
 plan of each load designed in a worker process (``core.plan_worker``) when the light gates announce
 it: the ticks go on meanwhile with the law they had. On simulated time (lockstep) a plan that is due
@@ -55,6 +56,7 @@ from std_msgs.msg import Header
 from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.control import Command, ControlLaw, Passage, passage_problem
 from movingmass_ros.core.estimator import ModalEstimate
+from movingmass_ros.core.excitation import ExcitationLaw
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
 from movingmass_ros.core.mass_id import MassIdentifier, MassRefusal, disagreement
@@ -91,11 +93,20 @@ from movingmass_ros.nodes.series_plan import SOURCES, plan_of_msg
 from movingmass_ros.series import SeriesCursor
 
 MODE_CODES = {'none': ShakerCommand.MODE_NONE, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV,
-              'preview': ShakerCommand.MODE_PREVIEW}
+              'preview': ShakerCommand.MODE_PREVIEW, 'excite': ShakerCommand.MODE_EXCITE}
+
+
+
 _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the beam
 _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
 _PAIR_TICKS = 10          # ti/tv: a tick's sample waits this many ticks for its state (none may come)
 _UNCONFIRMED_TICKS = 3    # preview: commands in a row the driver has not answered by the next sample -> open loop
+
+
+def _law_mode(mode: str) -> str:
+    """The mode of the paper's law (core.control) while the node runs ``mode``: none under preview and excite,
+    which have laws of their own."""
+    return 'none' if mode in ('preview', 'excite') else mode
 
 
 class ControllerNode(Node):
@@ -114,8 +125,9 @@ class ControllerNode(Node):
             f'{len(schedule.masses)} masses x {len(schedule.speeds)} speeds ({time.monotonic() - started:.2f} s), '
             f'mode {cfg.controller.mode}')
         self.mode = cfg.controller.mode
-        self.law = ControlLaw(cfg.updated({'controller.mode': 'none'}) if self.mode == 'preview' else cfg, schedule,
+        self.law = ControlLaw(cfg.updated({'controller.mode': _law_mode(self.mode)}), schedule,
                               StabilityGuard(cfg, schedule))
+        self.excitation = ExcitationLaw(cfg)         # plays from the first tick in mode excite (restarted by it)
         self.cfg = cfg
         self.planner: WorkerPlanner | None = None    # started when the mode first is preview
         self.worker_logged = False
@@ -315,10 +327,12 @@ class ControllerNode(Node):
         if self.next_mode is None:
             return
         was, self.mode, self.next_mode = self.mode, self.next_mode, None
+        if self.mode == 'excite' and was != 'excite':
+            self.excitation = ExcitationLaw(self.cfg)              # the signal from its start
         if self.mode == 'preview' and was != 'preview':
             self.preview = self._preview_law(self.preview.design)   # its filter starts from this sample
         else:
-            self.law.set_mode(self.mode if self.mode != 'preview' else 'none')
+            self.law.set_mode(_law_mode(self.mode))
 
     def _set_mode(self, mode: str) -> None:
         """Change controller.mode as `ros2 param set` does (the parameter says what runs)."""
@@ -481,7 +495,8 @@ class ControllerNode(Node):
         estimate = ModalEstimate(np.array(msg.q, dtype=float), np.array(msg.q_dot, dtype=float), msg.valid,
                                  tuple(msg.sensor_index), msg.status)
         self._forget(t)
-        cmd = self.law.step(t, estimate, list(self.passages.values()))
+        law = self.excitation if self.mode == 'excite' else self.law
+        cmd = law.step(t, estimate, list(self.passages.values()))
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
         self._pair(msg.tick, voltage=cmd.voltage)

@@ -73,3 +73,8 @@ def test_a_bag_path_that_does_not_exist_is_said_to_not_exist(capsys, tmp_path, a
         _fails(capsys, tmp_path, argv[0], missing, *argv[1:])
     assert line.endswith(f'{missing}: does not exist'), line
     assert 'recover' not in line.split(':', 1)[1], line
+
+
+def test_an_excitation_the_ticks_cannot_play_is_refused_naming_the_band(capsys, tmp_path):
+    err = _fails(capsys, tmp_path, 'simulate', '--control', 'excite', '--set', 'controller.excitation_band_hz=[5,50]')
+    assert 'controller.excitation_band_hz [5.0, 50.0]' in err and '33.3' in err, err

@@ -123,3 +123,10 @@ def test_sweep_writes_a_row_per_passage_its_totals_and_figures(tmp_path):
     bad = _cli('sweep', '--mass', '0.3', '--speed', '0.5', '--control', 'tv', '--set', 'controller.nope=1,2',
                '--out', str(tmp_path / 'bad'), check=False)
     assert bad.returncode == 2 and 'controller.nope' in bad.stderr and 'Traceback' not in bad.stderr
+
+
+def test_simulate_excite_plays_the_test_signal_on_the_empty_beam():
+    out = json.loads(_cli('simulate', '--control', 'excite', '--set', 'controller.excitation_duration_s=3',
+                          '--set', 'controller.excitation_amplitude_v=0.8', '--json').stdout)
+    assert out['control'] == 'excite' and out['scenario']['loads'] == [] and out['fallbacks'] == ['excitation done']
+    assert 0.7 < out['peak_voltage'] <= 0.8 and out['ticks'] == round(4.0 / 0.015), out['peak_voltage']

@@ -554,6 +554,37 @@ def test_controller_refuses_preview_after_a_no_control_passage_its_model_does_no
     node.destroy_node()
 
 
+def test_controller_in_mode_excite_plays_the_test_signal_and_refuses_it_with_a_load(context, sign):
+    """Mode excite (set at run time, as `ros2 param set` does): the commands are the signal of
+    core.excitation from the tick the mode starts, with MODE_EXCITE; a passage announced ramps them to 0 V
+    with the reason."""
+    from movingmass_ros.core.excitation import signal
+
+    cfg = params.load()
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                                Parameter('controller.mode', value='none')])
+    sent: list[ShakerCommand] = []
+    node.pub.publish = sent.append
+    node.set_parameters([Parameter('controller.mode', value='excite')])
+    for k in range(200):
+        t = 1.0 + 0.015 * k
+        _set_clock(node, t)
+        if k == 150:                                             # decided now: the load enters 0.11 s later
+            node.on_passage(sign(PASSAGE, _passage(cfg.light_gates, t + cfg.light_gates.distance_to_beam_m / 0.45,
+                                                   0.45, 0.371)))
+        state = _state(k)
+        state.header.stamp = to_time(t)
+        node.on_state(sign(MODAL_STATE, state))
+    u = signal(cfg)
+    played = [c.voltage for c in sent[:150]]
+    assert np.allclose(played, u[:150]) and {c.mode for c in sent[1:150]} == {ShakerCommand.MODE_EXCITE}
+    assert all(c.requested_mode == ShakerCommand.MODE_EXCITE for c in sent)
+    after = sent[151:]
+    assert after[0].reason.startswith('excitation refused: passage 1') and after[-1].voltage == 0.0, after[0].reason
+    node.close()
+    node.destroy_node()
+
+
 def test_controller_in_preview_opens_the_loop_when_the_driver_stops_confirming_its_commands(context, sign):
     """A driver that answers no command for three samples (starved, or refusing them as late): the law
     would wind up on commands it takes for applied, so the loop opens and ramps to 0 V; answered
