@@ -167,6 +167,9 @@
       sensor_offset_m: [0.0, 0.0, 0.0]  # constant error per sensor (a tare error); 0 = ideal
       sensor_quantum_m: 0.0             # resolution; 0 = ideal. The lasers' 14 bits over 20 mm: 1.2e-6 m
       seed: 1                           # seed of the noise generator: runs are deterministic
+      raw_rate_hz: 1000.0               # Hz: the simulated lasers' samples between the ticks (/beam/deflection_raw),
+                                        # 15 a tick, for identification above 33 Hz (the ILD1700 outputs up to 2.5 kHz;
+                                        # 1 kHz is the integration's 1 ms piece). Same noise and resolution, own seed
 
     security:
       key_file: ~/.ros/movingmass_ros/control.key  # key that authenticates the control path (movingmass_ros/auth.py).

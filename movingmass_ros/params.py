@@ -223,6 +223,8 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('simulation.sensor_offset_m', 'float[]', 'm', 'constant error of each simulated sensor (tare error)'),
     _f('simulation.sensor_quantum_m', 'm', 'resolution of the simulated sensors (0: ideal)', 0.0),
     ParamSpec('simulation.seed', int, '', 'seed of the noise generator', bounds=(0, 2**31 - 1)),
+    _f('simulation.raw_rate_hz', 'Hz', 'sim_plant: the lasers\' samples between the ticks on /beam/deflection_raw at '
+       'this rate (0: none; controller.period_s x rate must be whole)', 0.0, default=1000.0),
     # security (movingmass_ros/auth.py)
     ParamSpec('security.key_file', str, '', 'key of the control path: every sample, modal state, passage, gate '
               'pulse and shaker command is authenticated with it (created with mode 0600 if missing; empty: no '
@@ -443,6 +445,7 @@ class SimulationParams:
     sensor_offset_m: tuple[float, ...]
     sensor_quantum_m: float
     seed: int
+    raw_rate_hz: float
 
 
 @dataclass(frozen=True)

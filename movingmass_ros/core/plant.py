@@ -138,6 +138,24 @@ class SampledPlant:
             k = 2 * k + 1
         return m.Phi[k] @ x + m.Gamma[k] * u + m.g[k]
 
+    def within_tick(self, k: int, x: Array, u: float, u_prev: float, times_s: Array) -> Array:
+        """The states (len(times_s), N) at ``times_s`` in [t_k, t_{k+1}], from the state x at t_k and the voltages
+        of :meth:`step`: exact at the integration pieces' ends (``simulation.max_step_s`` apart), linear
+        between them (a raw sample stream at 1 kHz falls on the 1 ms pieces' ends)."""
+        m = self.maps
+        if self.delay > 0.0:
+            parts = [(2 * k, x, u_prev), (2 * k + 1, m.Phi[2 * k] @ x + m.Gamma[2 * k] * u_prev + m.g[2 * k], u)]
+        else:
+            parts = [(k, x, u)]
+        t, states = [self.t[k]], [x]
+        for interval, x0, ui in parts:
+            lo, hi = np.searchsorted(m.piece_owner, [interval, interval + 1])
+            aug = np.concatenate([x0, [ui, 1.0]])
+            t.extend(m.piece_t[lo:hi])
+            states.extend(m.piece_maps[m.piece_of[lo:hi]] @ aug)
+        t_arr, s_arr = np.asarray(t), np.asarray(states)
+        return np.stack([np.interp(times_s, t_arr, s_arr[:, j]) for j in range(s_arr.shape[1])], axis=1)
+
     def between_samples(self, x: Array, u: Array) -> tuple[Array, Array]:
         """The state at every piece end of every tick, from the tick states x (K, N) and inputs u (K,).
 

@@ -39,6 +39,7 @@ from movingmass_ros.paths import default_config
 # Topics of the graph (README has the table).
 DEFLECTION = '/beam/deflection'
 TRUTH = '/sim/deflection_true'
+RAW = '/beam/deflection_raw'      # the lasers' samples between the ticks (BeamDeflectionRaw)
 MODAL_STATE = '/beam/modal_state'
 GATE_PULSE = '/gate/pulse'
 PASSAGE = '/load/passage'

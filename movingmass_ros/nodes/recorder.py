@@ -31,6 +31,7 @@ import rclpy.logging
 import yaml
 from movingmass_interfaces.msg import (
     BeamDeflection,
+    BeamDeflectionRaw,
     ControllerDiagnostics,
     GatePulse,
     LoadMass,
@@ -60,6 +61,7 @@ from movingmass_ros.nodes.common import (
     MASS,
     MODAL_STATE,
     PASSAGE,
+    RAW,
     RECORDER_STATUS,
     RUN_INFO,
     SERIES,
@@ -80,6 +82,7 @@ from movingmass_ros.truth import truth_overlay
 RECORDED: dict[str, tuple[type, str, Any]] = {
     DEFLECTION: (BeamDeflection, 'movingmass_interfaces/msg/BeamDeflection', STREAM_QOS),
     TRUTH: (BeamDeflection, 'movingmass_interfaces/msg/BeamDeflection', STREAM_QOS),
+    RAW: (BeamDeflectionRaw, 'movingmass_interfaces/msg/BeamDeflectionRaw', STREAM_QOS),
     MODAL_STATE: (ModalState, 'movingmass_interfaces/msg/ModalState', STREAM_QOS),
     COMMAND: (ShakerCommand, 'movingmass_interfaces/msg/ShakerCommand', STREAM_QOS),
     STATUS: (ShakerStatus, 'movingmass_interfaces/msg/ShakerStatus', STREAM_QOS),

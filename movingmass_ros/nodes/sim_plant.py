@@ -5,7 +5,8 @@ the shaker driver applies (/shaker/status, authenticated), each tick's voltage f
 ``controller.delay_s`` after the tick's sample on (before that the previous one: the command's way
 from sample to shaker), and publishes every tick: the sensor deflections with
 the simulated sensors' offset, noise and resolution (/beam/deflection), the noise-free ones
-(/sim/deflection_true), and the gate pulses and masses due by then (/gate/pulse, /load/mass).
+(/sim/deflection_true), and the gate pulses and masses due by then (/gate/pulse, /load/mass); once a
+tick is integrated, the lasers' samples within it at ``simulation.raw_rate_hz`` (/beam/deflection_raw).
 
 Clock modes (``clock_mode``):
 
@@ -37,7 +38,15 @@ import time
 from typing import Any
 
 import numpy as np
-from movingmass_interfaces.msg import BeamDeflection, GatePulse, LoadMass, LoadPassage, ShakerStatus, SimStart
+from movingmass_interfaces.msg import (
+    BeamDeflection,
+    BeamDeflectionRaw,
+    GatePulse,
+    LoadMass,
+    LoadPassage,
+    ShakerStatus,
+    SimStart,
+)
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -51,6 +60,7 @@ from movingmass_ros.nodes.common import (
     GATE_PULSE,
     MASS,
     PASSAGE,
+    RAW,
     START,
     STATUS,
     STREAM_QOS,
@@ -75,6 +85,22 @@ _DELIVER_S = 5.0  # s a finished plant waits for its subscribers to acknowledge 
 def _or(value: float, default: float) -> float:
     """``value`` unless it is NaN (a setting left at its default)."""
     return default if math.isnan(value) else value
+
+
+def raw_sample_times(cfg: RigConfig) -> np.ndarray:
+    """The raw samples' times within a tick (s from its start; none when ``simulation.raw_rate_hz`` is 0).
+
+    Raises:
+        ConfigError: a rate that does not give a whole number of samples per tick.
+    """
+    rate, T = cfg.simulation.raw_rate_hz, cfg.controller.period_s
+    if rate == 0.0:
+        return np.zeros(0)
+    n = round(rate * T)
+    if n < 1 or abs(n - rate * T) > 1e-6:
+        raise ConfigError(f'simulation.raw_rate_hz {rate:g} Hz: {rate * T:g} samples per {T * 1e3:g} ms tick '
+                          '(expected a whole number)')
+    return np.arange(n) / rate
 
 
 def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str, int, float]]:
@@ -108,6 +134,8 @@ class SimPlantNode(Node):
         self.truth = truth_overlay(cfg)          # the rig's truth apart from the model (simulation.truth_file)
         self.plant = SampledPlant(truth_config(cfg, self.truth), scenario)
         self.sensors = SimulatedSensors.from_config(cfg)
+        self.raw_times = raw_sample_times(cfg)              # within a tick, s
+        self.raw_sensors = SimulatedSensors.from_config(cfg, seed=cfg.simulation.seed + 1)  # own: the ticks' as before
         self.positions = list(cfg.sensors.positions_m)
         self.period = cfg.controller.period_s
         self.events = scenario_events(cfg, scenario)
@@ -127,6 +155,7 @@ class SimPlantNode(Node):
         self.pub_gate = self.create_publisher(GatePulse, GATE_PULSE, STREAM_QOS)
         self.pub_mass = self.create_publisher(LoadMass, MASS, EVENT_QOS)
         self.pub_clock = self.create_publisher(Clock, '/clock', 10) if self.lockstep else None
+        self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS) if self.raw_times.size else None
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.status_tick = 0             # the tick of the last status integrated: older ones are refused
         self.status_sub = self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS)
@@ -270,7 +299,10 @@ class SimPlantNode(Node):
                 self.advance()
 
     def advance(self) -> None:
-        """Integrate tick k with the voltage received, then publish tick k + 1 (or finish)."""
+        """Integrate tick k with the voltage received (its raw samples out first), then publish tick k + 1 (or
+        finish)."""
+        if self.pub_raw is not None:
+            self.pub_raw.publish(self._raw())
         self.x = self.plant.step(self.k, self.x, self.voltage, self.voltage_before)
         self.voltage_before = self.voltage      # with controller.delay_s the next tick starts on it
         self.k += 1
@@ -334,6 +366,19 @@ class SimPlantNode(Node):
         msg.deflection = w.tolist()
         msg.valid = valid
         msg.sample_count = [1] * len(self.positions)
+        return msg
+
+    def _raw(self) -> BeamDeflectionRaw:
+        """The lasers' samples of tick k's interval: the truth at the raw rate with the sensors' noise."""
+        t = self.plant.t[self.k] + self.raw_times
+        states = self.plant.within_tick(self.k, self.x, self.voltage, self.voltage_before, t)
+        w = np.array([self.raw_sensors.read(row) for row in states @ self.plant.C_sensors.T])
+        msg = BeamDeflectionRaw(tick=self.k, sample_rate_hz=1.0 / (self.raw_times[1] - self.raw_times[0])
+                                if self.raw_times.size > 1 else 1.0 / self.period)
+        msg.header.stamp = to_time(self.t0 + t[0])
+        msg.header.frame_id = 'beam'
+        msg.sensor_position = self.positions
+        msg.deflection = w.ravel().tolist()
         return msg
 
     def send(self, out: list[tuple[object, object]]) -> None:

@@ -17,7 +17,8 @@ from movingmass_ros.io.bag import MCAP_NAME, read_bag, run_metadata
 
 pytestmark = pytest.mark.integration
 
-TICKED = ('/beam/deflection', '/sim/deflection_true', '/beam/modal_state', '/shaker/command', '/shaker/status')
+TICKED = ('/beam/deflection', '/sim/deflection_true', '/beam/deflection_raw', '/beam/modal_state', '/shaker/command',
+          '/shaker/status')
 ALL_TOPICS = {*TICKED, '/clock', '/controller/diagnostics', '/gate/pulse', '/load/passage', '/load/mass',
               '/recorder/status', '/run_info'}
 

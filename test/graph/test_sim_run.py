@@ -10,6 +10,7 @@ from movingmass_ros import params
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import gains_for, simulate
+from movingmass_ros.io.bag import read_bag
 from movingmass_ros.run.graph import run_graph
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
@@ -219,3 +220,36 @@ def test_a_graph_on_a_truth_apart_from_the_model_equals_the_offline_simulator_an
     assert abs(graph - expected) <= 0.01 * none, (graph, expected, none)
     assert abs(expected - model['peak_deflection']['0.25']) > 0.02 * none      # the truth does change the passage
     assert load_run(out['bag']).truth == pytest.approx(overlay)
+
+
+def test_the_simulated_lasers_publish_their_samples_between_the_ticks_and_the_bag_records_them(sim_run):
+    """/beam/deflection_raw at simulation.raw_rate_hz (1 kHz: 15 samples a tick): the truth between the samples
+    (the plant's own pieces, offline) with the sensors' noise, the first of each tick the tick's truth; the
+    ticks' samples keep their own noise stream (the same as with the raw stream off)."""
+    from movingmass_ros.core.plant import SampledPlant
+
+    cfg = params.load().updated({'simulation.sensor_noise_m': 1e-6})
+    out = sim_run('--mass', '0.4', '--speed', '0.5', '--control', 'tv', '--set', 'simulation.sensor_noise_m=1e-6')
+    raw = {m.msg.tick: m.msg for m in read_bag(out['bag'], ['/beam/deflection_raw'])}
+    status = {m.msg.tick: m.msg.voltage for m in read_bag(out['bag'], ['/shaker/status'])}
+    truth = {m.msg.tick: np.array(m.msg.deflection) for m in read_bag(out['bag'], ['/sim/deflection_true'])}
+    plant = SampledPlant(cfg, Scenario.single(cfg, 0.4, 0.5))
+    assert sorted(raw) == list(range(plant.n_ticks)) and out['missed_ticks'] == 0
+    assert {m.sample_rate_hz for m in raw.values()} == {1000.0} and {len(m.deflection) for m in raw.values()} == {45}
+    # the offline truth within each tick, from the graph's own tick states and applied voltages
+    x = np.zeros(plant.model.n_states)
+    worst = 0.0
+    for k in range(plant.n_ticks):
+        u, u_prev = status.get(k, 0.0), status.get(k - 1, 0.0)
+        times = plant.t[k] + np.arange(15) * 1e-3
+        expected = plant.within_tick(k, x, u, u_prev, times) @ plant.C_sensors.T
+        got = np.array(raw[k].deflection).reshape(15, 3)
+        worst = max(worst, float(np.max(np.abs(got - expected))))
+        assert np.allclose(expected[0], truth[k], atol=1e-12)
+        x = plant.step(k, x, u, u_prev)
+    assert worst < 6e-6, f'raw samples {worst * 1e6:.2f} um from the offline truth (bound: 6 sigma of 1 um)'
+    without = sim_run('--mass', '0.4', '--speed', '0.5', '--control', 'tv', '--set', 'simulation.sensor_noise_m=1e-6',
+                      '--set', 'simulation.raw_rate_hz=0')
+    assert not list(read_bag(without['bag'], ['/beam/deflection_raw']))
+    samples = [[list(m.msg.deflection) for m in read_bag(run['bag'], ['/beam/deflection'])] for run in (out, without)]
+    assert samples[0] == samples[1], 'the raw stream changed the ticks\' samples'

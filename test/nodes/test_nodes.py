@@ -683,3 +683,14 @@ def test_an_oversized_command_or_sample_is_refused_on_its_size_before_any_tag_is
         refused = node.intake.refused
         assert refused == 1 and tags == [], (topic, refused, tags)
         node.destroy_node()
+
+
+def test_the_raw_sample_rate_must_give_whole_samples_a_tick():
+    from movingmass_ros.errors import ConfigError
+    from movingmass_ros.nodes.sim_plant import raw_sample_times
+
+    cfg = params.load()
+    assert np.allclose(raw_sample_times(cfg), np.arange(15) * 1e-3)
+    assert raw_sample_times(cfg.updated({'simulation.raw_rate_hz': 0.0})).size == 0
+    with pytest.raises(ConfigError, match=r'simulation.raw_rate_hz 700 Hz: 10.5 samples per 15 ms tick'):
+        raw_sample_times(cfg.updated({'simulation.raw_rate_hz': 700.0}))
