@@ -6,6 +6,7 @@ A scenario file is YAML::
       - {mass_kg: 0.509, speed_m_s: 0.3, entry_s: 0.6}   # entry_s: time it reaches x = 0 (its light-gate
       - {mass_kg: 0.261, speed_m_s: 0.55, entry_s: 1.6}  #   pulses come before: entry_s >= (spacing + distance)/v)
     t_after_s: 1.0               # optional: simulated time after the last exit (default simulation.t_after_s)
+                                 #   (loads: [] with t_after_s: the empty beam that long, e.g. an excitation)
     faults:                      # optional: what the simulated rig does wrong (core/faults.py)
       sensors:                   #   kind: nan, inf, error, out_of_range, stop; sensors: indices (default all)
         - {kind: nan, start_s: 1.2, duration_s: 0.15, sensors: [1]}   # duration_s: .inf for ever
@@ -46,8 +47,11 @@ def scenario_from_dict(doc: Mapping[str, Any], cfg: RigConfig, source: str = 'sc
     Raises:
         ConfigError: a missing or bad field (the message names the load and the field).
     """
-    if not isinstance(doc, Mapping) or not isinstance(doc.get('loads'), list) or not doc['loads']:
-        raise ConfigError(f'{source}: expected a mapping with a non-empty list "loads"')
+    if not isinstance(doc, Mapping) or not isinstance(doc.get('loads'), list):
+        raise ConfigError(f'{source}: expected a mapping with a list "loads"')
+    if not doc['loads'] and not (isinstance(doc.get('t_after_s'), (int, float)) and doc['t_after_s'] > 0):
+        raise ConfigError(f'{source}: no loads and no t_after_s > 0: an empty scenario (the empty beam needs its '
+                          'duration as t_after_s)')
     unknown = sorted(set(doc) - {'loads', 't_after_s', 'faults'})
     if unknown:
         raise ConfigError(f'{source}: unknown key {unknown[0]!r}')
@@ -71,7 +75,7 @@ def scenario_from_dict(doc: Mapping[str, Any], cfg: RigConfig, source: str = 'sc
                               f'at {first_pulse:.3g} s, before the start; expected entry_s >= '
                               f'{gate_lead_s(cfg, ld.speed_m_s):.3g} s')
     after = _number(f'{source}: t_after_s', doc['t_after_s'], False) if 't_after_s' in doc else cfg.simulation.t_after_s
-    last_exit = max(ld.exit_s(cfg.beam.length_m) for ld in loads)
+    last_exit = max((ld.exit_s(cfg.beam.length_m) for ld in loads), default=0.0)
     faults = _faults(doc.get('faults', {}), len(loads), len(cfg.sensors.positions_m), source)
     return Scenario(tuple(sorted(loads, key=lambda ld: ld.entry_s)), last_exit + after, faults)
 

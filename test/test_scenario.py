@@ -20,7 +20,8 @@ def test_round_trip(tmp_path):
 
 
 @pytest.mark.parametrize(('doc', 'message'), [
-    ({}, 'non-empty list "loads"'),
+    ({}, 'a list "loads"'),
+    ({'loads': []}, 'no loads and no t_after_s > 0'),
     ({'loads': [{'mass_kg': 0.5, 'speed_m_s': 0.3}]}, r'loads\[0\]\.entry_s: missing'),
     ({'loads': [{'mass_kg': -0.5, 'speed_m_s': 0.3, 'entry_s': 1}]}, r'loads\[0\]\.mass_kg = -0\.5: expected > 0'),
     ({'loads': [{'mass_kg': 0.5, 'speed_m_s': 0.3, 'entry_s': 1, 'colour': 'red'}]}, r"loads\[0\]\.colour: unknown"),
@@ -31,3 +32,9 @@ def test_round_trip(tmp_path):
 def test_bad_scenarios_name_the_field(doc, message):
     with pytest.raises(ConfigError, match=message):
         scenario_from_dict(doc, params.load())
+
+
+def test_an_empty_beam_scenario_lasts_its_t_after_s():
+    cfg = params.load()
+    sc = scenario_from_dict({'loads': [], 't_after_s': 40.5}, cfg)
+    assert sc.loads == () and sc.duration_s == 40.5 and scenario_from_dict(scenario_to_dict(sc, cfg), cfg) == sc

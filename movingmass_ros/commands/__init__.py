@@ -23,6 +23,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'sweep': ('sweep', 'many offline passages over a grid: loads, controllers, beliefs, settings, seeds'),
     'export': ('export', 'recorded runs as CSV tables or MATLAB files'),
     'series': ('series', 'a series of passages in one graph: masses x speeds x controllers x repeats'),
+    'identify': ('identify', 'identify the empty beam and the shaker from an excitation bag (sim-run --control '
+                             'excite): poles, static gain, a parameter overlay'),
 }
 
 

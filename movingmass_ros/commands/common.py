@@ -71,6 +71,14 @@ def scenario_of(args: argparse.Namespace, cfg: RigConfig) -> Scenario:
     return Scenario.single(cfg, args.mass, args.speed)
 
 
+def excitation_scenario(args: argparse.Namespace, cfg: RigConfig) -> Scenario:
+    """The scenario of an excitation run: the empty beam for ``controller.excitation_duration_s`` and 0.5 s after
+    (a load only when --mass/--speed or --scenario give one)."""
+    if args.scenario is None and args.mass is None and args.speed is None:
+        return Scenario((), cfg.controller.excitation_duration_s + 0.5)
+    return scenario_of(args, cfg)
+
+
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     """--params FILE and --set NAME=VALUE (repeatable)."""
     parser.add_argument('--params', metavar='FILE', help='ROS 2 parameter file (default: config/rig.yaml)')

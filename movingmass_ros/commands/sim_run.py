@@ -14,15 +14,16 @@ from movingmass_ros.commands.common import (
     add_truth_arguments,
     controller_info,
     effective_params,
+    excitation_scenario,
     load_config,
     positive,
     scenario_of,
     to_json,
     truth_of,
 )
-from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.graph import CONTROL_PATH, SIM
+from movingmass_ros.params import MODES
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.scenario import scenario_to_dict
@@ -35,7 +36,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    'load(s), shut everything down and report metrics computed from the exchanged '
                                    'messages. DDS stays on loopback in a domain of its own.')
     add_load_arguments(p)
-    p.add_argument('--control', choices=CONTROLS, default='tv', help='controller mode (default: tv)')
+    p.add_argument('--control', choices=MODES, default='tv',
+                   help='controller mode (default: tv); excite: the test signal on the empty beam (no load unless '
+                        'one is given, which refuses it), for `movingmass identify`')
     p.add_argument('--clock', choices=('lockstep', 'realtime'), default='lockstep',
                    help='lockstep: deterministic, as fast as the graph answers (default); realtime: 66.7 Hz wall clock')
     mode = p.add_mutually_exclusive_group()
@@ -74,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = cfg.updated({'controller.mode': args.control,
                        **({'controller.mass_source': args.mass_source} if args.mass_source else {})})
     truth = truth_of(args, cfg)
-    scenario = scenario_of(args, cfg)
+    scenario = excitation_scenario(args, cfg) if args.control == 'excite' else scenario_of(args, cfg)
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')
     settings = {'controller': {'schedule_cache': args.schedule_cache}} if args.schedule_cache else None

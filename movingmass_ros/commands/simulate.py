@@ -14,6 +14,7 @@ from movingmass_ros.commands.common import (
     check_figure,
     controller_info,
     effective_params,
+    excitation_scenario,
     load_config,
     positive,
     scenario_of,
@@ -79,10 +80,7 @@ def run(args: argparse.Namespace) -> int:
     check_figure(args.plot, '--plot')
     cfg = load_config(args)
     truth = truth_of(args, cfg)
-    if args.control == 'excite' and args.scenario is None and args.mass is None and args.speed is None:
-        scenario = Scenario((), cfg.controller.excitation_duration_s + 1.0)     # the empty beam, and its rest after
-    else:
-        scenario = scenario_of(args, cfg)
+    scenario = excitation_scenario(args, cfg) if args.control == 'excite' else scenario_of(args, cfg)
     if args.noise is not None and not args.noise >= 0:
         raise ConfigError(f'--noise {args.noise}: expected >= 0')
     belief = belief_of(args, scenario)

@@ -181,7 +181,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
             rclpy.try_shutdown(context=context)
         duration = n_ticks * cfg.controller.period_s
         t_f = [cfg.beam.length_m / ld.speed_m_s for ld in scenario.loads]
-        return {**metrics, 't_f': t_f if len(t_f) > 1 else t_f[0],
+        return {**metrics, 't_f': t_f[0] if len(t_f) == 1 else t_f,
                 'wall_s': wall, 'startup_s': up - started,
                 'realtime_factor': duration / wall if wall > 0 else float('inf'),
                 'rates': rates, 'exit_codes': codes, 'run_dir': str(files.directory), 'domain': domain, 'bag': bag,

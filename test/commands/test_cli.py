@@ -30,7 +30,7 @@ def test_help_lists_every_subcommand_and_each_has_help(capsys):
     (sub,) = [a for a in build_parser()._actions if a.dest == 'command']
     out = _cli('--help').stdout
     assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
-                                'bag', 'faults', 'params', 'sweep', 'export', 'series'}
+                                'bag', 'faults', 'params', 'sweep', 'export', 'series', 'identify'}
     assert _cli('sim-run', '--help').stdout.startswith('usage: movingmass sim-run')
     for cmd in sub.choices:
         assert cmd in out
@@ -129,4 +129,4 @@ def test_simulate_excite_plays_the_test_signal_on_the_empty_beam():
     out = json.loads(_cli('simulate', '--control', 'excite', '--set', 'controller.excitation_duration_s=3',
                           '--set', 'controller.excitation_amplitude_v=0.8', '--json').stdout)
     assert out['control'] == 'excite' and out['scenario']['loads'] == [] and out['fallbacks'] == ['excitation done']
-    assert 0.7 < out['peak_voltage'] <= 0.8 and out['ticks'] == round(4.0 / 0.015), out['peak_voltage']
+    assert 0.7 < out['peak_voltage'] <= 0.8 and out['ticks'] == round(3.5 / 0.015), out['peak_voltage']

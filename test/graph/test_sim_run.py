@@ -253,3 +253,32 @@ def test_the_simulated_lasers_publish_their_samples_between_the_ticks_and_the_ba
     assert not list(read_bag(without['bag'], ['/beam/deflection_raw']))
     samples = [[list(m.msg.deflection) for m in read_bag(run['bag'], ['/beam/deflection'])] for run in (out, without)]
     assert samples[0] == samples[1], 'the raw stream changed the ticks\' samples'
+
+
+def test_an_excitation_run_of_the_graph_is_identified_from_its_bag(sim_run, tmp_path):
+    """sim-run --control excite (the configured 40 s multisine, the empty beam) then `movingmass identify BAG`:
+    the simulated rig is config/rig.yaml, so the identified static gain and poles are the model's; the overlay
+    is a ROS 2 parameter file. A passage's bag is not an excitation: one line, exit 2."""
+    import subprocess
+    import sys
+
+    from movingmass_ros.core.identify import poles
+
+    cfg = params.load()
+    out = sim_run('--control', 'excite')
+    assert out['missed_ticks'] == 0 and out['peak_voltage'] == pytest.approx(cfg.controller.excitation_amplitude_v)
+    overlay = tmp_path / 'identified.yaml'
+    res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'identify', out['bag'], '--out', str(overlay),
+                          '--json'], capture_output=True, text=True, timeout=300, check=True)
+    found = json.loads(res.stdout)
+    f_model, _zeta = poles(cfg, 8)
+    gain = cfg.shaker.force_constant * cfg.shaker.input_gain / cfg.shaker.pole_rad_s
+    assert abs(found['static_gain_n_per_v'] / gain - 1) <= 0.01, found['static_gain_n_per_v']
+    assert np.allclose(found['frequencies_hz'], f_model, rtol=0.005), (found['frequencies_hz'], f_model)
+    assert found['residual'] < 0.05 and set(found['uncertainty']) == set(found['parameters'])
+    assert params.read_parameter_file(overlay) == pytest.approx(found['parameters'])
+    passage = sim_run('--mass', '0.4', '--speed', '0.8', '--control', 'none')
+    bad = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'identify', passage['bag']], capture_output=True,
+                         text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.strip().endswith('not an excitation (no command of controller mode '
+                                                                'excite)'), bad.stderr
