@@ -129,4 +129,4 @@ def test_simulate_excite_plays_the_test_signal_on_the_empty_beam():
     out = json.loads(_cli('simulate', '--control', 'excite', '--set', 'controller.excitation_duration_s=3',
                           '--set', 'controller.excitation_amplitude_v=0.8', '--json').stdout)
     assert out['control'] == 'excite' and out['scenario']['loads'] == [] and out['fallbacks'] == ['excitation done']
-    assert 0.7 < out['peak_voltage'] <= 0.8 and out['ticks'] == round(3.5 / 0.015), out['peak_voltage']
+    assert 0.7 < out['peak_voltage'] <= 0.8 and out['ticks'] == 234, out['peak_voltage']   # ceil(3.5 s / 15 ms)
