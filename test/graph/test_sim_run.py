@@ -282,3 +282,20 @@ def test_an_excitation_run_of_the_graph_is_identified_from_its_bag(sim_run, tmp_
                          text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.strip().endswith('not an excitation (no command of controller mode '
                                                                 'excite)'), bad.stderr
+
+
+def test_identify_refuses_an_excitation_with_a_load_or_against_the_limit(sim_run):
+    """Short excitations the checks refuse before any fit: one line naming the reason, exit 2."""
+    import subprocess
+    import sys
+
+    cases = [(('--mass', '0.4', '--speed', '0.8', '--set', 'controller.excitation_duration_s=3'),
+              'a load was announced during the excitation (passage 1)'),
+             (('--set', 'controller.excitation_duration_s=3', '--set', 'controller.excitation_amplitude_v=4.0'),
+              'the voltage reached the limit (4 V)')]
+    for args, reason in cases:
+        bag = sim_run('--control', 'excite', *args)['bag']
+        res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'identify', bag], capture_output=True,
+                             text=True, timeout=120)
+        lines = res.stderr.strip().splitlines()
+        assert res.returncode == 2 and len(lines) == 1 and reason in lines[0], res.stderr
