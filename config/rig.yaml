@@ -88,6 +88,10 @@
                                         # gain margin for a shaker 0.5-3x the model's static gain, which no one knows
                                         # before measuring a rig (5 held 0-26 ms of delay but not 3x: 111-172 % of no
                                         # control); it costs up to 1.8 points at 0.25 m (the bench's worst: 7.8 -> 9.6 %)
+      preview_weights_gain_n_per_v: 4.6 # N/V: the two weights above are for this static gain (the nominal shaker);
+                                        # the design scales them by (the model's gain / 4.6)^2, so an identified
+                                        # half-strength shaker gets the same loop at twice the voltage (designed on
+                                        # it, 0.261 kg at 0.6 m/s: 6.5 % at 2.54 V; unscaled 19.0 % at 2.20 V)
       preview_guard_nyquist_v: 0.2      # V: a voltage alternating tick to tick this much is a loop running away (the
                                         # designed loop's largest is 0.014 V over docs/preview.md; unstable loops pass
                                         # 0.2 V while the deflection is below the no-control peak): 0 V until the next load

@@ -157,6 +157,8 @@ SPECS: tuple[ParamSpec, ...] = (
     _pos('controller.preview_r_weight', '1/V^2', 'preview LQ: weight of the voltage'),
     _f('controller.preview_rate_weight', '1/V^2', 'preview LQ: weight of the voltage change from one tick to the next',
        0.0),
+    _pos('controller.preview_weights_gain_n_per_v', 'N/V', 'preview LQ: the shaker static gain gamma beta / alpha the '
+         'two voltage weights are given for (the design scales them by the square of the model\'s over it)'),
     _pos('controller.preview_guard_nyquist_v', 'V', 'preview divergence guard: Nyquist part of the voltage '
          '|u_k - 2u_(k-1) + u_(k-2)|/4 that trips it when held'),
     _pos('controller.preview_guard_nyquist_s', 's', 'preview divergence guard: how long the Nyquist part must stay '
@@ -384,6 +386,7 @@ class ControllerParams:
     preview_qdot_weight: float
     preview_r_weight: float
     preview_rate_weight: float
+    preview_weights_gain_n_per_v: float
     gain_mass_kg: float
     mass_id_prior_kg: float
     mass_id_fraction: float
@@ -798,6 +801,7 @@ BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_voltage_fraction': 1e9,     # the plan ignored the voltage limit
     'controller.preview_model_nrmse': 1e9,          # no model check
     'controller.preview_coast_s': 0.0,              # 0 V as soon as no sample came for stale_after_s
+    'controller.preview_weights_gain_n_per_v': 4.6,  # the weights as given (recorded rigs had the nominal gain)
 }
 """Parameters added after runs were recorded, with the value that reproduces how such a run's controller
 worked before they existed: replay and report fill a recording's missing keys from here."""

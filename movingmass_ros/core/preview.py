@@ -16,7 +16,10 @@ over the horizon, they act as integral action). Q weighs what the user cares abo
 at every sensor (``controller.preview_sensor_weights``, 1/m^2), the deflection over the whole beam
 (``controller.preview_beam_weight``, int w^2 dx), and the modal velocities; r the voltage, r_d its
 change from tick to tick (``controller.preview_rate_weight``: it keeps the law's gain low near the
-Nyquist frequency, where the third mode's alias makes the loop sensitive to the command's delay). F is
+Nyquist frequency, where the third mode's alias makes the loop sensitive to the command's delay); both
+are given for a shaker of ``controller.preview_weights_gain_n_per_v`` and scaled by the square of the
+model's static gain over it, so that they weigh the force: a model of a shaker half as strong gets the
+same loop at twice the voltage, not a weaker one held back by a voltage weight set for another. F is
 the empty beam's stationary solution, so the gain does not spike at the end, and after the horizon the
 empty-beam law u = -K_0 [x; u_{k-1}] runs (also before a load is announced). The backward Riccati
 recursion gives u_j = -K_j xi_j, whose last column is the feedforward. A plan whose own voltage (from
@@ -44,6 +47,12 @@ Array = NDArray[np.float64]
 MAX_STEP_S = 0.010  # longest integration piece of the design maps: one for each part of a tick (the load moves
                     # <= 1 cm); with ORDER 2 the feedforward is within 1.3 % of a 1 ms, 4th-order solution
 ORDER = 2           # one exponential per piece: the design must fit between the gates and the beam (bench/preview.py)
+
+
+def static_gain_n_per_v(cfg: RigConfig) -> float:
+    """The shaker's static force per volt, gamma beta / alpha (N/V)."""
+    sh = cfg.shaker
+    return sh.force_constant * sh.input_gain / sh.pole_rad_s
 
 
 def state_weight(model: BeamModel, cfg: RigConfig) -> Array:
@@ -105,8 +114,9 @@ class PreviewDesign:
         self.model = BeamModel.controller_model(cfg)
         self.period = cfg.controller.period_s
         self.delay = cfg.controller.delay_s
-        self.r = cfg.controller.preview_r_weight
-        self.r_rate = cfg.controller.preview_rate_weight
+        force = static_gain_n_per_v(cfg) / cfg.controller.preview_weights_gain_n_per_v
+        self.r = cfg.controller.preview_r_weight * force ** 2          # the weights weigh force, not volts
+        self.r_rate = cfg.controller.preview_rate_weight * force ** 2
         self.settle = cfg.controller.preview_settle_s
         self.bound_v = cfg.controller.preview_voltage_fraction * cfg.shaker.voltage_limit_v
         self.Q = state_weight(self.model, cfg)

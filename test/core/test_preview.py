@@ -151,3 +151,22 @@ def test_preview_meets_the_targets(cfg, design, mass, speed, belief, beta):
     assert got['peak_voltage'] <= 3.2 and got['saturation_time'] == 0.0
     exit_s = sc.loads[0].exit_s(cfg.beam.length_m)
     assert np.abs(run.w_true[run.t > exit_s + 0.9]).max() <= 0.01 * none['peak_deflection_truth']['0.25']
+
+
+def test_the_voltage_weights_weigh_force_so_a_weaker_shaker_gets_the_same_loop_at_more_voltage(cfg):
+    """Designed on a shaker half as strong (its model exact: the rig identified), 0.261 kg at 0.6 m/s: the
+    deflections are the nominal design's and the voltage twice its (before, the weights set for the nominal
+    shaker held it back: 19.0 % at 0.25 m at 2.20 V)."""
+    from movingmass_ros.core.plant import Scenario
+    from movingmass_ros.core.simulate import simulate
+
+    half = cfg.updated({'shaker.force_constant': 0.5 * cfg.shaker.force_constant})
+    runs = {}
+    for name, c in (('nominal', cfg), ('half', half)):
+        scenario = Scenario.single(c, 0.261, 0.6)
+        none = simulate(c, scenario, 'none', noise_m=1e-6, seed=1).metrics()['peak_deflection_truth']
+        got = simulate(c, scenario, 'preview', noise_m=1e-6, seed=1).metrics()
+        runs[name] = (100 * got['peak_deflection_truth']['0.25'] / none['0.25'], got['peak_voltage'])
+    (pct, volts), (pct_half, volts_half) = runs['nominal'], runs['half']
+    assert pct_half <= 10.0 and abs(pct_half - pct) < 0.5, runs
+    assert volts_half == pytest.approx(2 * volts, rel=0.05), runs
