@@ -120,6 +120,9 @@
       preview_coast_s: 0.1              # s: a stalled host (a 19 MB hostile message took the samples 71 ms) holds the
                                         # last voltage this long: 0 V after a 2 V feedforward let the heavy load's whole
                                         # weight land on the beam (143 % of no control); a longer gap is a dead sensor
+      preview_release_s: 1.0            # s: then the ramp to 0 V. Samples gone for good from 0.2 of a passage (four
+                                        # loads 0.26-0.51 kg): 0.2 s gave 100-102 % of no control, 0.5 s 68-100 %,
+                                        # 1 s 54-73 %; the loop runs open meanwhile, within the plan's voltages
       preview_model_nrmse: 0.5          # model check (core/model_check.py): a model that misses half the range of a
                                         # no-control passage is wrong, not imprecise (a correct one: 0.01 with 1 um
                                         # noise; EI x0.6: 0.17 with preview still at 30 % of no control)

@@ -183,7 +183,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('controller.excitation_seed', int, '', 'excite: seed of the prbs start state and the steps\' levels',
               default=1, bounds=(0, 2**31 - 1)),
     _f('controller.preview_coast_s', 's', 'preview: while no sample comes, the last voltage is held this long (a '
-       'stalled host), then 0 V', 0.0),
+       'stalled host), then ramped to 0 V over controller.preview_release_s', 0.0),
+    _f('controller.preview_release_s', 's', 'preview: the ramp to 0 V after the coast while no sample comes (the '
+       'sensors gone); 0: a step', 0.0),
     _pos('controller.preview_model_nrmse', '', 'model check: preview is refused while the model fits the last '
          'no-control passage worse than this NRMSE (worst sensor; replay --simulate reports the same figure)'),
     _pos('controller.preview_voltage_fraction', '', 'preview plan: its nominal voltage stays within this fraction '
@@ -406,6 +408,7 @@ class ControllerParams:
     excitation_ramp_s: float
     excitation_seed: int
     preview_coast_s: float
+    preview_release_s: float
     preview_model_nrmse: float
     preview_voltage_fraction: float
 
@@ -801,6 +804,7 @@ BEFORE_THEY_EXISTED: dict[str, Any] = {
     'controller.preview_voltage_fraction': 1e9,     # the plan ignored the voltage limit
     'controller.preview_model_nrmse': 1e9,          # no model check
     'controller.preview_coast_s': 0.0,              # 0 V as soon as no sample came for stale_after_s
+    'controller.preview_release_s': 0.0,            # a step to 0 V after the coast
     'controller.preview_weights_gain_n_per_v': 4.6,  # the weights as given (recorded rigs had the nominal gain)
 }
 """Parameters added after runs were recorded, with the value that reproduces how such a run's controller

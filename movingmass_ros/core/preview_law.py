@@ -19,6 +19,7 @@ until the new one is there.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -48,6 +49,9 @@ MODEL_CHECK = 'model check:'
 LIMITED = 'the load needs more than the voltage limit: its plan keeps within'
 """The start of the reason of a preview tick whose plan was designed inside the limit (``core.preview_limit``):
 the shaker, as the model knows it, is too weak for this load."""
+_BRIDGE_TICKS = 67
+"""Ticks without a sample (1 s) the filter predicts through when the samples come back; after a longer gap
+(the law resumed in preview after another mode) it predicts one tick."""
 
 
 @dataclass(frozen=True)
@@ -124,6 +128,8 @@ class PreviewLaw:
         self.model_refusal = ''                 # why the model may not be used for a plan (core.model_check)
         self.post_passage = cfg.controller.post_passage
         self.coast = cfg.controller.preview_coast_s
+        self.release = cfg.controller.preview_release_s
+        self.gap: deque[float] = deque(maxlen=_BRIDGE_TICKS)   # the stale commands' voltages since the last sample (V)
 
     def _maps(self, t_s: float) -> DelayedMaps:
         """The filter's model over the tick starting at t_s: the plan's, or the empty beam's."""
@@ -137,15 +143,37 @@ class PreviewLaw:
 
     def stale(self, age_s: float) -> Command:
         """The command while no sample comes (the last one is ``age_s`` old, s): the last voltage held while
-        ``age_s`` <= ``controller.preview_coast_s`` (a stalled host: a step to 0 V mid-passage lets the load's
-        whole weight land on the beam at once), then 0 V (the sensors are gone). The law is not stepped: its
-        next sample continues it."""
-        hold = age_s <= self.coast and np.isfinite(self.u_prev)
-        u = self.u_prev if hold else 0.0
+        ``age_s`` <= ``controller.preview_coast_s`` (a stalled host), then ramped to 0 V over
+        ``controller.preview_release_s`` (the sensors are gone): a step to 0 V mid-passage drops the load's
+        whole weight onto the beam at once (140-150 % of no control). The law is not stepped; what was
+        commanded is kept for its next sample, whose filter predicts through the ticks it missed."""
+        held = self.u_prev if np.isfinite(self.u_prev) else 0.0
+        hold = age_s <= self.coast
+        past = age_s - self.coast
+        u = held if hold else (held * max(0.0, 1.0 - past / self.release) if self.release > 0 else 0.0)
+        self.gap.append(u)
+        what = 'the last voltage held' if hold else ('ramping to 0 V' if u else '0 V')
         return Command(voltage=u, voltage_unsaturated=u, requested_mode='preview', mode='preview' if hold else 'none',
-                       reason=f'no sample for {age_s * 1e3:.0f} ms: ' + ('the last voltage held' if hold else '0 V'),
+                       reason=f'no sample for {age_s * 1e3:.0f} ms: {what}',
                        passage_id=0, schedule_mass_kg=np.nan, schedule_speed_m_s=np.nan, load_position_m=np.nan,
                        gain=np.zeros(2 * self.n + 1), state_ok=False, stale=True)
+
+    def _predict(self, t_s: float) -> None:
+        """The filter from the last sample's tick to the tick of t_s: over each tick missed between them
+        (at most _BRIDGE_TICKS; a law resumed after longer predicts one tick, as from a standstill) with
+        the voltage the shaker had then: the last one until the stale commands began, then theirs."""
+        assert self.t_last is not None
+        missed = max(0, round((t_s - self.t_last) / self.period) - 1)
+        missed = missed if missed <= _BRIDGE_TICKS else 0
+        tail = list(self.gap)[-missed:] if missed else []
+        held = [self.u_prev] * (missed - len(tail)) + tail
+        u2, u1 = self.u_prev2, self.u_prev
+        self.filter.predict(self._maps(self.t_last), u2, u1)
+        for i, u in enumerate(held, start=1):
+            self.filter.predict(self._maps(self.t_last + i * self.period), u1, u)
+            u2, u1 = u1, u
+        self.u_prev2, self.u_prev = u2, u1
+        self.gap.clear()
 
     def set_applied(self, voltage_v: float) -> None:
         """The voltage the shaker really applied for the last tick (its driver's status), when it differs
@@ -228,7 +256,7 @@ class PreviewLaw:
         its command said NO_LOAD or PLAN_PENDING). ``wait`` False: a plan that is due but not designed
         yet is not waited for (real time); the law it had runs on."""
         if self.t_last is not None:
-            self.filter.predict(self._maps(self.t_last), self.u_prev2, self.u_prev)
+            self._predict(t_s)
         estimate = self.filter.update(w, valid)
         self.last_estimate = estimate
         self.prepare(t_s, announced)

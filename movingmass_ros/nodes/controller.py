@@ -18,7 +18,8 @@ A state repeated with the same tick is answered with the same command again; one
 ``max_state_age_s`` (the latched history a restarted controller receives) is not answered. No state for
 ``stale_after_s`` (the sensors or the estimator stopped): 0 V is commanded every period until one
 comes, so the shaker does not wait for its watchdog (in preview the last voltage is held for
-``controller.preview_coast_s`` first: a stalled host). Diagnostics every ``diagnostics_period_s``:
+``controller.preview_coast_s`` first, a stalled host, then ramped down over ``controller.preview_release_s``).
+Diagnostics every ``diagnostics_period_s``:
 periods on the node's clock, compute time, missed deadlines, refused messages, faults.
 
 What it takes: modal states only from the estimator and passages only from the light gate
@@ -87,7 +88,7 @@ from movingmass_ros.nodes.common import (
     to_time,
 )
 from movingmass_ros.nodes.estimator import SAMPLE_SOURCES
-from movingmass_ros.nodes.intake import Failures, Intake
+from movingmass_ros.nodes.intake import Failures, Intake, sample_bound
 from movingmass_ros.nodes.readiness import InputWatch
 from movingmass_ros.nodes.series_plan import SOURCES, plan_of_msg
 from movingmass_ros.series import SeriesCursor
@@ -101,6 +102,7 @@ _KEEP_AFTER_EXIT_S = 5.0  # passages are forgotten this long after they left the
 _MAX_LEAD_S = 0.1         # a state stamped further ahead of the node clock is refused (/clock may lag a tick)
 _PAIR_TICKS = 10          # ti/tv: a tick's sample waits this many ticks for its state (none may come)
 _UNCONFIRMED_TICKS = 3    # preview: commands in a row the driver has not answered by the next sample -> open loop
+_ANSWER_TICKS = 1 / 3     # the driver answers a command within 2-4 ms (a tick is 15 ms): a sample sooner is a backlog's
 
 
 def _law_mode(mode: str) -> str:
@@ -152,7 +154,8 @@ class ControllerNode(Node):
         self.auth = authenticator(cfg)
         self.state_intake = Intake(self, MODAL_STATE, self.auth, ('estimator',), TickSequence(cfg.controller.period_s))
         self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
-        self.sample_intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
+        self.sample_intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s),
+                                    sample_bound(self.n_sensors))
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.series_intake = Intake(self, SERIES, self.auth, SOURCES)
         self.recorder_intake = Intake(self, RECORDER_STATUS, self.auth, ('recorder',))
@@ -170,6 +173,7 @@ class ControllerNode(Node):
         self.decided: dict[int, float] = {}        # passage id -> when the gates decided it (header stamp)
         self.last: ShakerCommand | None = None
         self.answered_tick: int | None = None      # the tick of the driver's latest status (of a command sent)
+        self.sent_s = -math.inf                      # node-clock time the last command was sent
         self.unconfirmed = 0                         # preview: commands in a row without the driver's status by
                                                      # the next sample
         # lockstep: the plant sends sample k+1 once the driver's status of tick k reached it, and that status
@@ -190,8 +194,8 @@ class ControllerNode(Node):
             MODAL_STATE: self.create_subscription(ModalState, MODAL_STATE,
                                                   self.failures.wrap(self.on_state, self.on_state_failed), STREAM_QOS),
             PASSAGE: self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS),
-            DEFLECTION: self.create_subscription(BeamDeflection, DEFLECTION,
-                                                 self.failures.wrap(self.on_sample, self.on_state_failed), STREAM_QOS)},
+            DEFLECTION: self.create_subscription(BeamDeflection, DEFLECTION, self.sample_intake.taken(
+                BeamDeflection, self.failures.wrap(self.on_sample, self.on_state_failed)), STREAM_QOS, raw=True)},
             self.auth, {'preview plan worker': self._worker_ready,
              'series plan': lambda: not self.expect_series or self.series is not None})
         self.create_subscription(SeriesPlan, SERIES, self.failures.wrap(self.on_series), EVENT_QOS)
@@ -369,20 +373,21 @@ class ControllerNode(Node):
         self.last_state_s = now
         self.stats.arrival(msg.tick, now, t)
         self._forget(t)
-        self._check_confirmed()
+        self._check_confirmed(now)
         cmd = self.preview.step(t, w, valid, self._announced(), wait=self.wait_for_plans)
         self._report_late_plan(t, cmd.reason)
         self.publish(cmd, msg.header, msg.tick)
         self.stats.computed(time.perf_counter() - started, cmd.state_ok)
         self._identify(t, w, valid, cmd.voltage)
 
-    def _check_confirmed(self) -> None:
+    def _check_confirmed(self, now: float) -> None:
         """Preview: a shaker driver that has not answered the last _UNCONFIRMED_TICKS commands by the next
         sample is not applying them in time (starved, or refusing them as late): the filter would take
         them for applied and wind the law up, and the driver would apply the wound-up voltage once it
         catches up. The loop is opened instead (seen without SCHED_FIFO on a loaded machine: 204 % of no
-        control at 4 V)."""
-        if self.last is None or self.last.stale:
+        control at 4 V). A sample that comes less than _ANSWER_TICKS of a tick after the last command (a
+        backlog the transport delivers at once) judges nothing: the driver had no time to answer."""
+        if self.last is None or self.last.stale or now - self.sent_s < _ANSWER_TICKS * self.period:
             return
         # equal, or behind by the slack (a tick stream that restarted lower finds no answer in the old one)
         answered = self.answered_tick is not None and \
@@ -538,10 +543,11 @@ class ControllerNode(Node):
         out.stale = cmd.stale
         self.pub.publish(self.auth.sign(COMMAND, out))
         self.last = out
+        self.sent_s = now_s(self)
 
     def on_watch(self) -> None:
         """0 V while no state comes (once the first one came: before it, the shaker is idle anyway); in preview
-        the last voltage for ``controller.preview_coast_s`` first (``PreviewLaw.stale``)."""
+        the last voltage held, then ramped to 0 V (``PreviewLaw.stale``)."""
         if self.last_state_s is None or self.last is None:
             return
         now = now_s(self)

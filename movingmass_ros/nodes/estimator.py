@@ -28,10 +28,11 @@ from movingmass_ros.nodes.common import (
     run,
     seconds,
 )
-from movingmass_ros.nodes.intake import Failures, Intake
+from movingmass_ros.nodes.intake import Failures, Intake, sample_bound
 from movingmass_ros.nodes.readiness import InputWatch
 
 SAMPLE_SOURCES = ('sim_plant', 'sensor_driver')
+
 
 
 class EstimatorNode(Node):
@@ -45,11 +46,12 @@ class EstimatorNode(Node):
         self.positions = np.array(cfg.sensors.positions_m)
         self.layout = tuple(cfg.sensors.positions_m)
         self.auth = authenticator(cfg)
-        self.intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s))
+        self.intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s),
+                             sample_bound(self.positions.size))
         self.failures = Failures(self)
         self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
-        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.failures.wrap(self.on_deflection),
-                                            STREAM_QOS)
+        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.failures.wrap(
+            self.intake.taken(BeamDeflection, self.on_deflection)), STREAM_QOS, raw=True)
         self.inputs = InputWatch(self, {DEFLECTION: self.sub}, self.auth)
         self.last: ModalState | None = None
         self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '

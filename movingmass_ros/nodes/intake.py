@@ -5,7 +5,10 @@
 tick and stamp (``core.admission``). A refused message is not used: it is counted (the node reports
 the count in its diagnostics or status) and logged, throttled, with its reason and the nodes other
 than the expected source that publish on the topic (rclpy does not say which publisher sent a
-message; the graph says who publishes). :class:`Failures` wraps a callback so that nothing a message
+message; the graph says who publishes). An intake with a size bound (:func:`serialized_bound`) takes the
+serialized message of a raw subscription (:meth:`Intake.taken`) and refuses one longer than the configured
+layout can be before it is deserialized: a message of millions of elements costs a copy, not the
+conversion of every element into Python. :class:`Failures` wraps a callback so that nothing a message
 does can raise out of it: the error is logged and counted, and the node's fail-safe action runs.
 """
 
@@ -17,12 +20,56 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from movingmass_interfaces.msg import BeamDeflection, ShakerCommand
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
 
-from movingmass_ros.auth import Authenticator
+from movingmass_ros.auth import TAG_BYTES, Authenticator
 from movingmass_ros.core.admission import Admission, TickSequence, Verdict
 
 _THROTTLE_S = 1.0
+# What a message of the configured layout may carry beyond the example it is measured on: a frame_id or a
+# command's reason (text of any length the code writes) of up to this many bytes; an oversized array of the
+# findings was 8 MB.
+_SLACK_BYTES = 4096
+
+
+def serialized_bound(example: Any) -> int:
+    """The largest serialized size (bytes) accepted for messages like ``example`` (a message of the
+    configured layout: its arrays as long as they may be): its own size and ``_SLACK_BYTES``."""
+    return len(serialize_message(example)) + _SLACK_BYTES
+
+
+def sample_bound(n_sensors: int) -> int:
+    """The largest serialized deflection sample of ``n_sensors`` sensors accepted (bytes)."""
+    n = n_sensors
+    return serialized_bound(BeamDeflection(sensor_position=[0.0] * n, deflection=[0.0] * n, valid=[True] * n,
+                                           sample_count=[0] * n, auth=[0] * TAG_BYTES))
+
+
+def command_bound(n_modes: int) -> int:
+    """The largest serialized shaker command of a model of ``n_modes`` modes accepted (bytes): its gain over
+    the state [q, q_dot, z]."""
+    return serialized_bound(ShakerCommand(gain=[0.0] * (2 * n_modes + 1), auth=[0] * TAG_BYTES))
+
+
+def bounded(cls: type, max_bytes: int, callback: Callable[[Any], None],
+            refuse: Callable[[str], None] = lambda _reason: None) -> Callable[[bytes], None]:
+    """The callback of a raw subscription (``create_subscription(..., raw=True)``): a serialized message
+    longer than ``max_bytes`` or not of type ``cls`` goes to ``refuse`` with the reason before it is
+    deserialized; any other is deserialized and passed to ``callback``."""
+    def take(data: bytes) -> None:
+        if len(data) > max_bytes:
+            refuse(f'{len(data)} bytes serialized, more than the {max_bytes} a message of the configured layout '
+                   'can have')
+            return
+        try:
+            msg = deserialize_message(data, cls)
+        except Exception as err:      # the bytes came off the wire unchecked
+            refuse(f'not a valid {cls.__name__} ({type(err).__name__})')
+            return
+        callback(msg)
+    return take
 
 
 class Intake:
@@ -34,11 +81,13 @@ class Intake:
         auth: the node's authenticator.
         sources: names of the nodes that may publish on it (for the log of a refusal).
         sequence: the tick rule of a periodic stream (None: an event topic without ticks).
+        max_bytes: the size bound of :meth:`taken` (bytes; :func:`serialized_bound`).
     """
 
     def __init__(self, node: Node, topic: str, auth: Authenticator, sources: tuple[str, ...],
-                 sequence: TickSequence | None = None) -> None:
+                 sequence: TickSequence | None = None, max_bytes: int | None = None) -> None:
         self.node = node
+        self.max_bytes = max_bytes
         self.topic = topic
         self.auth = auth
         self.sources = sources
@@ -65,6 +114,11 @@ class Intake:
         sender = f'; publishers other than {"/".join(self.sources)}: {", ".join(others)}' if others else ''
         self.node.get_logger().warning(f'{self.topic}: message refused: {reason} ({self.refused} refused so far'
                                        f'{sender})', throttle_duration_sec=_THROTTLE_S)
+
+    def taken(self, cls: type, callback: Callable[[Any], None]) -> Callable[[bytes], None]:
+        """:func:`bounded` by ``max_bytes``, its refusals counted and logged as this intake's."""
+        assert self.max_bytes is not None, 'taken() needs an intake with max_bytes'
+        return bounded(cls, self.max_bytes, callback, self.refuse)
 
     def authentic(self, msg: Any, problem: str = '') -> bool:
         """Whether ``msg`` may be used: without ``problem`` (the node's content check, cheap: array sizes

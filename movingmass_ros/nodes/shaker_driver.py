@@ -48,7 +48,7 @@ from movingmass_ros.nodes.common import (
     run,
     seconds,
 )
-from movingmass_ros.nodes.intake import Failures, Intake
+from movingmass_ros.nodes.intake import Failures, Intake, command_bound
 from movingmass_ros.nodes.readiness import InputWatch
 from movingmass_ros.nodes.watchdog import WatchdogThread
 
@@ -70,15 +70,16 @@ class ShakerDriverNode(Node):
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
         self.auth = authenticator(cfg)
         self.n_states = 2 * cfg.controller.n_modes + 1    # the gain's length: [q, q_dot, z]
-        self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s))
+        self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s),
+                             command_bound(cfg.controller.n_modes))
         self.failures = Failures(self)
         self.lock = threading.Lock()     # the output, the device and the status: the executor's and the watchdog's
         # The watchdog's clock: sim time in lockstep (the plant pauses with the loop), else the steady clock.
         sim_time = self.get_parameter('use_sim_time').value
         self.watch_clock = self.get_clock() if sim_time else Clock(clock_type=ClockType.STEADY_TIME)
         self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
-        self.inputs = InputWatch(self, {COMMAND: self.create_subscription(
-            ShakerCommand, COMMAND, self.failures.wrap(self.on_command, self.on_command_failed), STREAM_QOS)},
+        self.inputs = InputWatch(self, {COMMAND: self.create_subscription(ShakerCommand, COMMAND, self.intake.taken(
+            ShakerCommand, self.failures.wrap(self.on_command, self.on_command_failed)), STREAM_QOS, raw=True)},
             self.auth)
         self.watchdog: WatchdogThread | None = None
         if sim_time:

@@ -123,7 +123,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
         use_profile(os.environ)
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain, args=['--ros-args', '--params-file', str(files.params_file)])
-        observer = Observer(context, authenticator(cfg), streams)
+        observer = Observer(context, cfg, authenticator(cfg), streams)
         executor = make_executor(context)
         executor.add_node(observer)
         if series is not None:                 # latched: the nodes get it when they match

@@ -35,6 +35,7 @@ from movingmass_ros.nodes.common import (
     TRUTH,
     seconds,
 )
+from movingmass_ros.nodes.intake import bounded, command_bound, sample_bound
 from movingmass_ros.nodes.readiness import ReadinessBoard
 from movingmass_ros.params import MODE_OF_CODE, RigConfig
 
@@ -48,7 +49,8 @@ class Observer(Node):
     answers and the plant's noise-free samples, and its metrics are the tick counts.
     """
 
-    def __init__(self, context: Context, auth: Authenticator | None = None, streams: bool = True) -> None:
+    def __init__(self, context: Context, cfg: RigConfig, auth: Authenticator | None = None,
+                 streams: bool = True) -> None:
         super().__init__('sim_run_observer', context=context)
         self.auth = auth if auth is not None else Authenticator(None)   # the run's key (a hook that injects signs)
         self.deflection: dict[int, BeamDeflection] = {}
@@ -65,13 +67,20 @@ class Observer(Node):
             self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS),
             self.create_subscription(ControllerDiagnostics, DIAGNOSTICS, self.diagnostics.append, STREAM_QOS),
         ]
+        # the streams raw, an oversized message dropped unread (as the nodes do): an injected fault must cost
+        # the run's observer no more than the graph
+        samples = sample_bound(len(cfg.sensors.positions_m))
         if streams:
-            self.subs += [self.create_subscription(BeamDeflection, DEFLECTION, self.on_deflection, STREAM_QOS),
-                          self.create_subscription(ShakerCommand, COMMAND, self.on_command, STREAM_QOS)]
+            self.subs += [self.create_subscription(BeamDeflection, DEFLECTION, bounded(
+                              BeamDeflection, samples, self.on_deflection), STREAM_QOS, raw=True),
+                          self.create_subscription(ShakerCommand, COMMAND, bounded(
+                              ShakerCommand, command_bound(cfg.controller.n_modes), self.on_command), STREAM_QOS,
+                              raw=True)]
         self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
         self.plant_tick = -1                # the plant's last tick (its noise-free samples always come)
         self.plant_tick_at = 0.0
-        self.create_subscription(BeamDeflection, TRUTH, self.on_truth, STREAM_QOS)
+        self.create_subscription(BeamDeflection, TRUTH, bounded(BeamDeflection, samples, self.on_truth), STREAM_QOS,
+                                 raw=True)
         self.recorder: RecorderStatus | None = None
         self.create_subscription(RecorderStatus, RECORDER_STATUS, self.on_recorder, STREAM_QOS)
         self.readiness = ReadinessBoard(self, self.auth)

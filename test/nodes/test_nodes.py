@@ -610,6 +610,35 @@ def test_controller_in_preview_opens_the_loop_when_the_driver_stops_confirming_i
     node.destroy_node()
 
 
+def test_controller_in_preview_keeps_the_loop_closed_through_a_backlog_of_samples_delivered_at_once(context, sign):
+    """Samples held up in transport (a flood of the loopback's receive buffers) and delivered together: the
+    driver cannot answer a command before the next sample of the backlog, so those samples judge nothing
+    (the campaign's 19 MB sample: the loop opened after three of them, 9x the clean peak, 57 % of no
+    control). Samples a tick apart with no answers still open it."""
+    node = ControllerNode(context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                                Parameter('controller.mode', value='preview')])
+    sent: list[ShakerCommand] = []
+    node.pub.publish = sent.append
+    for k in range(4):                                            # answered: closed
+        _set_clock(node, 0.015 * k)
+        node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
+        node.on_status(sign(STATUS, ShakerStatus(tick=k, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
+    _set_clock(node, 0.015 * 9)                                   # ticks 4-8 come 80 ms late, within 1 ms
+    for k in range(4, 9):
+        node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
+    for k in range(4, 9):
+        node.on_status(sign(STATUS, ShakerStatus(tick=k, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
+    assert len(sent) == 9 and not any(c.reason.startswith('the shaker driver') for c in sent), \
+        [c.reason for c in sent]
+    for k in range(9, 14):                                        # a tick apart, unanswered: opened
+        _set_clock(node, 0.015 * (k + 1))
+        node.on_sample(sign(DEFLECTION, _sample(k, q=(0.0, 0.0, 0.0))))
+    opened = [c.tick for c in sent if c.reason.startswith('the shaker driver confirmed none of the last 3')]
+    assert opened and opened[0] == 13, opened       # on simulated time a command counts as unanswered a sample later
+    node.close()
+    node.destroy_node()
+
+
 def test_controller_in_preview_still_opens_the_loop_after_the_tick_stream_restarted_lower(context, sign):
     """A sample stream that restarts at tick 0 (its source restarted; the intake re-bases on it): the
     driver's answers to the old, higher ticks do not answer the new commands."""
@@ -682,6 +711,54 @@ def test_an_oversized_command_or_sample_is_refused_on_its_size_before_any_tag_is
         getattr(node, handler)(msg)
         refused = node.intake.refused
         assert refused == 1 and tags == [], (topic, refused, tags)
+        node.destroy_node()
+
+
+def test_an_oversized_message_off_the_wire_is_refused_on_its_serialized_size_and_never_deserialized(
+        context, sign, monkeypatch):
+    """Over DDS: a 10^6-element sample (19 MB serialized) to the estimator and the controller, and a
+    10^6-element command to the shaker driver, are refused on their serialized size before rclpy converts
+    their elements into Python (a 19 MB sample cost each subscriber 35-110 ms to deserialize); a signed
+    message of the configured layout after it is taken as before."""
+    from rclpy.serialization import serialize_message
+
+    from movingmass_ros.nodes import intake
+
+    deserialized: list[int] = []
+    real = intake.deserialize_message
+    monkeypatch.setattr(intake, 'deserialize_message',
+                        lambda data, cls: deserialized.append(len(data)) or real(data, cls))
+    huge = 1_000_000
+    big_sample = BeamDeflection(tick=3, sensor_position=[0.25] * huge, deflection=[0.0] * huge, valid=[True] * huge,
+                                sample_count=[1] * huge, auth=list(range(16)))
+    big_command = ShakerCommand(tick=3, voltage=4.0, gain=[1.0] * huge, auth=list(range(16)))
+    command = ShakerCommand(tick=3, voltage=0.5, gain=[0.0] * 7)
+    for make, topic, cls, big, small in (       # the driver first: the controller's own commands must not reach it
+            (ShakerDriverNode, COMMAND, ShakerCommand, big_command, command),
+            (EstimatorNode, DEFLECTION, BeamDeflection, big_sample, _sample(3)),
+            (ControllerNode, DEFLECTION, BeamDeflection, big_sample, _sample(3))):
+        node = make(context=context)
+        intake_of = node.sample_intake if isinstance(node, ControllerNode) else node.intake
+        deserialized.clear()
+        stamp = node.get_clock().now().to_msg()
+        big.header.stamp = small.header.stamp = stamp
+        small = sign(topic, small)
+        pub = node.create_publisher(cls, topic, STREAM_QOS)
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        for msg in (big, small):
+            before = len(deserialized) + intake_of.refused
+            pub.publish(msg)
+            deadline = time.monotonic() + 30.0
+            while len(deserialized) + intake_of.refused == before and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+        executor.remove_node(node)
+        size = len(serialize_message(big))
+        assert intake_of.refused == 1 and deserialized == [len(serialize_message(small))], (
+            topic, type(node).__name__, intake_of.refused, deserialized, size)
+        assert size > 8e6 and intake_of.max_bytes < 10_000, (size, intake_of.max_bytes)
+        if isinstance(node, ShakerDriverNode):
+            _callbacks_only(node)
         node.destroy_node()
 
 
