@@ -78,3 +78,12 @@ def test_a_bag_path_that_does_not_exist_is_said_to_not_exist(capsys, tmp_path, a
 def test_an_excitation_the_ticks_cannot_play_is_refused_naming_the_band(capsys, tmp_path):
     err = _fails(capsys, tmp_path, 'simulate', '--control', 'excite', '--set', 'controller.excitation_band_hz=[5,50]')
     assert 'controller.excitation_band_hz [5.0, 50.0]' in err and '33.3' in err, err
+
+
+def test_commission_refuses_an_out_that_is_a_file_and_a_negative_noise_before_any_run(capsys, tmp_path):
+    existing = tmp_path / 'report.md'
+    existing.write_text('kept')
+    line = _fails(capsys, tmp_path, 'commission', '--sim', '--out', existing)
+    assert f'--out {existing}: exists and is not a directory' in line, line
+    line = _fails(capsys, tmp_path, 'commission', '--sim', '--out', tmp_path / 'day1', '--noise=-1e-6')
+    assert '--noise -1e-06' in line, line
