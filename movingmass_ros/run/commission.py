@@ -37,10 +37,12 @@ class Passage:
     peak_deflection_truth: dict[str, float]   # sensor position (text) -> peak |w| of the plant's truth
     peak_deflection_beam: float               # over the beam: the estimator's modal shape, every 1 cm
     peak_voltage: float
+    limited: bool = False                     # its plan was designed inside the voltage limit (the shaker too weak)
 
     def as_dict(self) -> dict[str, Any]:
         return {'control': self.control, 'bag': self.bag, 'peak_deflection_truth': self.peak_deflection_truth,
-                'peak_deflection_beam': self.peak_deflection_beam, 'peak_voltage': self.peak_voltage}
+                'peak_deflection_beam': self.peak_deflection_beam, 'peak_voltage': self.peak_voltage,
+                'limited': self.limited}
 
 
 @dataclass
@@ -98,13 +100,15 @@ def passage_of(bag: Path, control: str, cfg: RigConfig) -> Passage:
     """A passage's peaks from its bag: the plant's truth at the sensors, the estimated shape over the beam."""
     from movingmass_ros.analysis.replay import load_run
     from movingmass_ros.analysis.report import beam_peak
+    from movingmass_ros.core.preview_law import LIMITED
     from movingmass_ros.io.bag import read_bag
 
     truth = np.array([list(m.msg.deflection) for m in read_bag(bag) if m.topic == TRUTH_TOPIC], dtype=float)
     run = load_run(bag)
     pos = [f'{x:g}' for x in cfg.sensors.positions_m]
     return Passage(control, str(bag), dict(zip(pos, np.max(np.abs(truth), axis=0).tolist(), strict=True)),
-                   beam_peak(run), float(np.nanmax(np.abs(run.u_applied))))
+                   beam_peak(run), float(np.nanmax(np.abs(run.u_applied))),
+                   any(reason.startswith(LIMITED) for reason in run.reason))
 
 
 def commission(cfg: RigConfig, truth: Mapping[str, Any], out: Path, mass_kg: float, speed_m_s: float, *,
@@ -185,5 +189,9 @@ def markdown(done: Commissioning, command: str) -> str:
     if rel:
         lines += ['', 'Preview in % of no control: ' + ', '.join(
             f'{k} {"m " if k != "beam" else ""}{v:.1f} %' for k, v in rel.items()) + '.']
+    if any(p.limited for p in done.passages):
+        lines += ['', 'The shaker, as identified, is too weak for this load: its preview plan was designed inside '
+                  'the voltage limit (`controller.preview_voltage_fraction`), and the peaks above are what that '
+                  'plan achieves.']
     lines += ['', f'Wall time {done.wall_s:.0f} s.', '']
     return '\n'.join(lines)

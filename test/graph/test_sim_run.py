@@ -284,7 +284,7 @@ def test_an_excitation_run_of_the_graph_is_identified_from_its_bag(sim_run, tmp_
                                                                 'excite)'), bad.stderr
 
 
-def test_identify_refuses_an_excitation_with_a_load_or_against_the_limit(sim_run):
+def test_identify_refuses_an_excitation_with_a_load_against_the_limit_or_with_a_dead_laser(sim_run, tmp_path):
     """Short excitations the checks refuse before any fit: one line naming the reason, exit 2."""
     import subprocess
     import sys
@@ -293,8 +293,13 @@ def test_identify_refuses_an_excitation_with_a_load_or_against_the_limit(sim_run
               'a load was announced during the excitation (passage 1)'),
              (('--set', 'controller.excitation_duration_s=3', '--set', 'controller.excitation_amplitude_v=4.0'),
               'the voltage reached the limit (4 V)')]
+    dead = tmp_path / 'dead_laser.yaml'           # the laser at 0.25 m reports an error code throughout
+    dead.write_text('loads: []\nt_after_s: 3.5\nfaults:\n  sensors:\n    - {kind: error, sensors: [1], start_s: 0.0, '
+                    'duration_s: .inf}\n')
+    cases.append((('--scenario', dead, '--set', 'controller.excitation_duration_s=3'),
+                  'sensor at 0.25 m did not move (no valid or varying sample): a dead laser'))
     for args, reason in cases:
-        bag = sim_run('--control', 'excite', *args)['bag']
+        bag = sim_run('--control', 'excite', *map(str, args))['bag']
         res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'identify', bag], capture_output=True,
                              text=True, timeout=120)
         lines = res.stderr.strip().splitlines()
