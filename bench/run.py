@@ -105,10 +105,9 @@ def _talker(domain: int, count: int, period_s: float) -> None:
 
 def reference_ms() -> float:
     """The host's speed now: a fixed pure-Python loop (best of 3), ms. The host's other load changes this
-    machine's speed (2026-12-21: the demo's lockstep series took 26.3, 35.6 and 28.6 s in three runs of one
-    code in a row), and the steal does not always show it (`make bench` at 25bf8e1 and at b8bef24, whose
-    lockstep nodes differ by the estimator's layout check, 0.3 and 1.2 % steal: lockstep 3.6x and 2.0x real
-    time); runs compare at similar values."""
+    machine's speed (the demo's lockstep series took 26.3, 35.6 and 28.6 s in three runs of one code in a
+    row), and the steal does not always show it (two runs of nearly the same code at 0.3 and 1.2 % steal:
+    lockstep 3.6x and 2.0x real time); runs compare at similar values."""
     best = float('inf')
     for _ in range(3):
         t0 = time.perf_counter()

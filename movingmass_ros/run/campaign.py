@@ -1222,7 +1222,7 @@ SECURITY = """## DDS security on this machine: not available, so the nodes authe
 The Fast DDS of the ROS 2 Jazzy wheels (`ros-fastrtps` 2.14.5, `.venv/lib/libfastrtps.so.2.14.5`) is
 built without its security plugins: `nm -D` finds no `SecurityManager`, `PKIDH`, `Permissions` or
 `AESGCMGMAC` symbol and no `process_data_message_with_security` (only the `_without_security` path),
-and `strings` finds no `dds.sec.` property name (checked 2026-12-16). Authentication (PKI-DH), access
+and `strings` finds no `dds.sec.` property name (in the pinned wheels). Authentication (PKI-DH), access
 control and encryption therefore cannot be configured here, and sros2 is not on PyPI. rclpy 7.1.6
 does not give a subscription the publisher's GID either (its message info holds timestamps and
 sequence numbers only), so a node cannot tell which publisher sent a message. The defence is the

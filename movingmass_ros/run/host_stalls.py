@@ -4,7 +4,7 @@ and notes each wake-up that came :data:`NOTE_S` or more late (the wall-clock tim
 the lateness, in s).
 
 Why: a virtual machine's host takes a busy machine's cores away for about 100 ms at a time (measured on
-this machine, 2026-12-22: five such stalls in 30 s beside two spinning processes, none in 90 s idle,
+this machine: five such stalls in 30 s beside two spinning processes, none in 90 s idle,
 where the largest lateness was 2.7 ms). No scheduling inside the machine can keep a deadline through
 that, and it adds only about 1 % of steal (/proc/stat) to a run of minutes. Only the host, the kernel
 or a higher real-time priority can wake a sleeping FIFO-90 thread that late; the nodes cannot (they run
