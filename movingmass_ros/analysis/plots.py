@@ -163,6 +163,45 @@ def plot_sampled_rho(t: Array, rho: Array, path: str | Path, title: str = '') ->
     return _save(fig, path)
 
 
+def plot_frf(f_hz: Array, measured: Array, fitted: Array, positions_m: Sequence[float], path: str | Path,
+             title: str = '') -> Path:
+    """Frequency response of the empty beam with the shaker, sensor deflection per volt (m/V, drawn in um/V):
+    magnitude (log) and phase per sensor, the measurement at the excitation's lines as dots, the fitted
+    model as a line of the same colour."""
+    fig, (mag, phase) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for i, x in enumerate(positions_m):
+        color = f'C{i}'
+        mag.semilogy(f_hz, np.abs(measured[:, i]) * 1e6, '.', color=color, ms=3, label=f'{x:g} m measured')
+        mag.semilogy(f_hz, np.abs(fitted[:, i]) * 1e6, '-', color=color, lw=1.0, label=f'{x:g} m fitted')
+        phase.plot(f_hz, np.degrees(np.angle(measured[:, i])), '.', color=color, ms=3)
+        phase.plot(f_hz, np.degrees(np.angle(fitted[:, i])), '-', color=color, lw=1.0)
+    mag.set_ylabel('|H| (um/V)')
+    phase.set_ylabel('phase (deg)')
+    phase.set_xlabel('frequency (Hz)')
+    phase.set_xscale('log')                # shared: a Bode plot
+    for ax in (mag, phase):
+        ax.grid(alpha=0.3, which='both')
+    _legend_above(fig, mag, title or 'frequency response: measured and fitted', 3)
+    return _save(fig, path)
+
+
+def plot_fit_residual(f_hz: Array, residual: Array, noise: Array, positions_m: Sequence[float], path: str | Path,
+                      title: str = '') -> Path:
+    """The fit's residual at each line per sensor, |W_measured - W_fitted| (m s, drawn in um s), beside the
+    standard error of the measurement's period average (dashed): a residual at the noise is a fit the
+    data cannot improve."""
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for i, x in enumerate(positions_m):
+        ax.semilogy(f_hz, np.abs(residual[:, i]) * 1e6, '.', color=f'C{i}', ms=3, label=f'{x:g} m residual')
+        ax.semilogy(f_hz, noise[:, i] * 1e6, '--', color=f'C{i}', lw=0.8, label=f'{x:g} m standard error')
+    ax.set_xscale('log')
+    ax.set_xlabel('frequency (Hz)')
+    ax.set_ylabel('|residual| (um s)')
+    ax.grid(alpha=0.3, which='both')
+    _legend_above(fig, ax, title or 'residual of the fit at each line', 3)
+    return _save(fig, path)
+
+
 def plot_runs(runs: Mapping[str, tuple[Array, Array]], path: str | Path, ylabel: str, title: str = '',
               scale: float = 1e3, xlabel: str = 'time (s)', spans: Sequence[tuple[float, float, str]] = ()) -> Path:
     """Several runs' sampled signals over time on one axis, each held over its sample period (steps;

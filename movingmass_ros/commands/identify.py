@@ -6,10 +6,15 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.errors import ConfigError
+
+if TYPE_CHECKING:
+    from movingmass_ros.core.identify import Identified, Spectra
+    from movingmass_ros.params import RigConfig
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -23,6 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('bag', metavar='BAG', help='bag directory of the excitation run')
     p.add_argument('--out', metavar='FILE.yaml', help='write the identified parameters as a ROS 2 parameter file')
     p.add_argument('--modes', type=int, default=8, metavar='N', help='modes of the fitted model (default 8)')
+    p.add_argument('--figure', metavar='DIR', help='write DIR/frf.png (measured against fitted frequency response '
+                                                   'per sensor, magnitude and phase) and DIR/residual.png')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(run=run)
 
@@ -46,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
            'residual': found.residual, 'lines': int(data.f.size), 'wall_s': time.monotonic() - started}
     if args.out:
         Path(args.out).write_text(idf.overlay_yaml(found))
+    if args.figure:
+        out['figures'] = [str(path) for path in figures(cfg, data, found, args.modes, Path(args.figure))]
     if args.json:
         print(to_json(out))
         return 0
@@ -57,3 +66,16 @@ def run(args: argparse.Namespace) -> int:
     print(f'relative residual {found.residual:.4f}; {out["wall_s"]:.1f} s' + (f'; written {args.out}' if args.out
                                                                               else ''))
     return 0
+
+
+def figures(cfg: RigConfig, data: Spectra, found: Identified, modes: int, directory: Path) -> list[Path]:
+    """The measured against the fitted frequency response, and the fit's residual at each line."""
+    from movingmass_ros.analysis.plots import plot_fit_residual, plot_frf
+    from movingmass_ros.core import identify as idf
+
+    fitted = idf.frequency_response(cfg.updated(found.parameters), data.f, modes)
+    measured = data.W / data.U[:, None]
+    positions = cfg.sensors.positions_m
+    return [plot_frf(data.f, measured, fitted, positions, directory / 'frf.png'),
+            plot_fit_residual(data.f, data.W - fitted * data.U[:, None], data.W_err, positions,
+                              directory / 'residual.png')]

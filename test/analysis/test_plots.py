@@ -97,3 +97,20 @@ def test_the_robustness_scale_runs_from_0_to_100_percent_and_its_labels_read_on_
     assert colours['5.0 %'] != colours['102.5 %'], 'one ink on light and dark cells'
     shade = {text.get_text(): image.norm(float(text.get_text().split()[0])) for text in ax.texts}
     assert abs(shade['102.3 %'] - shade['102.5 %']) < 0.01, 'a 0.2-point spread must not span the scale'
+
+
+def test_the_frequency_response_figure_shows_measured_dots_and_fitted_lines_per_sensor(drawn, tmp_path):
+    f = np.linspace(2.0, 33.0, 50)
+    fitted = (1e-5 / (1 - (f / 26.0) ** 2 + 0.06j * f / 26.0))[:, None] * np.array([0.7, 1.0, 0.9])[None]
+    measured = fitted * (1 + 0.01 * np.cos(f))[:, None]
+    plots.plot_frf(f, measured, fitted, [0.15, 0.25, 0.35], tmp_path / 'frf.png')
+    plots.plot_fit_residual(f, measured - fitted, np.full(measured.shape, 1e-8), [0.15, 0.25, 0.35],
+                            tmp_path / 'residual.png')
+    frf, residual = drawn
+    mag, phase = frf.axes
+    labels = [line.get_label() for line in mag.get_lines()]
+    assert labels == [f'{x} m {kind}' for x in ('0.15', '0.25', '0.35') for kind in ('measured', 'fitted')], labels
+    assert mag.get_yscale() == 'log' and len(phase.get_lines()) == 6
+    peak = max(mag.get_lines()[3].get_ydata())          # 0.25 m fitted, in um/V: the resonance's height
+    assert peak == pytest.approx(np.max(np.abs(fitted[:, 1])) * 1e6)
+    assert len(residual.axes[0].get_lines()) == 6 and residual.axes[0].get_yscale() == 'log'

@@ -269,8 +269,11 @@ def test_an_excitation_run_of_the_graph_is_identified_from_its_bag(sim_run, tmp_
     assert out['missed_ticks'] == 0 and out['peak_voltage'] == pytest.approx(cfg.controller.excitation_amplitude_v)
     overlay = tmp_path / 'identified.yaml'
     res = subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'identify', out['bag'], '--out', str(overlay),
-                          '--json'], capture_output=True, text=True, timeout=300, check=True)
+                          '--figure', str(tmp_path / 'fig'), '--json'], capture_output=True, text=True, timeout=300,
+                         check=True)
     found = json.loads(res.stdout)
+    assert found['figures'] == [str(tmp_path / 'fig' / 'frf.png'), str(tmp_path / 'fig' / 'residual.png')]
+    assert all(Path(f).stat().st_size > 10_000 for f in found['figures']), found['figures']
     f_model, _zeta = poles(cfg, 8)
     gain = cfg.shaker.force_constant * cfg.shaker.input_gain / cfg.shaker.pole_rad_s
     assert abs(found['static_gain_n_per_v'] / gain - 1) <= 0.01, found['static_gain_n_per_v']
