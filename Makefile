@@ -10,7 +10,7 @@ export VENV
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= $(shell echo $$(( $$$$ % 200 + 1 )))
 
-.PHONY: setup test test-all lint demo bench clean distclean help
+.PHONY: setup test lint demo bench clean distclean help
 
 help:
 	@echo "make demo   - set up if needed, then run the main job on the simulated plant"

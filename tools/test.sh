@@ -7,12 +7,12 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 PY=${VENV:-.venv}/bin/python
-"$PY" -m pytest -n "${TEST_JOBS:-2}" --dist loadfile --no-loadscope-reorder -m "not hardware and not realtime" "$@"
+"$PY" -m pytest -n "${TEST_JOBS:-2}" --dist loadfile --no-loadscope-reorder -m "not realtime" "$@"
 first=$?
 # Phase 1 writes about half a GB (the colcon build's venv and workspace, bags): flush it now, so its
 # writeback does not run beside the real-time tests.
 sync
-"$PY" -m pytest -m "realtime and not hardware" "$@"
+"$PY" -m pytest -m realtime "$@"
 second=$?
 if [ "$first" -eq 5 ] && [ "$second" -eq 5 ]; then exit 5; fi      # 5: pytest selected no test
 [ "$first" -eq 5 ] && first=0
