@@ -91,6 +91,14 @@ class TickAverager:
                 self._sum += distance_m(v, self.range_m)
                 self._n += 1
 
+    def samples(self, values: Iterable[int]) -> list[float]:
+        """Each value as a tared deflection, m (NaN for an error code, and before the tare)."""
+        nan = float('nan')
+        if self.tare_m is None:
+            return [nan for _ in values]
+        return [nan if v in ERROR_CODES else self.direction * (distance_m(v, self.range_m) - self.tare_m)
+                for v in values]
+
     def set_tare(self, distances_m: list[float]) -> None:
         """The rest position: the mean distance of the samples taken at start."""
         self.tare_m = sum(distances_m) / len(distances_m)

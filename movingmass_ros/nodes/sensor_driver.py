@@ -1,10 +1,17 @@
-"""sensor_driver: the rig's three ILD1700 lasers (RS422, pyserial) -> /beam/deflection every 15 ms.
+"""sensor_driver: the rig's three ILD1700 lasers (RS422, pyserial) -> /beam/deflection every 15 ms, and
+each tick's samples themselves on /beam/deflection_raw.
 
 One port per laser (``ports``, in the order of ``sensors.positions_m``). Every control period the
 samples each laser sent during the tick are averaged (2.5 kHz gives about 37 per tick). For the
 first ``tare_s`` the readings are the rest position and are published as not valid ("taring");
 after that deflection = direction * (distance - rest). A sensor is invalid for a tick when it
 sent an error code, sent nothing (stale or stopped), reads out of range, or its port failed.
+
+The raw samples (BeamDeflectionRaw, for `movingmass identify`) are the tick's tared samples at the
+lasers' output rate (``sensor_rate_hz``), NaN for an error code and while taring. The lasers run on their
+own clocks, so one may send a sample more than another in a tick: the rows align at the tick's end (the
+newest sample last) and a sensor short of samples has NaN in the first rows; the stamp is the first
+row's, the tick's end less the rows over the rate.
 """
 
 from __future__ import annotations
@@ -12,13 +19,23 @@ from __future__ import annotations
 import contextlib
 from typing import Any
 
-from movingmass_interfaces.msg import BeamDeflection
+import numpy as np
+from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
 from rclpy.node import Node
 
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
-from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, authenticator, declare_rig, declare_settings, run
+from movingmass_ros.nodes.common import (
+    DEFLECTION,
+    RAW,
+    STREAM_QOS,
+    authenticator,
+    declare_rig,
+    declare_settings,
+    run,
+    to_time,
+)
 
 
 class SensorDriverNode(Node):
@@ -44,7 +61,9 @@ class SensorDriverNode(Node):
         self.tare_samples: list[list[float]] = [[] for _ in range(n)]
         self.tick = 0
         self.auth = authenticator(cfg)
+        self.rate_hz = settings['sensor_rate_hz']
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
+        self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS)
         self.create_timer(cfg.controller.period_s, self.on_tick)
         self.get_logger().info(f'lasers on {list(settings["ports"])} at {settings["baud"]} baud, MR '
                                f'{self.range_m * 1e3:g} mm; taring for {settings["tare_s"]:g} s')
@@ -56,8 +75,10 @@ class SensorDriverNode(Node):
         msg.tick = self.tick
         msg.sensor_position = self.positions
         taring = self.tick < self.tare_ticks
+        raw: list[list[float]] = []
         for i, (port, avg) in enumerate(zip(self.ports, self.averagers, strict=True)):
             values = port.drain()
+            raw.append(avg.samples(values))
             if taring:
                 self.tare_samples[i] += [distance_m(v, self.range_m) for v in values if v not in ERROR_CODES]
             avg.add(values)
@@ -74,7 +95,23 @@ class SensorDriverNode(Node):
         if self.tick == self.tare_ticks - 1:
             self._set_tare()
         self.pub.publish(self.auth.sign(DEFLECTION, msg))
+        self.pub_raw.publish(self._raw(msg, raw))
         self.tick += 1
+
+    def _raw(self, tick: BeamDeflection, samples: list[list[float]]) -> BeamDeflectionRaw:
+        """The tick's samples per sensor as rows aligned at the tick's end (module docstring)."""
+        rows = max((len(s) for s in samples), default=0)
+        block = np.full((rows, len(samples)), np.nan)
+        for i, s in enumerate(samples):
+            if s:
+                block[rows - len(s):, i] = s
+        end = tick.header.stamp.sec + 1e-9 * tick.header.stamp.nanosec
+        msg = BeamDeflectionRaw(tick=tick.tick, sample_rate_hz=self.rate_hz)
+        msg.header.stamp = to_time(end - rows / self.rate_hz)
+        msg.header.frame_id = 'beam'
+        msg.sensor_position = self.positions
+        msg.deflection = block.ravel().tolist()
+        return msg
 
     def _set_tare(self) -> None:
         for i, samples in enumerate(self.tare_samples):

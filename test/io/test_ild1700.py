@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 import rclpy
 import yaml
-from movingmass_interfaces.msg import BeamDeflection
+from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
 from rclpy.node import Node
 
 from movingmass_ros import params
 from movingmass_ros.io.ild1700 import Decoder, TickAverager, distance_m, encode
-from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS
+from movingmass_ros.nodes.common import DEFLECTION, RAW, STREAM_QOS
 
 
 def test_manual_example_and_round_trip():
@@ -49,6 +49,10 @@ def test_tick_average_error_codes_and_range():
     avg.add([16000])
     far = avg.take()
     assert not far.valid and 'out of range' in far.reason
+    raw = avg.samples([8100, 16375, 8000])          # each sample tared, an error code NaN
+    assert raw[0] == pytest.approx(-(distance_m(8100, 0.02) - distance_m(8000, 0.02))) and np.isnan(raw[1])
+    assert raw[2] == 0.0
+    assert all(np.isnan(TickAverager(0.02, 1.0, 0.008).samples([8100, 8200])))   # not tared yet
 
 
 class Timeline:
@@ -124,6 +128,8 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
         got.append((time.monotonic(), m))
 
     node.create_subscription(BeamDeflection, DEFLECTION, received, STREAM_QOS)
+    raw: list[BeamDeflectionRaw] = []
+    node.create_subscription(BeamDeflectionRaw, RAW, raw.append, STREAM_QOS)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     for las in lasers:
@@ -169,3 +175,13 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     assert True in flags1 and False in flags1[flags1.index(True):]      # invalid during the error codes...
     assert flags1[-1]                                                   # ...and valid again after
     assert not msgs[-1].valid[2] and msgs[-1].sample_count[2] == 0      # the stopped sensor is stale
+
+    # the raw samples: each tick's tared samples at the lasers' rate, the rows aligned at the tick's end
+    assert raw and {m.sample_rate_hz for m in raw} == {2500.0} and {m.tick for m in raw} >= {m.tick for m in msgs[5:-5]}
+    blocks = {m.tick: np.asarray(m.deflection).reshape(-1, 3) for m in raw}
+    at_step = [b[:, 0] for k, b in blocks.items() if k in {m.tick for m in msgs if m.valid[0]
+                                                            and abs(m.deflection[0] - step_m) < 1e-7}]
+    assert at_step and all(np.nanmax(np.abs(col - step_m)) < 1e-7 for col in at_step if np.isfinite(col).any())
+    assert np.median([b.shape[0] for b in blocks.values()]) > 20                  # ~37 rows a tick
+    erroring = [blocks[m.tick][:, 1] for m in msgs if not m.valid[1] and m.tick in blocks and m.tick > 30]
+    assert erroring and any(np.isnan(col).all() for col in erroring)            # error codes: NaN
