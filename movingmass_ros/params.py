@@ -18,10 +18,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.yaml_file import read_yaml
 
 REQUIRED = object()
 """Default of a parameter that the parameter file must set."""
@@ -233,7 +230,7 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec('security.key_file', str, '', 'key of the control path: every sample, modal state, passage, gate '
               'pulse and shaker command is authenticated with it (created with mode 0600 if missing; empty: no '
               'authentication)', default=''),
-    # scheduling (movingmass_ros/nodes/realtime.py)
+    # scheduling (movingmass_ros/runtime/realtime.py)
     ParamSpec('scheduling.fifo_priority', int, '', 'SCHED_FIFO priority of the control-path processes (plant or '
               'lasers, estimator, controller, shaker driver), so other work on the machine cannot delay a tick; '
               '0: the normal scheduler', default=0, bounds=(0, 98)),
@@ -762,6 +759,8 @@ def read_parameter_file(path: Path, node: str = '/**') -> dict[str, Any]:
     Raises:
         ConfigError: the file is missing, not YAML, or not in ROS 2 parameter-file form.
     """
+    from movingmass_ros.yaml_file import read_yaml  # the files' code only where files are read: core needs none
+
     doc = read_yaml(path, 'parameter file')
     if not isinstance(doc, Mapping) or node not in doc:
         raise ConfigError(f'{path}: no "{node}" section (expected a ROS 2 parameter file)')
@@ -864,6 +863,8 @@ def parse_override(text: str, option: str = '--set') -> tuple[str, Any]:
     if name not in SPEC_BY_NAME:
         raise ConfigError(f'{option} {name}: unknown parameter')
     spec = SPEC_BY_NAME[name]
+    import yaml  # as read_parameter_file
+
     value = yaml.safe_load(raw)
     if spec.type is float:
         value = _as_float(value)  # on the command line 1 means 1.0 and 2e-4 a number

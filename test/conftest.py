@@ -70,6 +70,14 @@ def _child_env(domain: int) -> dict[str, str]:
 
 
 @pytest.fixture(scope='session')
+def cfg():
+    """The rig's configuration (config/rig.yaml)."""
+    from movingmass_ros import params
+
+    return params.load()
+
+
+@pytest.fixture(scope='session')
 def next_domain():
     """A function that gives each run of a fixture that starts many a domain: None, so that each run claims
     a free one of its own (``run.graph.run_graph``: machine-wide, for the run's duration)."""

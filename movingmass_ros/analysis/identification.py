@@ -80,3 +80,14 @@ def bag_spectra(path: Path | str) -> tuple[RigConfig, idf.Spectra]:
         return cfg, idf.spectra(cfg, t_raw, w_raw, t_ticks - t_ticks[0], u_ticks, period, lines)
     except ConfigError as err:
         raise BagError(f'{run.path}: {err}') from None
+
+
+def overlay_yaml(found: idf.Identified) -> str:
+    """The identified parameters as a parameter file ``--params`` and ``params_file:=`` load on top of the rig's."""
+    import yaml
+
+    nested: dict[str, dict[str, float]] = {}
+    for name, value in found.parameters.items():
+        section, key = name.split('.')
+        nested.setdefault(section, {})[key] = float(value)
+    return yaml.safe_dump({'/**': {'ros__parameters': nested}}, sort_keys=True)

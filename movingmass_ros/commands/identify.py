@@ -35,7 +35,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from movingmass_ros.analysis.identification import bag_spectra
+    from movingmass_ros.analysis.identification import bag_spectra, overlay_yaml
     from movingmass_ros.core import identify as idf
 
     if args.out and Path(args.out).suffix not in ('.yaml', '.yml'):
@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
            'pole_rad_s': found.pole_rad_s, 'parameters': found.parameters, 'uncertainty': found.uncertainty,
            'residual': found.residual, 'lines': int(data.f.size), 'wall_s': time.monotonic() - started}
     if args.out:
-        Path(args.out).write_text(idf.overlay_yaml(found))
+        Path(args.out).write_text(overlay_yaml(found))
     if args.figure:
         out['figures'] = [str(path) for path in figures(cfg, data, found, args.modes, Path(args.figure))]
     if args.json:

@@ -159,14 +159,3 @@ def identify(cfg: RigConfig, data: Spectra, modes: int = 8) -> Identified:
     rel = float(np.linalg.norm(model_w - data.W) / np.linalg.norm(data.W))
     return Identified(dict(zip(FITTED, values.tolist(), strict=True)), dict(zip(FITTED, sigma.tolist(), strict=True)),
                       tuple(freq.tolist()), tuple(zeta.tolist()), gain, gain_sigma, float(sh.pole_rad_s), rel)
-
-
-def overlay_yaml(found: Identified) -> str:
-    """The identified parameters as a parameter file ``--params`` and ``params_file:=`` load on top of the rig's."""
-    import yaml
-
-    nested: dict[str, dict[str, float]] = {}
-    for name, value in found.parameters.items():
-        section, key = name.split('.')
-        nested.setdefault(section, {})[key] = float(value)
-    return yaml.safe_dump({'/**': {'ros__parameters': nested}}, sort_keys=True)

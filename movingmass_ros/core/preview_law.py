@@ -12,7 +12,7 @@ ti, the empty-beam law; none, 0 V). It fails safe like :class:`core.control.Cont
 non-finite state commands 0 V, and so does a loop that runs away (``core.divergence``), until the next load.
 
 Who designs the plan is a :class:`Planner`: :class:`InlinePlanner` designs it when asked (offline,
-replay); the controller node hands it to a worker process (``core.plan_worker``), so the design does
+replay); the controller node hands it to a worker process (``runtime.plan_worker``), so the design does
 not hold up the ticks, and the law runs on with the plan it has (the reason says ``PLAN_PENDING``)
 until the new one is there.
 """

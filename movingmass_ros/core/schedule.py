@@ -11,16 +11,13 @@ grid speed, stretched.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from movingmass_ros.core.design import Design
-from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
 
 Array = NDArray[np.float64]
@@ -103,39 +100,6 @@ class GainSchedule:
                 for k, c in wt:
                     out += a * b * c * self.gains[i, j, k]
         return out
-
-    def save(self, path: Path) -> None:
-        """Write the schedule to an .npz file."""
-        np.savez(path, masses=self.masses, speeds=self.speeds, tau=self.tau, gains=self.gains,
-                 ti_gain=self.ti_gain, design=self.design, digest=self.digest)
-
-    @classmethod
-    def load(cls, path: Path) -> GainSchedule:
-        """Read a schedule written by :meth:`save`."""
-        with np.load(path) as z:
-            return cls(z['masses'], z['speeds'], z['tau'], z['gains'], z['ti_gain'], str(z['design']),
-                       str(z['digest']))
-
-    @classmethod
-    def cached(cls, cfg: RigConfig, cache_dir: Path, progress: Progress | None = None) -> GainSchedule:
-        """The schedule of this configuration from ``cache_dir`` (keyed by the config hash), computed
-        and stored there when missing or unreadable."""
-        path = Path(cache_dir) / f'schedule-{cfg.schedule_digest()}.npz'
-        try:
-            schedule = cls.load(path)
-            if schedule.digest == cfg.schedule_digest():
-                return schedule
-        except (OSError, KeyError, ValueError):
-            pass
-        schedule = cls.build(cfg, progress=progress)
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_name(f'{path.stem}.{os.getpid()}.tmp.npz')    # controllers starting at once
-            schedule.save(tmp)
-            tmp.replace(path)
-        except OSError as err:
-            raise ConfigError(f'cannot write the gain schedule cache {path}: {err.strerror}') from None
-        return schedule
 
 
 def _weights(grid: Array, value: float) -> list[tuple[int, float]]:

@@ -31,10 +31,10 @@ from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
-from movingmass_ros.nodes.realtime import freeze_heap, use_fifo
 from movingmass_ros.nodes.signals import StopRequest
 from movingmass_ros.params import RigConfig
 from movingmass_ros.paths import default_config
+from movingmass_ros.runtime.realtime import freeze_heap, use_fifo
 
 # Topics of the graph (README has the table).
 DEFLECTION = '/beam/deflection'

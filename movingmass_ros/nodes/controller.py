@@ -4,7 +4,7 @@ Modes none / ti / tv / preview / excite (parameter ``controller.mode``, changeab
 plays the test signal of ``core.excitation`` on the empty beam, from its start each time the mode is
 set). In preview the node runs ``core.preview_law`` on the deflection samples themselves (its Kalman filter replaces the
 estimator's Psi^-1 estimate; the applied voltage comes from the shaker driver's status) and has the
-plan of each load designed in a worker process (``core.plan_worker``) when the light gates announce
+plan of each load designed in a worker process (``runtime.plan_worker``) when the light gates announce
 it: the ticks go on meanwhile with the law they had. On simulated time (lockstep) a plan that is due
 is waited for, since the plant waits for the command anyway: the run then equals the offline one.
 Every passage's mass is
@@ -62,7 +62,6 @@ from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.loop_stats import LoopStats
 from movingmass_ros.core.mass_id import MassIdentifier, MassRefusal, disagreement
 from movingmass_ros.core.model_check import ModelCheck
-from movingmass_ros.core.plan_worker import WorkerPlanner
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import PLAN_PENDING, UNCONFIRMED, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
@@ -91,6 +90,8 @@ from movingmass_ros.nodes.estimator import SAMPLE_SOURCES
 from movingmass_ros.nodes.intake import Failures, Intake, sample_bound
 from movingmass_ros.nodes.readiness import InputWatch
 from movingmass_ros.nodes.series_plan import SOURCES, plan_of_msg
+from movingmass_ros.runtime import schedule_cache
+from movingmass_ros.runtime.plan_worker import WorkerPlanner
 from movingmass_ros.series import SeriesCursor
 
 MODE_CODES = {'none': ShakerCommand.MODE_NONE, 'ti': ShakerCommand.MODE_TI, 'tv': ShakerCommand.MODE_TV,
@@ -113,14 +114,14 @@ def _law_mode(mode: str) -> str:
 
 class ControllerNode(Node):
     NODE_NAME = 'controller'
-    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)
         cfg = declare_rig(self)
         settings = declare_settings(self)
         started = time.monotonic()
-        schedule = (GainSchedule.cached(cfg, Path(settings['schedule_cache'])) if settings['schedule_cache']
+        schedule = (schedule_cache.cached(cfg, Path(settings['schedule_cache'])) if settings['schedule_cache']
                     else GainSchedule.build(cfg))
         self.get_logger().info(
             f'{cfg.controller.design} design, states {",".join(cfg.controller.states)}; gain schedule '

@@ -37,7 +37,7 @@ SAMPLE_SOURCES = ('sim_plant', 'sensor_driver')
 
 class EstimatorNode(Node):
     NODE_NAME = 'estimator'
-    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)

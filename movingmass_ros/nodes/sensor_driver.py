@@ -40,7 +40,7 @@ from movingmass_ros.nodes.common import (
 
 class SensorDriverNode(Node):
     NODE_NAME = 'sensor_driver'
-    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)

@@ -57,7 +57,7 @@ _MAX_LEAD_S = 0.1  # a command stamped further ahead of the node's clock is refu
 
 class ShakerDriverNode(Node):
     NODE_NAME = 'shaker_driver'
-    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)

@@ -119,7 +119,7 @@ def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str
 
 class SimPlantNode(Node):
     NODE_NAME = 'sim_plant'
-    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (nodes/realtime.py)
+    CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.NODE_NAME, **kwargs)

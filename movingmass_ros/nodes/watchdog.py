@@ -4,7 +4,7 @@ A node's timers run in its executor, so a callback that blocks the executor (a d
 hangs, a message that takes long to take off the wire) also stops them. A watchdog must not stop with
 what it watches: this thread calls its check every period whatever the executor is doing. The thread
 shares the interpreter (a callback that holds the GIL in C still delays it) and runs under the
-process's scheduling (``nodes.realtime.use_fifo`` includes it).
+process's scheduling (``runtime.realtime.use_fifo`` includes it).
 """
 
 from __future__ import annotations

@@ -115,7 +115,7 @@ def commission(cfg: RigConfig, truth: Mapping[str, Any], out: Path, mass_kg: flo
                modes: int = 8, step: Callable[[str], None] = lambda _what: None) -> Commissioning:
     """Commission the simulated rig of truth ``truth`` (an overlay on ``cfg``) from the model ``cfg``; bags
     under ``out``/bags, the identified overlay in ``out``/identified.yaml. ``step(what)`` is told each step."""
-    from movingmass_ros.analysis.identification import bag_spectra
+    from movingmass_ros.analysis.identification import bag_spectra, overlay_yaml
     from movingmass_ros.analysis.model_fit import fit
     from movingmass_ros.analysis.replay import load_run
 
@@ -135,7 +135,7 @@ def commission(cfg: RigConfig, truth: Mapping[str, Any], out: Path, mass_kg: flo
     step('identification')
     _, spectra = bag_spectra(excitation)
     found = idf.identify(cfg, spectra, modes)
-    (out / 'identified.yaml').write_text(idf.overlay_yaml(found))
+    (out / 'identified.yaml').write_text(overlay_yaml(found))
     model = cfg.updated(found.parameters)
     # the plant keeps the rig's truth: the values the identification replaced in the model, and the overlay
     flat = truth_config(cfg, truth).flat()

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from types import TracebackType
 
+from movingmass_ros.runtime.realtime import set_fifo
+
 PRIORITY = 90
 PERIOD_S = 0.002
 NOTE_S = 0.001
@@ -109,7 +111,7 @@ def probe(cpu: int, out: Path) -> None:
     with out.open('w') as notes:
         try:
             os.sched_setaffinity(0, {cpu})
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PRIORITY))
+            set_fifo(PRIORITY)
         except OSError:                            # PermissionError among them
             notes.write(f'{UNAVAILABLE}\n')
             return

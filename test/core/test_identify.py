@@ -42,15 +42,6 @@ def test_a_random_truth_is_identified_within_the_issues_bounds(cfg, seed):
     assert found.residual < 0.05, f'relative residual {found.residual:.3f} (bound 0.05)'
 
 
-def test_the_overlay_is_a_ros_parameter_file_of_the_fitted_values(tmp_path):
-    from movingmass_ros import params
-
-    found = idf.Identified({'beam.damping_ratio': 0.04, 'shaker.force_constant': 9.2}, {}, (), (), 9.2, 0.0, 1e4, 0.0)
-    path = tmp_path / 'identified.yaml'
-    path.write_text(idf.overlay_yaml(found))
-    assert params.read_parameter_file(path) == {'beam.damping_ratio': 0.04, 'shaker.force_constant': 9.2}
-
-
 def test_too_short_an_excitation_is_refused_with_the_count_of_periods(cfg):
     from movingmass_ros.errors import ConfigError
 

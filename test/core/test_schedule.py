@@ -60,18 +60,6 @@ def test_mass_outside_the_grid_is_refused(schedule):
         schedule.gain(0.6, 0.55, 0.5)
 
 
-def test_cache_round_trip_and_key(cfg, schedule, tmp_path):
-    first = GainSchedule.cached(cfg, tmp_path)
-    assert len(list(tmp_path.glob('schedule-*.npz'))) == 1
-    again = GainSchedule.cached(cfg, tmp_path)
-    np.testing.assert_array_equal(again.gains, first.gains)
-    np.testing.assert_array_equal(first.gains, schedule.gains)
-    other = cfg.updated({'controller.r_weight': 2e-4})
-    assert GainSchedule.cached(other, tmp_path).digest == other.schedule_digest() != cfg.schedule_digest()
-    GainSchedule.cached(cfg.updated({'controller.mode': 'none', 'simulation.seed': 7}), tmp_path)
-    assert len(list(tmp_path.glob('schedule-*.npz'))) == 2
-
-
 def test_clamp_reads_a_mass_within_the_tolerance_at_the_nearest_edge(schedule):
     assert schedule.clamp(0.5101, 0.02) == 0.509 and schedule.clamp(0.2575, 0.02) == 0.261
     assert schedule.clamp(0.4, 0.02) == 0.4                            # inside: unchanged

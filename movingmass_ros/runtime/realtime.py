@@ -15,6 +15,20 @@ import os
 from pathlib import Path
 
 
+def set_fifo(priority: int, tid: int = 0) -> None:
+    """Put thread ``tid`` (0: the calling one) on SCHED_FIFO at ``priority``.
+
+    Raises:
+        PermissionError: the process may not (no CAP_SYS_NICE, rtprio limit below ``priority``).
+    """
+    os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+
+
+def set_normal() -> None:
+    """Put the calling thread on the normal scheduler (from an inherited policy: always allowed)."""
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
 def use_fifo(priority: int) -> str:
     """Put every thread of this process (the middleware's too; threads started later inherit it) on
     SCHED_FIFO at ``priority``; what was done, in words.
@@ -25,7 +39,7 @@ def use_fifo(priority: int) -> str:
     tasks = Path('/proc/self/task')
     threads = [int(tid.name) for tid in tasks.iterdir()] if tasks.is_dir() else [0]
     for tid in threads:
-        os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        set_fifo(priority, tid)
     return f'SCHED_FIFO priority {priority} ({len(threads)} threads)'
 
 

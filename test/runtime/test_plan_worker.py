@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from movingmass_ros.core.beam import Load
-from movingmass_ros.core.plan_worker import WorkerPlanner
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.preview_law import NO_LOAD, PLAN_PENDING, PlanRequest, PreviewLaw
 from movingmass_ros.core.simulate import passages_of, simulate
+from movingmass_ros.runtime.plan_worker import WorkerPlanner
 
 
 @pytest.fixture(scope='module')

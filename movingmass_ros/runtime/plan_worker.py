@@ -27,6 +27,7 @@ from movingmass_ros.core.beam import Load
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
 from movingmass_ros.core.preview_law import PlanRequest
 from movingmass_ros.params import RigConfig
+from movingmass_ros.runtime.realtime import set_fifo, set_normal
 
 _design: PreviewDesign | None = None    # the worker's design (its empty-beam law solved once)
 _scheduling = ''                        # how the worker is scheduled, in words
@@ -38,11 +39,11 @@ def _schedule(priority: int) -> str:
         return 'the normal scheduler'
     if priority > 0:
         try:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            set_fifo(priority)
             return f'SCHED_FIFO priority {priority}'
         except PermissionError:
             pass
-    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))   # from an inherited policy: always allowed
+    set_normal()
     return 'the normal scheduler'
 
 

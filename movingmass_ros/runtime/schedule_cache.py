@@ -1,0 +1,52 @@
+"""The gain schedule's cache file: a configuration's schedule (``core.schedule.GainSchedule``) stored as
+.npz under a directory, keyed by the configuration's schedule digest, so controllers after the first skip
+its design (about 2 s)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from movingmass_ros.core.schedule import GainSchedule, Progress
+from movingmass_ros.errors import ConfigError
+from movingmass_ros.params import RigConfig
+
+
+def save(schedule: GainSchedule, path: Path) -> None:
+    """Write ``schedule`` to an .npz file."""
+    np.savez(path, masses=schedule.masses, speeds=schedule.speeds, tau=schedule.tau, gains=schedule.gains,
+             ti_gain=schedule.ti_gain, design=schedule.design, digest=schedule.digest)
+
+
+def load(path: Path) -> GainSchedule:
+    """Read a schedule written by :func:`save`."""
+    with np.load(path) as z:
+        return GainSchedule(z['masses'], z['speeds'], z['tau'], z['gains'], z['ti_gain'], str(z['design']),
+                            str(z['digest']))
+
+
+def cached(cfg: RigConfig, cache_dir: Path, progress: Progress | None = None) -> GainSchedule:
+    """The schedule of this configuration from ``cache_dir`` (keyed by the config hash), computed and
+    stored there when missing or unreadable.
+
+    Raises:
+        ConfigError: the cache cannot be written.
+    """
+    path = Path(cache_dir) / f'schedule-{cfg.schedule_digest()}.npz'
+    try:
+        schedule = load(path)
+        if schedule.digest == cfg.schedule_digest():
+            return schedule
+    except (OSError, KeyError, ValueError):
+        pass
+    schedule = GainSchedule.build(cfg, progress=progress)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f'{path.stem}.{os.getpid()}.tmp.npz')    # controllers starting at once
+        save(schedule, tmp)
+        tmp.replace(path)
+    except OSError as err:
+        raise ConfigError(f'cannot write the gain schedule cache {path}: {err.strerror}') from None
+    return schedule
