@@ -1026,7 +1026,11 @@ def _cpu_loaded(ctx: Context) -> Outcome:
     fifo = log.is_file() and 'SCHED_FIFO priority' in log.read_text(errors='replace')
     p99 = float(np.percentile(ages, 99)) if ages.size else math.nan
     timeout = 0.05                                         # shaker_driver watchdog_timeout_s
-    ok = gaps == 0 and ages.size > 0 and (p99 < timeout if fifo else late == rec.result['late_commands'])
+    # without SCHED_FIFO commands may come late; the driver must then have refused exactly those (flagged
+    # late, not applied) and applied every other one
+    misjudged = [st.tick for _ns, st in rec.status if math.isfinite(st.command_age) and st.watchdog == OK
+                 and (st.command_age > timeout) != bool(st.faults & FAULT_LATE)] if not fifo else []
+    ok = gaps == 0 and ages.size > 0 and (p99 < timeout if fifo else not misjudged)
     if stalls is None:
         host = '(no host-stall probe: SCHED_FIFO not allowed)'
     else:
