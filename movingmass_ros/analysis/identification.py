@@ -91,3 +91,16 @@ def overlay_yaml(found: idf.Identified) -> str:
         section, key = name.split('.')
         nested.setdefault(section, {})[key] = float(value)
     return yaml.safe_dump({'/**': {'ros__parameters': nested}}, sort_keys=True)
+
+
+def fit_figures(cfg: RigConfig, data: idf.Spectra, found: idf.Identified, modes: int, directory: Path) -> list[Path]:
+    """DIR/frf.png, the measured against the fitted frequency response, and DIR/residual.png, the fit's
+    residual at each line (``analysis.plots``)."""
+    from movingmass_ros.analysis.plots import plot_fit_residual, plot_frf
+
+    fitted = idf.frequency_response(cfg.updated(found.parameters), data.f, modes)
+    measured = data.W / data.U[:, None]
+    positions = cfg.sensors.positions_m
+    return [plot_frf(data.f, measured, fitted, positions, directory / 'frf.png'),
+            plot_fit_residual(data.f, data.W - fitted * data.U[:, None], data.W_err, positions,
+                              directory / 'residual.png')]

@@ -6,15 +6,10 @@ import argparse
 import sys
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import to_json
 from movingmass_ros.errors import ConfigError
-
-if TYPE_CHECKING:
-    from movingmass_ros.core.identify import Identified, Spectra
-    from movingmass_ros.params import RigConfig
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -35,7 +30,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from movingmass_ros.analysis.identification import bag_spectra, overlay_yaml
+    from movingmass_ros.analysis.identification import bag_spectra, fit_figures, overlay_yaml
     from movingmass_ros.core import identify as idf
 
     if args.out and Path(args.out).suffix not in ('.yaml', '.yml'):
@@ -54,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         Path(args.out).write_text(overlay_yaml(found))
     if args.figure:
-        out['figures'] = [str(path) for path in figures(cfg, data, found, args.modes, Path(args.figure))]
+        out['figures'] = [str(path) for path in fit_figures(cfg, data, found, args.modes, Path(args.figure))]
     if args.json:
         print(to_json(out))
         return 0
@@ -67,15 +62,3 @@ def run(args: argparse.Namespace) -> int:
                                                                               else ''))
     return 0
 
-
-def figures(cfg: RigConfig, data: Spectra, found: Identified, modes: int, directory: Path) -> list[Path]:
-    """The measured against the fitted frequency response, and the fit's residual at each line."""
-    from movingmass_ros.analysis.plots import plot_fit_residual, plot_frf
-    from movingmass_ros.core import identify as idf
-
-    fitted = idf.frequency_response(cfg.updated(found.parameters), data.f, modes)
-    measured = data.W / data.U[:, None]
-    positions = cfg.sensors.positions_m
-    return [plot_frf(data.f, measured, fitted, positions, directory / 'frf.png'),
-            plot_fit_residual(data.f, data.W - fitted * data.U[:, None], data.W_err, positions,
-                              directory / 'residual.png')]

@@ -34,7 +34,6 @@ from movingmass_ros.nodes.readiness import InputWatch
 SAMPLE_SOURCES = ('sim_plant', 'sensor_driver')
 
 
-
 class EstimatorNode(Node):
     NODE_NAME = 'estimator'
     CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
@@ -50,8 +49,8 @@ class EstimatorNode(Node):
                              sample_bound(self.positions.size))
         self.failures = Failures(self)
         self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
-        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.failures.wrap(
-            self.intake.taken(BeamDeflection, self.on_deflection)), STREAM_QOS, raw=True)
+        self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.intake.taken(
+            BeamDeflection, self.failures.wrap(self.on_deflection)), STREAM_QOS, raw=True)
         self.inputs = InputWatch(self, {DEFLECTION: self.sub}, self.auth)
         self.last: ModalState | None = None
         self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '

@@ -374,9 +374,10 @@ class SimPlantNode(Node):
         t = self.plant.t[self.k] + self.raw_times
         states = self.plant.within_tick(self.k, self.x, self.voltage, self.voltage_before, t)
         w = np.array([self.raw_sensors.read(row) for row in states @ self.plant.C_sensors.T])
-        for i, (ti, row) in enumerate(zip(t, w, strict=True)):
-            faulted, valid, _published = self.faults.apply_sensors(float(ti), row)
-            w[i] = np.where(valid, faulted, np.nan)
+        if self.faults.sensors:            # a scenario without sensor faults costs the tick nothing here
+            for i, (ti, row) in enumerate(zip(t, w, strict=True)):
+                faulted, valid, _published = self.faults.apply_sensors(float(ti), row)
+                w[i] = np.where(valid, faulted, np.nan)
         msg = BeamDeflectionRaw(tick=self.k, sample_rate_hz=1.0 / (self.raw_times[1] - self.raw_times[0])
                                 if self.raw_times.size > 1 else 1.0 / self.period)
         msg.header.stamp = to_time(self.t0 + t[0])

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from movingmass_ros.analysis.replay import RecordedRun, load_run
 from movingmass_ros.core import identify as idf
 from movingmass_ros.core.plant import Scenario, gate_lead_s
 from movingmass_ros.core.preview import static_gain_n_per_v
@@ -25,7 +26,6 @@ from movingmass_ros.run.graph import run_graph
 from movingmass_ros.truth import truth_config
 
 TRUTH_TOPIC = '/sim/deflection_true'
-DEFLECTION_TOPIC = '/beam/deflection'
 
 
 @dataclass
@@ -77,36 +77,24 @@ def truth_poles(cfg: RigConfig, modes: int = 8) -> dict[str, Any]:
             'pole_rad_s': cfg.shaker.pole_rad_s}
 
 
-def rest_of(bag: Path, cfg: RigConfig, before_s: float) -> dict[str, dict[str, float]]:
-    """Each laser's mean (offset) and standard deviation (noise) over the samples stamped before
-    ``before_s`` after the bag's first sample (m)."""
-    from movingmass_ros.io.bag import read_bag
-    from movingmass_ros.nodes.common import seconds
-
-    rows, t0 = [], None
-    for m in read_bag(bag):
-        if m.topic != DEFLECTION_TOPIC:
-            continue
-        t = seconds(m.msg.header.stamp)
-        t0 = t if t0 is None else t0
-        if t - t0 < before_s:
-            rows.append([w if ok else np.nan for w, ok in zip(m.msg.deflection, m.msg.valid, strict=True)])
-    w = np.array(rows, dtype=float).reshape(-1, len(cfg.sensors.positions_m))
+def rest_of(run: RecordedRun, before_s: float) -> dict[str, dict[str, float]]:
+    """Each laser's mean (offset) and standard deviation (noise) over the valid samples stamped before
+    ``before_s`` after the run's first sample (m)."""
+    still = run.t - run.t[0] < before_s
+    w = np.where(run.valid[still], run.w[still], np.nan)
     return {f'{x:g}': {'offset_m': float(np.nanmean(w[:, i])), 'noise_m': float(np.nanstd(w[:, i]))}
-            for i, x in enumerate(cfg.sensors.positions_m)}
+            for i, x in enumerate(run.cfg.sensors.positions_m)}
 
 
-def passage_of(bag: Path, control: str, cfg: RigConfig) -> Passage:
+def passage_of(run: RecordedRun, control: str) -> Passage:
     """A passage's peaks from its bag: the plant's truth at the sensors, the estimated shape over the beam."""
-    from movingmass_ros.analysis.replay import load_run
     from movingmass_ros.analysis.report import beam_peak
     from movingmass_ros.core.preview_law import LIMITED
     from movingmass_ros.io.bag import read_bag
 
-    truth = np.array([list(m.msg.deflection) for m in read_bag(bag) if m.topic == TRUTH_TOPIC], dtype=float)
-    run = load_run(bag)
-    pos = [f'{x:g}' for x in cfg.sensors.positions_m]
-    return Passage(control, str(bag), dict(zip(pos, np.max(np.abs(truth), axis=0).tolist(), strict=True)),
+    truth = np.array([list(m.msg.deflection) for m in read_bag(run.path) if m.topic == TRUTH_TOPIC], dtype=float)
+    pos = [f'{x:g}' for x in run.cfg.sensors.positions_m]
+    return Passage(control, str(run.path), dict(zip(pos, np.max(np.abs(truth), axis=0).tolist(), strict=True)),
                    beam_peak(run), float(np.nanmax(np.abs(run.u_applied))),
                    any(reason.startswith(LIMITED) for reason in run.reason))
 
@@ -117,7 +105,6 @@ def commission(cfg: RigConfig, truth: Mapping[str, Any], out: Path, mass_kg: flo
     under ``out``/bags, the identified overlay in ``out``/identified.yaml. ``step(what)`` is told each step."""
     from movingmass_ros.analysis.identification import bag_spectra, overlay_yaml
     from movingmass_ros.analysis.model_fit import fit
-    from movingmass_ros.analysis.replay import load_run
 
     started = time.monotonic()
     bags = out / 'bags'
@@ -138,24 +125,25 @@ def commission(cfg: RigConfig, truth: Mapping[str, Any], out: Path, mass_kg: flo
     (out / 'identified.yaml').write_text(overlay_yaml(found))
     model = cfg.updated(found.parameters)
     # the plant keeps the rig's truth: the values the identification replaced in the model, and the overlay
-    flat = truth_config(cfg, truth).flat()
+    rig = truth_config(cfg, truth)
+    flat = rig.flat()
     plant = {**{name: flat[name] for name in found.parameters}, **truth}
     scenario = Scenario.single(cfg, mass_kg, speed_m_s)
     step(f'no-control passage ({mass_kg:g} kg at {speed_m_s:g} m/s)')
-    passive = graph('none', model, scenario, plant)
+    passive = load_run(graph('none', model, scenario, plant))
     first_pulse = scenario.loads[0].entry_s - gate_lead_s(cfg, speed_m_s)
-    rest = rest_of(passive, cfg, first_pulse)
-    fit_nrmse = float(max(fit(load_run(passive), model, 'none').nrmse.values()))
+    rest = rest_of(passive, first_pulse)
+    fit_nrmse = float(max(fit(passive, model, 'none').nrmse.values()))
     limit = cfg.controller.preview_model_nrmse
-    done = Commissioning(rest, found, truth_poles(truth_config(cfg, truth), modes), fit_nrmse, limit, '')
-    done.passages.append(passage_of(passive, 'none', cfg))
+    done = Commissioning(rest, found, truth_poles(rig, modes), fit_nrmse, limit, '')
+    done.passages.append(passage_of(passive, 'none'))
     if fit_nrmse > limit:
         done.refused = (f'the identified model fits the no-control passage with NRMSE {fit_nrmse:.3f} '
                         f'(worst sensor), worse than controller.preview_model_nrmse {limit:g}: no preview designed')
     else:
         step('preview passage on the identified model')
         controlled = graph('preview', model, scenario, plant)
-        done.passages.append(passage_of(controlled, 'preview', cfg))
+        done.passages.append(passage_of(load_run(controlled), 'preview'))
     done.wall_s = time.monotonic() - started
     return done
 
