@@ -193,3 +193,15 @@
                                         # the shaker's 50 ms watchdog. 50 is ros2_control's controller_manager default;
                                         # needs CAP_SYS_NICE or an rtprio limit (limits.conf), else a warning and the
                                         # normal scheduler. 0 turns it off; lockstep runs do not use it.
+
+# The recorder on the rig: a bag per passage and per excitation, which `movingmass series` and
+# `movingmass commission` at the rig take one by one (rig.launch.py passes this file to every node;
+# sim.launch.py and sim-run keep one bag per run).
+recorder:
+  ros__parameters:
+    split: passage                      # a bag from pre_trigger_s before each load's first gate pulse to settle_s
+                                        # after its exit, and one per excitation (series and commission need it)
+    pre_trigger_s: 1.2                  # before the first gate pulse: the estimator's derivative filter, which replay
+                                        # starts from rest, forgets its history to ~1e-11 V by the announcement
+                                        # (movingmass_ros/run/series.py PRE_TRIGGER_S; 0.5 s left 2e-8 V)
+    settle_s: 1.0                       # after the load's exit: the free vibration has decayed below the noise

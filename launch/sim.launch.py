@@ -48,7 +48,8 @@ def nodes(context):
                       'mass_kg': positive_or_nan(context, 'mass'), 'speed_m_s': positive_or_nan(context, 'speed'),
                       'wait_for_nodes': ','.join(n.name for n in SIM if n.name != 'sim_plant'),
                       'exit_when_done': not flag(context, 'stay_up')},
-        'recorder': {'root': value['runs_root'], 'scenario_file': value['scenario']},
+        'recorder': {'root': value['runs_root'], 'scenario_file': value['scenario'],
+                     'split': 'session'},    # one bag a run, as sim-run (rig.yaml's recorder splits per passage)
     }
     return required_nodes(SIM, {n.name: [value['params_file'], common, {'use_sim_time': lockstep and n.sim_time},
                                          own.get(n.name, {})] for n in SIM})

@@ -109,3 +109,19 @@ def test_the_mode_codes_of_the_message_are_the_modes_in_order():
 
     codes = [ShakerCommand.MODE_NONE, ShakerCommand.MODE_TI, ShakerCommand.MODE_TV, ShakerCommand.MODE_PREVIEW]
     assert [params.MODE_OF_CODE[c] for c in codes] == list(params.CONTROLS)
+
+
+def test_the_rig_files_node_sections_name_nodes_and_their_settings_and_the_recorder_splits_by_passage():
+    """A node section's key that no node declares would be dropped by ROS without a word: each one is checked
+    here, and the rig's recorder writes a bag per passage with the series' pre-trigger (what `series` and
+    `commission` at the rig read)."""
+    from movingmass_ros.run.series import PRE_TRIGGER_S
+
+    doc = yaml.safe_load((CONFIG / 'rig.yaml').read_text())
+    sections = {name: body['ros__parameters'] for name, body in doc.items() if name != '/**'}
+    assert set(sections) <= set(params.NODE_SPECS), sorted(sections)
+    for node, values in sections.items():
+        declared = {spec.name for spec in params.NODE_SPECS[node]}
+        assert set(values) <= declared, (node, sorted(set(values) - declared))
+        params.node_settings(node, values)
+    assert sections['recorder']['split'] == 'passage' and sections['recorder']['pre_trigger_s'] == PRE_TRIGGER_S

@@ -15,41 +15,37 @@ from typing import Any
 
 import numpy as np
 from movingmass_interfaces.msg import BeamDeflection, ModalState
-from rclpy.node import Node
 
 from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.estimator import ModalEstimate, ModalEstimator
+from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     MODAL_STATE,
     STREAM_QOS,
-    authenticator,
-    declare_rig,
     run,
     seconds,
 )
-from movingmass_ros.nodes.intake import Failures, Intake, sample_bound
+from movingmass_ros.nodes.intake import Intake, sample_bound
 from movingmass_ros.nodes.readiness import InputWatch
 
 SAMPLE_SOURCES = ('sim_plant', 'sensor_driver')
 
 
-class EstimatorNode(Node):
+class EstimatorNode(RigNode):
     """The ``estimator`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'estimator'
     CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
-        cfg = declare_rig(self)
+        super().__init__(**kwargs)
+        cfg = self.cfg
         self.core = ModalEstimator.from_config(cfg)
         self.positions = np.array(cfg.sensors.positions_m)
         self.layout = tuple(cfg.sensors.positions_m)
-        self.auth = authenticator(cfg)
         self.intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s),
                              sample_bound(self.positions.size))
-        self.failures = Failures(self)
         self.pub = self.create_publisher(ModalState, MODAL_STATE, STREAM_QOS)
         self.sub = self.create_subscription(BeamDeflection, DEFLECTION, self.intake.taken(
             BeamDeflection, self.failures.wrap(self.on_deflection)), STREAM_QOS, raw=True)

@@ -17,49 +17,43 @@ import math
 from typing import Any
 
 from movingmass_interfaces.msg import GatePulse, LoadMass, LoadPassage
-from rclpy.node import Node
 
 from movingmass_ros.core.gates import GateEvent, PassageDetector
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import NidaqmxGates
+from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     EVENT_QOS,
     GATE_PULSE,
     MASS,
     PASSAGE,
     STREAM_QOS,
-    authenticator,
-    declare_rig,
-    declare_settings,
     now_s,
     run,
     seconds,
     stamp_ns,
     to_time,
 )
-from movingmass_ros.nodes.intake import Failures, Intake
+from movingmass_ros.nodes.intake import Intake
 from movingmass_ros.nodes.readiness import InputWatch
 
 _MAX_LEAD_S = 0.1  # a pulse stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 _POLL_S = 0.005  # how often the pending gate-1 pulse is checked for its timeout (and the DAQ polled)
 
 
-class LightGateNode(Node):
+class LightGateNode(RigNode):
     """The ``light_gate`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'light_gate'
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
-        cfg = declare_rig(self)
-        settings = declare_settings(self)
+        super().__init__(**kwargs)
+        cfg, settings = self.cfg, self.settings
         self.detector = PassageDetector.from_config(cfg)
         self.next_mass = math.nan
         self.seen: set[tuple[int, int, int]] = set()
-        self.auth = authenticator(cfg)
         self.pulse_intake = Intake(self, GATE_PULSE, self.auth, ('sim_plant',))
         self.mass_intake = Intake(self, MASS, self.auth, ('sim_plant', 'controller', 'series'))
-        self.failures = Failures(self)
         self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
         inputs = {MASS: self.create_subscription(LoadMass, MASS, self.failures.wrap(self.on_mass), EVENT_QOS)}
         self.device = None

@@ -44,13 +44,13 @@ from movingmass_interfaces.msg import (
     ShakerStatus,
 )
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from movingmass_ros import __version__, params
 from movingmass_ros.io.bag import QueuedBagWriter, header_stamp_ns, header_tick
+from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     COMMAND,
     DEFLECTION,
@@ -67,9 +67,6 @@ from movingmass_ros.nodes.common import (
     STATUS,
     STREAM_QOS,
     TRUTH,
-    authenticator,
-    declare_rig,
-    declare_settings,
     run,
 )
 from movingmass_ros.nodes.readiness import InputWatch
@@ -122,15 +119,13 @@ def git_revision() -> str:
         return 'unknown'
 
 
-class RecorderNode(Node):
+class RecorderNode(RigNode):
     """The ``recorder`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'recorder'
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
-        self.cfg = declare_rig(self)
-        self.settings = declare_settings(self)
+        super().__init__(**kwargs)
         self.root = Path(self.settings['root'])
         self.mode = self.cfg.controller.mode        # passage split: the controller's, from its commands
         self.scenario_yaml = Path(self.settings['scenario_file']).read_text() if self.settings['scenario_file'] else ''
@@ -151,7 +146,6 @@ class RecorderNode(Node):
         self.settle_ns = round(self.settings['settle_s'] * 1e9)
         subs = {topic: self.create_subscription(cls, topic, self._recorder_for(topic), qos, raw=True)
                 for topic, (cls, _msgtype, qos) in RECORDED.items()}
-        self.auth = authenticator(self.cfg)
         self.series: SeriesCursor | None = None     # a series plan: each accepted passage's bag carries its step
         self.inputs = InputWatch(self, {t: subs[t] for t in NEEDED}, self.auth, {
             'series plan': lambda: not self.settings['expect_series'] or self.series is not None})

@@ -21,33 +21,29 @@ from typing import Any
 
 import numpy as np
 from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
-from rclpy.node import Node
 
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
+from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     RAW,
     STREAM_QOS,
-    authenticator,
-    declare_rig,
-    declare_settings,
     run,
     to_time,
 )
 
 
-class SensorDriverNode(Node):
+class SensorDriverNode(RigNode):
     """The ``sensor_driver`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'sensor_driver'
     CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
-        cfg = declare_rig(self)
-        settings = declare_settings(self)
+        super().__init__(**kwargs)
+        cfg, settings = self.cfg, self.settings
         self.positions = list(cfg.sensors.positions_m)
         n = len(self.positions)
         for key in ('ports', 'direction'):
@@ -62,7 +58,6 @@ class SensorDriverNode(Node):
         self.tare_ticks = max(1, round(settings['tare_s'] / cfg.controller.period_s))
         self.tare_samples: list[list[float]] = [[] for _ in range(n)]
         self.tick = 0
-        self.auth = authenticator(cfg)
         self.rate_hz = settings['sensor_rate_hz']
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS)

@@ -30,51 +30,45 @@ from typing import Any
 
 from movingmass_interfaces.msg import ShakerCommand, ShakerStatus
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 
 from movingmass_ros.auth import TAG_BYTES
 from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
+from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     COMMAND,
     STATUS,
     STREAM_QOS,
-    authenticator,
-    declare_rig,
-    declare_settings,
     now_s,
     run,
     seconds,
 )
-from movingmass_ros.nodes.intake import Failures, Intake, command_bound
+from movingmass_ros.nodes.intake import Intake, command_bound
 from movingmass_ros.nodes.readiness import InputWatch
 from movingmass_ros.nodes.watchdog import WatchdogThread
 
 _MAX_LEAD_S = 0.1  # a command stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 
 
-class ShakerDriverNode(Node):
+class ShakerDriverNode(RigNode):
     """The ``shaker_driver`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'shaker_driver'
     CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
-        cfg = declare_rig(self)
-        settings = declare_settings(self)
+        super().__init__(**kwargs)
+        cfg, settings = self.cfg, self.settings
         limit = cfg.shaker.voltage_limit_v
         self.output = ShakerOutput(limit, settings['watchdog_timeout_s'], settings['ramp_time_s'])
         self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
         self.backend = settings['backend']
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
-        self.auth = authenticator(cfg)
         self.n_states = 2 * cfg.controller.n_modes + 1    # the gain's length: [q, q_dot, z]
         self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s),
                              command_bound(cfg.controller.n_modes))
-        self.failures = Failures(self)
         self.lock = threading.Lock()     # the output, the device and the status: the executor's and the watchdog's
         # The watchdog's clock: sim time in lockstep (the plant pauses with the loop), else the steady clock.
         sim_time = self.get_parameter('use_sim_time').value

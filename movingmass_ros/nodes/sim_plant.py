@@ -48,13 +48,13 @@ from movingmass_interfaces.msg import (
     SimStart,
 )
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 from movingmass_ros.core.arrays import Array
 from movingmass_ros.core.plant import SampledPlant, Scenario, gate_lead_s
 from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.errors import ConfigError
+from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
@@ -66,9 +66,6 @@ from movingmass_ros.nodes.common import (
     STATUS,
     STREAM_QOS,
     TRUTH,
-    authenticator,
-    declare_rig,
-    declare_settings,
     run,
     stamp_ns,
     to_time,
@@ -118,16 +115,15 @@ def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str
     return sorted(events, key=lambda e: (e[0], e[1] != 'mass'))
 
 
-class SimPlantNode(Node):
+class SimPlantNode(RigNode):
     """The ``sim_plant`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'sim_plant'
     CONTROL_PATH = True       # SCHED_FIFO at scheduling.fifo_priority (runtime/realtime.py)
 
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
-        cfg = declare_rig(self)
-        settings = declare_settings(self)
+        super().__init__(**kwargs)
+        cfg, settings = self.cfg, self.settings
         if self.get_parameter('use_sim_time').value:
             raise ConfigError('use_sim_time: sim_plant drives the clock and must run on the system clock')
         scenario = (load_scenario(settings['scenario_file'], cfg) if settings['scenario_file'] else
@@ -152,7 +148,6 @@ class SimPlantNode(Node):
         self.start_timeout = settings['start_timeout_s']
         self.start_deadline = time.monotonic() + self.start_timeout
 
-        self.auth = authenticator(cfg)
         self.pub_w = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.pub_truth = self.create_publisher(BeamDeflection, TRUTH, STREAM_QOS)
         self.pub_gate = self.create_publisher(GatePulse, GATE_PULSE, STREAM_QOS)

@@ -20,6 +20,7 @@ import multiprocessing
 import os
 import signal
 import sys
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -132,3 +133,42 @@ class WorkerPlanner:
     def close(self) -> None:
         """Stop the worker (designs not finished are dropped)."""
         self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class OnDemandWorker:
+    """The plan worker of one controller, started the first time it is needed (it takes a second or two:
+    before the preview passages), at a SCHED_FIFO priority one below the loop's ``fifo_priority`` (0: none).
+
+    Args:
+        cfg: the controller's configuration.
+        fifo_priority: the control path's SCHED_FIFO priority (``scheduling.fifo_priority``).
+    """
+
+    def __init__(self, cfg: RigConfig, fifo_priority: int) -> None:
+        self.cfg = cfg
+        self.priority = fifo_priority - 1 if fifo_priority > 1 else 0
+        self.worker: WorkerPlanner | None = None
+        self.reported = False
+
+    def get(self, start: bool) -> WorkerPlanner | None:
+        """The worker, started now if ``start`` (None while it has not been)."""
+        if start and self.worker is None:
+            self.worker = WorkerPlanner(self.cfg, self.priority)
+        return self.worker
+
+    def ready(self, report: Callable[[str], None]) -> bool:
+        """Whether preview plans can be designed (no worker started: yes, inline); the first time the worker
+        is ready, ``report`` gets the sentence that says so and how it is scheduled."""
+        if self.worker is None:
+            return True
+        if not self.worker.ready():
+            return False
+        if not self.reported:
+            self.reported = True
+            report(f'preview plan worker started ({self.worker.scheduling()})')
+        return True
+
+    def close(self) -> None:
+        """Stop the worker if it runs."""
+        if self.worker is not None:
+            self.worker.close()

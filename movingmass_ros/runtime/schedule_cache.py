@@ -5,6 +5,7 @@ its design (about 2 s)."""
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -50,3 +51,17 @@ def cached(cfg: RigConfig, cache_dir: Path, progress: Progress | None = None) ->
     except OSError as err:
         raise ConfigError(f'cannot write the gain schedule cache {path}: {err.strerror}') from None
     return schedule
+
+
+def controller_schedule(cfg: RigConfig, cache_dir: str) -> tuple[GainSchedule, str]:
+    """A controller's schedule: from ``cache_dir`` (:func:`cached`) or, with '' , built; and a sentence that
+    says what it is and how long it took.
+
+    Raises:
+        ConfigError: the cache cannot be written.
+    """
+    started = time.monotonic()
+    schedule = cached(cfg, Path(cache_dir)) if cache_dir else GainSchedule.build(cfg)
+    ctl = cfg.controller
+    return schedule, (f'{ctl.design} design, states {",".join(ctl.states)}; gain schedule {len(schedule.masses)} '
+                      f'masses x {len(schedule.speeds)} speeds ({time.monotonic() - started:.2f} s), mode {ctl.mode}')

@@ -132,7 +132,7 @@ def test_controller_follows_passages_modes_and_refuses_bad_parameters(context, s
     cmd = node.last
     assert cmd.mode == ShakerCommand.MODE_TV and cmd.passage_id == 1
     assert cmd.load_position == pytest.approx(0.15 * 0.55)
-    np.testing.assert_allclose(cmd.gain, node.law.schedule.gain(0.509, 0.55, 0.15 / (0.6 / 0.55)))
+    np.testing.assert_allclose(cmd.gain, node.loop.laws.law.schedule.gain(0.509, 0.55, 0.15 / (0.6 / 0.55)))
     assert node.set_parameters([Parameter('controller.mode', value='none')])[0].successful
     node.on_state(sign(MODAL_STATE, _state(11)))
     assert node.last.voltage == 0.0 and node.last.mode == ShakerCommand.MODE_NONE
@@ -145,9 +145,9 @@ def test_controller_follows_passages_modes_and_refuses_bad_parameters(context, s
     node.set_parameters([Parameter('controller.mode', value='ti')])
     node.on_state(sign(MODAL_STATE, _state(12, valid=False)))
     assert node.last.voltage == 0.0 and node.last.reason.startswith('state invalid')
-    assert node.stats.invalid == 1 and node.stats.missed == 0
+    assert node.loop.stats.invalid == 1 and node.loop.stats.missed == 0
     node.on_state(sign(MODAL_STATE, _state(15)))
-    assert node.stats.missed == 2   # ticks 13 and 14 never came
+    assert node.loop.stats.missed == 2   # ticks 13 and 14 never came
     node.destroy_node()
 
 
@@ -352,13 +352,14 @@ def test_controller_refuses_impossible_passages_without_crashing_and_counts_them
         node.on_passage(sign(PASSAGE, msg))
     node.on_passage(unsigned)
     node.on_passage(sign(PASSAGE, LoadPassage(passage_id=0, valid=False, reason='')))    # rejected, no reason: logged
-    assert node.passages == {} and node.passage_intake.refused == 6
+    assert node.loop.passages == {} and node.passage_intake.refused == 6
     good = sign(PASSAGE, _passage(gates, 1.0, 0.55, 0.509, passage_id=7))
     node.on_passage(good)
     node.on_passage(good)                              # the latched announcement again: nothing new
     reused = sign(PASSAGE, _passage(gates, 1.01, 0.55, 0.3, passage_id=7))
     node.on_passage(reused)                            # the same id with other values: refused
-    assert list(node.passages) == [7] and node.passages[7].mass_kg == 0.509 and node.passage_intake.refused == 7
+    passages = node.loop.passages
+    assert list(passages) == [7] and passages[7].mass_kg == 0.509 and node.passage_intake.refused == 7
     _set_clock(node, 1.15)
     node.on_state(sign(MODAL_STATE, _state(10)))
     assert node.last.mode == ShakerCommand.MODE_TV and node.last.passage_id == 7
@@ -390,7 +391,7 @@ def test_a_controller_callback_that_fails_commands_zero_volts_for_its_tick(conte
     sent: list[ShakerCommand] = []
     node.pub.publish = sent.append
     callback = node.failures.wrap(node.on_state, node.on_state_failed)
-    node.law.step = lambda *a: 1 / 0
+    node.loop.laws.law.step = lambda *a: 1 / 0
     state = _state(3)
     state.header.stamp = node.get_clock().now().to_msg()
     callback(sign(MODAL_STATE, state))
@@ -489,12 +490,13 @@ def test_controller_in_preview_answers_samples_with_the_preview_law_and_its_plan
     node.on_sample(sign(DEFLECTION, _sample(0, q=(0.0, 0.0, 0.0))))
     node.on_state(sign(MODAL_STATE, _state(0)))                 # states are not answered in preview
     assert len(sent) == 1 and sent[0].mode == ShakerCommand.MODE_PREVIEW and sent[0].reason == 'no load announced'
-    assert ('preview plan worker' in node.inputs.waiting_for()) != node.planner.ready()   # the graph waits for it
-    assert node.planner.warm.result(timeout=60) and 'preview plan worker' not in node.inputs.waiting_for()
+    assert ('preview plan worker' in node.inputs.waiting_for()) != node.worker.worker.ready()   # the graph waits for it
+    assert node.worker.worker.warm.result(timeout=60) and 'preview plan worker' not in node.inputs.waiting_for()
     passage = _passage(gates, 0.1, 0.55, 0.509)                  # decided at 0.009 s, during tick 0
     _set_clock(node, 0.01)
     node.on_passage(sign(PASSAGE, passage))
-    assert node.preview.awaited is not None and node.preview.awaited.t0_s == pytest.approx(0.03)   # tick 2
+    awaited = node.loop.laws.preview.awaited
+    assert awaited is not None and awaited.t0_s == pytest.approx(0.03)   # tick 2
     status = ShakerStatus(tick=0, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)
     node.on_status(sign(STATUS, status))
     for k in (1, 2, 3):
@@ -534,7 +536,8 @@ def test_controller_refuses_preview_after_a_no_control_passage_its_model_does_no
         state = _state(k)
         state.header.stamp = to_time(float(t))
         node.on_state(sign(MODAL_STATE, state))
-    assert node.model_check.refusal.startswith('model check') and 'at 0.25 m' in node.model_check.refusal
+    refusal = node.loop.watch.model_check.refusal
+    assert refusal.startswith('model check') and 'at 0.25 m' in refusal
     node.set_parameters([Parameter('controller.mode', value='preview')])
     k0 = len(run.t)
     entry2 = 0.015 * k0 + 0.4
