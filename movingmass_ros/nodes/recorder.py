@@ -21,102 +21,57 @@ copies into its diagnostics).
 from __future__ import annotations
 
 import math
-import subprocess
 from collections import deque
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import rclpy.logging
 import yaml
 from movingmass_interfaces.msg import (
-    BeamDeflection,
-    BeamDeflectionRaw,
-    ControllerDiagnostics,
     GatePulse,
-    LoadMass,
     LoadPassage,
-    ModalState,
     RecorderStatus,
     RunInfo,
     SeriesPlan,
     ShakerCommand,
-    ShakerStatus,
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.time import Time
-from rosgraph_msgs.msg import Clock as ClockMsg
 
-from movingmass_ros import __version__, params
+from movingmass_ros import params
 from movingmass_ros.io.bag import QueuedBagWriter, header_stamp_ns, header_tick
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     COMMAND,
-    DEFLECTION,
-    DIAGNOSTICS,
     EVENT_QOS,
     GATE_PULSE,
-    MASS,
-    MODAL_STATE,
     PASSAGE,
-    RAW,
     RECORDER_STATUS,
     RUN_INFO,
     SERIES,
-    STATUS,
     STREAM_QOS,
-    TRUTH,
     run,
 )
 from movingmass_ros.nodes.readiness import InputWatch
+from movingmass_ros.nodes.recording import (
+    EXCITE_CODE,
+    NEEDED,
+    RECORDED,
+    STATUS_PERIOD_S,
+    TICKED,
+    bag_metadata_of,
+    bag_topics,
+    excitation_name,
+    git_revision,
+    passage_name,
+    run_info,
+    session_name,
+    unique_dir,
+)
 from movingmass_ros.nodes.series_plan import plan_of_msg
 from movingmass_ros.series import SeriesCursor, bag_metadata
 from movingmass_ros.truth import truth_overlay
-
-# What is recorded: topic -> (message class, type name, QoS the publishers offer).
-RECORDED: dict[str, tuple[type, str, Any]] = {
-    DEFLECTION: (BeamDeflection, 'movingmass_interfaces/msg/BeamDeflection', STREAM_QOS),
-    TRUTH: (BeamDeflection, 'movingmass_interfaces/msg/BeamDeflection', STREAM_QOS),
-    RAW: (BeamDeflectionRaw, 'movingmass_interfaces/msg/BeamDeflectionRaw', STREAM_QOS),
-    MODAL_STATE: (ModalState, 'movingmass_interfaces/msg/ModalState', STREAM_QOS),
-    COMMAND: (ShakerCommand, 'movingmass_interfaces/msg/ShakerCommand', STREAM_QOS),
-    STATUS: (ShakerStatus, 'movingmass_interfaces/msg/ShakerStatus', STREAM_QOS),
-    DIAGNOSTICS: (ControllerDiagnostics, 'movingmass_interfaces/msg/ControllerDiagnostics', STREAM_QOS),
-    GATE_PULSE: (GatePulse, 'movingmass_interfaces/msg/GatePulse', STREAM_QOS),
-    PASSAGE: (LoadPassage, 'movingmass_interfaces/msg/LoadPassage', EVENT_QOS),
-    MASS: (LoadMass, 'movingmass_interfaces/msg/LoadMass', EVENT_QOS),
-    SERIES: (SeriesPlan, 'movingmass_interfaces/msg/SeriesPlan', EVENT_QOS),
-    '/clock': (ClockMsg, 'rosgraph_msgs/msg/Clock', 10),
-}
-OWN: dict[str, tuple[str, Any]] = {
-    RECORDER_STATUS: ('movingmass_interfaces/msg/RecorderStatus', STREAM_QOS),
-    RUN_INFO: ('movingmass_interfaces/msg/RunInfo', EVENT_QOS),
-}
-TICKED = (DEFLECTION, TRUTH, MODAL_STATE, COMMAND, STATUS)
-# The inputs the recorder reports ready on: what every graph has, simulated or not (the others are
-# recorded when present).
-NEEDED = (DEFLECTION, MODAL_STATE, COMMAND, STATUS, DIAGNOSTICS, PASSAGE)
-_STATUS_S = 0.25
-EXCITE_CODE = params.MODES.index('excite')
-
-
-def _qos_dict(qos: Any) -> dict[str, Any]:
-    """The keys of a QoS profile (or history depth) that differ from rosbag2's defaults."""
-    if isinstance(qos, int):
-        return {'depth': qos}
-    return {'history': qos.history.name.lower(), 'depth': qos.depth, 'reliability': qos.reliability.name.lower(),
-            'durability': qos.durability.name.lower()}
-
-
-def git_revision() -> str:
-    """The source tree's git commit, 'unknown' outside a git checkout."""
-    try:
-        res = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=Path(__file__).resolve().parent, capture_output=True,
-                             text=True, timeout=5, check=False)
-        return res.stdout.strip() if res.returncode == 0 else 'unknown'
-    except OSError:
-        return 'unknown'
 
 
 class RecorderNode(RigNode):
@@ -132,9 +87,7 @@ class RecorderNode(RigNode):
         truth = truth_overlay(self.cfg)         # a simulated rig's truth apart from the model (simulation.truth_file)
         self.truth_yaml = yaml.safe_dump(truth, sort_keys=True) if truth else ''
         self.revision = git_revision()
-        topics = [(topic, msgtype, [_qos_dict(qos)]) for topic, (_cls, msgtype, qos) in RECORDED.items()]
-        topics += [(topic, msgtype, [_qos_dict(qos)]) for topic, (msgtype, qos) in OWN.items()]
-        self.writer = QueuedBagWriter(topics, self.settings['queue_limit'], self.settings['flush_period_s'])
+        self.writer = QueuedBagWriter(bag_topics(), self.settings['queue_limit'], self.settings['flush_period_s'])
         self.writer.start()
         self.pre: deque[tuple[str, bytes, int]] = deque()
         self.last_tick: dict[str, int] = {}
@@ -152,52 +105,24 @@ class RecorderNode(RigNode):
         self.status_pub = self.create_publisher(RecorderStatus, RECORDER_STATUS, STREAM_QOS)
         self.info_pub = self.create_publisher(RunInfo, RUN_INFO, EVENT_QOS)
         # On the steady clock: in lockstep /clock starts only after the recorder reported its bag open.
-        self.create_timer(_STATUS_S, self.on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(STATUS_PERIOD_S, self.on_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         if self.settings['split'] == 'session':
-            self.open_bag(self._session_name())
+            self.open_bag(session_name(self.scenario_yaml, self.mode))
         self.get_logger().info(f'recording {len(RECORDED)} topics, split by {self.settings["split"]}, '
                                f'into {self.root}/')
 
-    # ---- naming and metadata ------------------------------------------------------------------
-
-    def _session_name(self) -> str:
-        loads = (yaml.safe_load(self.scenario_yaml) or {}).get('loads', []) if self.scenario_yaml else []
-        if len(loads) == 1:
-            return self._name(loads[0]['mass_kg'], loads[0]['speed_m_s'])
-        return f'{self._stamp()}_session_{self.mode}'
-
-    def _stamp(self) -> str:
-        return datetime.now(timezone.utc).strftime('%Y%m%dT%H%M%SZ')
-
-    def _name(self, mass: float, speed: float, mode: str | None = None) -> str:
-        m = f'{mass:.3f}kg' if math.isfinite(mass) else 'unknown-kg'
-        v = f'{speed:.3f}mps' if math.isfinite(speed) else 'rejected'
-        return f'{self._stamp()}_{m}_{v}_{mode or self.mode}'
-
-    def _unique(self, name: str) -> Path:
-        path, n = self.root / name, 2
-        while path.exists():
-            path, n = self.root / f'{name}_{n}', n + 1
-        return path
+    # ---- bags ---------------------------------------------------------------------------------
 
     def open_bag(self, name: str, series: dict[str, str] | None = None, mode: str | None = None) -> None:
         """Open the next bag; ``series``: the metadata of the series step it records (its parameters then
         carry the step's controller mode, which the controller runs for the passage); ``mode``: the
         controller mode its parameters carry otherwise (default: the configured one)."""
-        self.bag_dir = self._unique(name)
+        self.bag_dir = unique_dir(self.root, name)
         mode = series['series_control'] if series else (mode or self.mode)
         cfg = self.cfg.updated({'controller.mode': mode}) if mode != self.cfg.controller.mode else self.cfg
-        info = RunInfo(run_id=self.bag_dir.name, package_version=__version__, git_revision=self.revision,
-                       schedule_hash=cfg.schedule_digest(), schema_version=params.SCHEMA_VERSION,
-                       parameters_yaml=yaml.safe_dump(params.parameter_file(cfg), sort_keys=False),
-                       scenario_yaml=self.scenario_yaml)
+        info = run_info(self.bag_dir.name, cfg, self.revision, self.scenario_yaml)
         info.header.stamp = self.get_clock().now().to_msg()
-        metadata = {'run_id': info.run_id, 'package_version': info.package_version, 'git_revision': info.git_revision,
-                    'schedule_hash': info.schedule_hash, 'schema_version': str(info.schema_version),
-                    'parameters_yaml': info.parameters_yaml,
-                    'scenario_yaml': info.scenario_yaml, 'truth_yaml': self.truth_yaml, 'started_utc': self._stamp(),
-                    **(series or {})}
-        self.writer.put(('open', self.bag_dir, metadata))
+        self.writer.put(('open', self.bag_dir, bag_metadata_of(info, self.truth_yaml, series)))
         for item in self.pre:
             self.writer.put(('write', *item))
         self.pre.clear()
@@ -250,14 +175,14 @@ class RecorderNode(RigNode):
             self.passage_end_ns = Time.from_msg(end).nanoseconds + self.settle_ns
             taken = self.series.take(passage.passage_id) if self.series is not None and passage.valid else None
             series = bag_metadata(self.series.plan, taken[0]) if self.series is not None and taken else None
-            self.open_bag(self._name(passage.mass, passage.speed if passage.valid else math.nan,
-                                     taken[1].control if taken else None), series)
+            self.open_bag(passage_name(passage.mass, passage.speed if passage.valid else math.nan,
+                                       taken[1].control if taken else self.mode), series)
 
     def _excitation_events(self, excite: bool) -> None:
         """Passage split: a command of mode excite on an empty, untriggered recorder opens an excitation's bag,
         a command of another mode closes it."""
         if excite and self.bag_dir is None and self.trigger_ns is None:
-            self.open_bag(f'{self._stamp()}_excitation', mode='excite')
+            self.open_bag(excitation_name(), mode='excite')
             self.exciting = True
         elif not excite and self.exciting:
             self.close_passage()
@@ -309,7 +234,7 @@ class RecorderNode(RigNode):
     def close(self) -> None:
         """Close the bag cleanly (SIGINT, SIGTERM): drain the queue, write summary and metadata.yaml."""
         if self.settings['split'] == 'passage' and self.bag_dir is None and self.trigger_ns is not None:
-            self.open_bag(self._name(math.nan, math.nan))   # triggered, never decided: keep what came
+            self.open_bag(passage_name(math.nan, math.nan, self.mode))   # triggered, never decided: keep what came
         self.writer.stop(timeout_s=30.0)
         log = rclpy.logging.get_logger(self.NODE_NAME)  # the node's logger publishes to rosout, gone by now
         for path in self.writer.closed_paths:

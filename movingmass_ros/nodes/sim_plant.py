@@ -8,21 +8,13 @@ the simulated sensors' offset, noise and resolution (/beam/deflection), the nois
 (/sim/deflection_true), and the gate pulses and masses due by then (/gate/pulse, /load/mass); once a
 tick is integrated, the lasers' samples within it at ``simulation.raw_rate_hz`` (/beam/deflection_raw).
 
-Clock modes (``clock_mode``):
-
-- ``lockstep``: publishes /clock = t_k and the tick's messages, then advances one period only when
-  the shaker status of tick k arrives and, for a tick with a gate-2 pulse, the light gate's answer to
-  it on /load/passage (a passage or a rejection, decided at the pulse's stamp; when a light gate
-  publishes there): a gate node slower than the loop would otherwise announce the load ticks late, and
-  the run would depend on the machine's load (seen: a preview passage whose plan came after the entry,
-  on a loaded machine). Without an answer it republishes the tick after ``resend_s``
-  (wall time; /clock is best effort, the first messages may meet unmatched subscribers), and after
-  ``tick_timeout_s`` advances anyway with the last voltage received (or without the gate's answer):
-  a missed tick. Deterministic, and as fast as the graph answers.
-- ``realtime``: a wall-clock timer at the control period, the last applied voltage held. The beam does
-  not wait for a late timer (a busy machine): the ticks that have come due are integrated with the
-  held voltage and published at once, in order, so no sample is lost and the stamps stay on the wall
-  clock; such ticks are counted and logged as late.
+Clock modes (``clock_mode``, paced by ``core.pacing``): ``lockstep`` publishes /clock = t_k and the
+tick's messages, then advances once the shaker status of tick k and, for a tick with a gate-2 pulse, the
+light gate's answer to it have come (a slow gate node would otherwise announce the load late, and the run
+would depend on the machine's load); it resends a tick without its answers after ``resend_s`` and
+advances it anyway after ``tick_timeout_s`` (a missed tick). Deterministic, as fast as the graph answers.
+``realtime``: a wall-clock timer at the control period, the last applied voltage held; ticks a late timer
+skipped are integrated and published at once, in order, and counted late.
 
 The scenario's ``faults`` (core/faults.py) corrupt or withhold the published deflections and change
 the light-gate pulses, as a misbehaving rig would.
@@ -49,10 +41,13 @@ from movingmass_interfaces.msg import (
 )
 from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 
 from movingmass_ros.core.arrays import Array
-from movingmass_ros.core.plant import SampledPlant, Scenario, gate_lead_s
+from movingmass_ros.core.pacing import Pace, Phase
+from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.sensors import SimulatedSensors
+from movingmass_ros.core.sim_rig import RigEvents, raw_deflection, raw_sample_times, subscriber_counts
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
@@ -71,8 +66,8 @@ from movingmass_ros.nodes.common import (
     to_time,
 )
 from movingmass_ros.nodes.intake import Intake
+from movingmass_ros.nodes.plant_messages import raw_msg, sample_msg
 from movingmass_ros.nodes.readiness import ReadinessBoard
-from movingmass_ros.params import RigConfig
 from movingmass_ros.scenario import load_scenario
 from movingmass_ros.truth import truth_config, truth_overlay
 
@@ -83,36 +78,6 @@ _DELIVER_S = 5.0  # s a finished plant waits for its subscribers to acknowledge 
 def _or(value: float, default: float) -> float:
     """``value`` unless it is NaN (a setting left at its default)."""
     return default if math.isnan(value) else value
-
-
-def raw_sample_times(cfg: RigConfig) -> np.ndarray:
-    """The raw samples' times within a tick (s from its start; none when ``simulation.raw_rate_hz`` is 0).
-
-    Raises:
-        ConfigError: a rate that does not give a whole number of samples per tick.
-    """
-    rate, T = cfg.simulation.raw_rate_hz, cfg.controller.period_s
-    if rate == 0.0:
-        return np.zeros(0)
-    n = round(rate * T)
-    if n < 1 or abs(n - rate * T) > 1e-6:
-        raise ConfigError(f'simulation.raw_rate_hz {rate:g} Hz: {rate * T:g} samples per {T * 1e3:g} ms tick '
-                          '(expected a whole number)')
-    return np.arange(n) / rate
-
-
-def scenario_events(cfg: RigConfig, scenario: Scenario) -> list[tuple[float, str, int, float]]:
-    """(time, kind, index, value) of the light-gate pulses ('gate', gate 0/1) and the masses ('mass',
-    announced at the first pulse) of every load, in time order."""
-    g = cfg.light_gates
-    events = []
-    for i, ld in enumerate(scenario.loads):
-        first = ld.entry_s - gate_lead_s(cfg, ld.speed_m_s)
-        second = ld.entry_s - g.distance_to_beam_m / ld.speed_m_s
-        events += scenario.faults.apply_gates(
-            i, [(first, 'mass', 0, ld.mass_kg), (first, 'gate', 0, 0.0), (second, 'gate', 1, 0.0)],
-            g.spacing_m, ld.speed_m_s)
-    return sorted(events, key=lambda e: (e[0], e[1] != 'mass'))
 
 
 class SimPlantNode(RigNode):
@@ -137,14 +102,14 @@ class SimPlantNode(RigNode):
         self.raw_sensors = SimulatedSensors.from_config(cfg, seed=cfg.simulation.seed + 1)  # own: the ticks' as before
         self.positions = list(cfg.sensors.positions_m)
         self.period = cfg.controller.period_s
-        self.events = scenario_events(cfg, scenario)
+        self.events = RigEvents(cfg, scenario)
         self.lockstep = settings['clock_mode'] == 'lockstep'
         self.faults = scenario.faults
         if self.lockstep and self.faults.stops_samples:
             raise ConfigError('scenario faults: a sensor fault "stop" needs clock_mode realtime (in lockstep the '
                               'plant waits for the answer to every sample)')
-        self.resend, self.timeout = settings['resend_s'], settings['tick_timeout_s']
-        self.expected = self._expected(settings['expected_subscribers'])
+        self.pace = Pace(self.lockstep, self.period, settings['resend_s'], settings['tick_timeout_s'])
+        self.expected = subscriber_counts(settings['expected_subscribers'])
         self.start_timeout = settings['start_timeout_s']
         self.start_deadline = time.monotonic() + self.start_timeout
 
@@ -174,32 +139,14 @@ class SimPlantNode(RigNode):
         self.x: Array = np.zeros(self.plant.model.n_states)
         self.voltage = 0.0               # last applied voltage received
         self.voltage_before = 0.0        # the voltage the last tick integrated (held until t_k + delay)
-        self.next_event = 0
-        self.sequence = [0, 0]
         self.outbox: list[tuple[object, object]] = []
-        self.sent_at = 0.0
-        self.answered = False            # lockstep: the shaker status of tick k has come
-        self.gate_answers: set[int] = set()   # lockstep: stamps (ns) of the tick's gate-2 pulses not answered yet
-        self.last_sent = 0.0
-        self.missed = 0                  # lockstep: ticks advanced without a shaker status
-        self.late = 0                    # realtime: ticks published a period or more after their time
         self.t0 = 0.0                    # ROS time of t = 0 (0 in lockstep, the start's wall time in real time)
-        self.state = 'waiting'
         self.watch = self.create_timer(_WATCH_S, self.on_watch)
         self.get_logger().info(
             f'{settings["clock_mode"]}: {len(scenario.loads)} load(s), {self.plant.n_ticks} ticks of '
             f'{self.period * 1e3:g} ms, truth with {self.plant.model.n} modes'
             + (f', apart from the model in {self.truth}' if self.truth else '')
             + f' (maps in {time.monotonic() - started:.2f} s); waiting for {dict(self.expected)}')
-
-    def _expected(self, pairs: tuple[str, ...]) -> dict[str, int]:
-        out = {}
-        for pair in pairs:
-            topic, _, count = pair.partition('=')
-            if not topic.startswith('/') or not count.isdigit():
-                raise ConfigError(f'sim_plant.expected_subscribers: {pair!r}: expected /topic=count')
-            out[topic] = int(count)
-        return out
 
     # ---- start ----------------------------------------------------------------------------
 
@@ -227,10 +174,10 @@ class SimPlantNode(RigNode):
 
     def on_watch(self) -> None:
         now = time.monotonic()
-        if self.state == 'waiting':
+        if self.pace.phase is Phase.WAITING:
             missing = self._missing()
             if not missing:
-                self.state = 'running'
+                self.pace.phase = Phase.RUNNING
                 if not self.lockstep:
                     self.t0 = self.get_clock().now().nanoseconds * 1e-9
                     self.watch.cancel()
@@ -241,15 +188,12 @@ class SimPlantNode(RigNode):
                                         + ', '.join(missing))
                 self.start_deadline = now + self.start_timeout
             return
-        if self.state != 'running' or not self.lockstep:
-            return
-        if now - self.sent_at > self.timeout:
-            self.missed += 1
-            lacking = 'shaker status' if not self.answered else f'light-gate answer to the gate-2 pulse on {PASSAGE}'
-            self.get_logger().warning(f'tick {self.k}: no {lacking} in {self.timeout:g} s: missed, holding '
-                                      f'{self.voltage:+.3f} V')
+        what = self.pace.watch(now)
+        if what == 'missed':
+            self.get_logger().warning(f'tick {self.k}: no {self.pace.lacking()} in {self.pace.timeout:g} s: '
+                                      f'missed, holding {self.voltage:+.3f} V')
             self.advance()
-        elif now - self.last_sent > self.resend:
+        elif what == 'resend':
             self.send(self.outbox)
 
     # ---- ticks ----------------------------------------------------------------------------
@@ -264,36 +208,26 @@ class SimPlantNode(RigNode):
             return
         self.status_tick = msg.tick
         self.voltage = msg.voltage
-        if self.lockstep and self.state == 'running' and msg.tick == self.k:
-            self.answered = True
-            self._advance_if_answered()
+        if self.pace.status(msg.tick, self.k):
+            self.advance()
 
     def on_passage(self, msg: LoadPassage) -> None:
         """Lockstep: the light gate's answer to a gate pulse (stamped with the pulse's time)."""
-        if self.passage_intake.authentic(msg):
-            self.gate_answers.discard(stamp_ns(msg.header.stamp))
-            self._advance_if_answered()
-
-    def _advance_if_answered(self) -> None:
-        if self.state == 'running' and self.answered and not self.gate_answers:
+        if self.passage_intake.authentic(msg) and self.pace.gate_answer(stamp_ns(msg.header.stamp)):
             self.advance()
 
     def on_realtime_tick(self) -> None:
         """Integrate and publish, in order, every tick that has come due by the wall clock (one, unless
         the timer came late)."""
-        if self.state != 'running':
+        if self.pace.phase is not Phase.RUNNING:
             return
-        # The last tick whose time has come (floor: a tick is never published before its stamp; the timer
-        # itself may fire a little early, then its one tick goes out).
-        due = math.floor((self.get_clock().now().nanoseconds * 1e-9 - self.t0) / self.period)
-        behind = due - (self.k + 1)
-        if behind > 0:
-            self.late += behind
-            self.get_logger().warning(f'timer {behind * self.period * 1e3:.0f} ms late: ticks {self.k + 1}-'
-                                      f'{self.k + behind} published late ({self.late} so far)',
+        ticks, late = self.pace.due(self.get_clock().now().nanoseconds * 1e-9 - self.t0, self.k)
+        if late:
+            self.get_logger().warning(f'timer {late * self.period * 1e3:.0f} ms late: ticks {self.k + 1}-'
+                                      f'{self.k + late} published late ({self.pace.late} so far)',
                                       throttle_duration_sec=1.0)
-        for _ in range(max(0, behind) + 1):
-            if self.state == 'running':
+        for _ in range(ticks):
+            if self.pace.phase is Phase.RUNNING:
                 self.advance()
 
     def advance(self) -> None:
@@ -305,9 +239,9 @@ class SimPlantNode(RigNode):
         self.voltage_before = self.voltage      # with controller.delay_s the next tick starts on it
         self.k += 1
         if self.k >= self.plant.n_ticks:
-            self.state = 'done'
-            self.get_logger().info(f'scenario done: {self.plant.n_ticks} ticks, {self.missed} missed, '
-                                   f'{self.late} late' + ('; exiting once the samples are delivered'
+            self.pace.phase = Phase.DONE
+            self.get_logger().info(f'scenario done: {self.plant.n_ticks} ticks, {self.pace.missed} missed, '
+                                   f'{self.pace.late} late' + ('; exiting once the samples are delivered'
                                                           if self.exit_when_done else ''))
             if self.exit_when_done:
                 self.deliver_deadline = time.monotonic() + _DELIVER_S
@@ -328,66 +262,42 @@ class SimPlantNode(RigNode):
         t = self.plant.t[self.k]
         stamp = to_time(self.t0 + t)
         out: list[tuple[object, object]] = []
-        self.gate_answers = set()
+        answers: set[int] = set()
         if self.pub_clock is not None:
             out.append((self.pub_clock, Clock(clock=stamp)))
-        while self.next_event < len(self.events) and self.events[self.next_event][0] <= t + 1e-12:
-            t_event, kind, index, value = self.events[self.next_event]
-            self.next_event += 1
-            if kind == 'mass':
-                msg = LoadMass(passage_id=0, mass=value, source='sim')
-                msg.header.stamp = to_time(self.t0 + t_event)
-                out.append((self.pub_mass, self.auth.sign(MASS, msg)))
-            else:
-                self.sequence[index] += 1
-                pulse = GatePulse(gate=index, sequence=self.sequence[index])
-                pulse.header.stamp = to_time(self.t0 + t_event)
-                out.append((self.pub_gate, self.auth.sign(GATE_PULSE, pulse)))
-                if index == 1 and self.passage_sub is not None and self.passage_sub.get_publisher_count() > 0:
-                    self.gate_answers.add(stamp_ns(pulse.header.stamp))
+        for event in self.events.due(t):
+            header = Header(stamp=to_time(self.t0 + event.t_s))
+            if event.kind == 'mass':
+                out.append((self.pub_mass, self.auth.sign(MASS, LoadMass(header=header, mass=event.mass_kg,
+                                                                         source='sim'))))
+                continue
+            pulse = GatePulse(header=header, gate=event.gate, sequence=event.sequence)
+            out.append((self.pub_gate, self.auth.sign(GATE_PULSE, pulse)))
+            if event.gate == 1 and self.passage_sub is not None and self.passage_sub.get_publisher_count() > 0:
+                answers.add(stamp_ns(header.stamp))
         w_true = self.plant.C_sensors @ self.x
-        out.append((self.pub_truth, self.auth.sign(TRUTH, self._sample(stamp, w_true, [True] * len(self.positions)))))
+        truth = sample_msg(stamp, self.k, self.positions, w_true, [True] * len(self.positions))
+        out.append((self.pub_truth, self.auth.sign(TRUTH, truth)))
         w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true))
         if publish:
-            out.append((self.pub_w, self.auth.sign(DEFLECTION, self._sample(stamp, w, valid))))
+            out.append((self.pub_w, self.auth.sign(DEFLECTION, sample_msg(stamp, self.k, self.positions, w, valid))))
         self.outbox = out
-        self.answered = False
-        self.sent_at = time.monotonic()
+        self.pace.published(time.monotonic(), answers)
         self.send(out)
-
-    def _sample(self, stamp: object, w: np.ndarray, valid: list[bool]) -> BeamDeflection:
-        msg = BeamDeflection()
-        msg.header.stamp = stamp
-        msg.header.frame_id = 'beam'
-        msg.tick = self.k
-        msg.sensor_position = self.positions
-        msg.deflection = w.tolist()
-        msg.valid = valid
-        msg.sample_count = [1] * len(self.positions)
-        return msg
 
     def _raw(self) -> BeamDeflectionRaw:
         """The lasers' samples of tick k's interval: the truth at the raw rate with the sensors' noise and the
         scenario's sensor faults (an invalid sample NaN)."""
         t = self.plant.t[self.k] + self.raw_times
-        states = self.plant.within_tick(self.k, self.x, self.voltage, self.voltage_before, t)
-        w = np.array([self.raw_sensors.read(row) for row in states @ self.plant.C_sensors.T])
-        if self.faults.sensors:            # a scenario without sensor faults costs the tick nothing here
-            for i, (ti, row) in enumerate(zip(t, w, strict=True)):
-                faulted, valid, _published = self.faults.apply_sensors(float(ti), row)
-                w[i] = np.where(valid, faulted, np.nan)
-        msg = BeamDeflectionRaw(tick=self.k, sample_rate_hz=1.0 / (self.raw_times[1] - self.raw_times[0])
-                                if self.raw_times.size > 1 else 1.0 / self.period)
-        msg.header.stamp = to_time(self.t0 + t[0])
-        msg.header.frame_id = 'beam'
-        msg.sensor_position = self.positions
-        msg.deflection = w.ravel().tolist()
-        return msg
+        w = raw_deflection(self.plant, self.k, self.x, self.voltage, self.voltage_before, t, self.raw_sensors,
+                           self.faults)
+        rate = 1.0 / (self.raw_times[1] - self.raw_times[0]) if self.raw_times.size > 1 else 1.0 / self.period
+        return raw_msg(to_time(self.t0 + t[0]), self.k, self.positions, w, rate)
 
     def send(self, out: list[tuple[Any, Any]]) -> None:
         for pub, msg in out:
             pub.publish(msg)
-        self.last_sent = time.monotonic()
+        self.pace.resent(time.monotonic())
 
 
 def main(args: list[str] | None = None) -> int:

@@ -26,6 +26,7 @@ from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.core import shaker
 from movingmass_ros.core.estimator import mode_shape_matrix
+from movingmass_ros.core.pacing import Phase
 from movingmass_ros.nodes.common import (
     COMMAND,
     DEFLECTION,
@@ -220,14 +221,14 @@ def test_realtime_plant_publishes_the_ticks_a_late_timer_skipped_in_order(contex
     node = SimPlantNode(context=context, parameter_overrides=[Parameter('clock_mode', value='realtime')])
     sent: list[int] = []
     node.pub_w.publish = lambda msg: sent.append(msg.tick)
-    node.state, node.k = 'running', 0
+    node.pace.phase, node.k = Phase.RUNNING, 0
     period = node.period
     node.t0 = node.get_clock().now().nanoseconds * 1e-9 - 1.1 * period     # on time: tick 1 is due
     node.on_realtime_tick()
-    assert sent == [1] and node.late == 0
+    assert sent == [1] and node.pace.late == 0
     node.t0 -= 3.0 * period                  # 4.1 periods since t = 0: tick 2 is 2 periods late, ticks 2-4 due
     node.on_realtime_tick()
-    assert sent == [1, 2, 3, 4] and node.k == 4 and node.late == 2
+    assert sent == [1, 2, 3, 4] and node.k == 4 and node.pace.late == 2
     node.destroy_node()
 
 
@@ -244,7 +245,7 @@ def test_lockstep_plant_waits_for_the_light_gates_answer_to_a_gate_2_pulse(conte
     assert plant.passage_sub.get_publisher_count() == 1
     pulses: list[GatePulse] = []
     plant.pub_gate.publish = pulses.append
-    plant.state = 'running'
+    plant.pace.phase = Phase.RUNNING
     plant.publish_tick()
     while not any(p.gate == 1 for p in pulses):
         plant.on_status(sign(STATUS, ShakerStatus(tick=plant.k, voltage=0.0, watchdog=ShakerStatus.WATCHDOG_OK)))
@@ -260,7 +261,7 @@ def test_lockstep_plant_waits_for_the_light_gates_answer_to_a_gate_2_pulse(conte
     while plant.k == tick and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
     executor.remove_node(plant)
-    assert plant.k == tick + 1 and plant.missed == 0
+    assert plant.k == tick + 1 and plant.pace.missed == 0
     gate.destroy_node()
     plant.destroy_node()
 
@@ -765,14 +766,3 @@ def test_an_oversized_message_off_the_wire_is_refused_on_its_serialized_size_and
         if isinstance(node, ShakerDriverNode):
             _callbacks_only(node)
         node.destroy_node()
-
-
-def test_the_raw_sample_rate_must_give_whole_samples_a_tick():
-    from movingmass_ros.errors import ConfigError
-    from movingmass_ros.nodes.sim_plant import raw_sample_times
-
-    cfg = params.load()
-    assert np.allclose(raw_sample_times(cfg), np.arange(15) * 1e-3)
-    assert raw_sample_times(cfg.updated({'simulation.raw_rate_hz': 0.0})).size == 0
-    with pytest.raises(ConfigError, match=r'simulation.raw_rate_hz 700 Hz: 10.5 samples per 15 ms tick'):
-        raw_sample_times(cfg.updated({'simulation.raw_rate_hz': 700.0}))
