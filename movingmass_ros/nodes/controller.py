@@ -33,6 +33,7 @@ from std_msgs.msg import Header
 from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.control import Command
 from movingmass_ros.core.control_loop import ControlLoop
+from movingmass_ros.core.health import Health
 from movingmass_ros.nodes import controller_messages as messages
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
@@ -83,6 +84,7 @@ class ControllerNode(RigNode):
         self.last: ShakerCommand | None = None       # the last command sent (sent again for a repeated tick)
         self.recorder_fault = ''
         self.last_stale_mode = ''                    # of the last stale command (a change is logged)
+        self.missed_reported = 0
         self.started_s = now_s(self)
         self.n_sensors = len(cfg.sensors.positions_m)
         self.state_intake = Intake(self, MODAL_STATE, self.auth, ('estimator',), TickSequence(ctl.period_s))
@@ -220,6 +222,12 @@ class ControllerNode(RigNode):
         if first or cmd.mode != self.last_stale_mode:
             self.get_logger().warning(f'{cmd.reason} (last tick {self.last.tick}): commanding {cmd.voltage:.2f} V')
         self.last_stale_mode = cmd.mode
+
+    def health(self) -> Health:
+        """The mode, the loop's ticks and deadlines, the plan worker, the recorder's fault."""
+        missed, self.missed_reported = self.loop.stats.missed - self.missed_reported, self.loop.stats.missed
+        return messages.health(self.mode, self.loop.stats, self.last, self.worker.state(),
+                               self.state_intake.refused + self.passage_intake.refused, self.recorder_fault, missed)
 
     def publish_diagnostics(self) -> None:
         refused = self.state_intake.refused + self.passage_intake.refused

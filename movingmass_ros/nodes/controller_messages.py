@@ -1,7 +1,8 @@
 """The controller's messages and the core's values: a command (``core.control.Command``) as a
 ``ShakerCommand``, the loop's statistics (``core.loop_stats``) as ``ControllerDiagnostics``; a
 ``LoadPassage`` as a ``core.control.Passage`` with its gates' check, a ``ModalState`` as a
-``core.estimator.ModalEstimate``, and why a state or a sample does not fit the controller's model."""
+``core.estimator.ModalEstimate``, and why a state or a sample does not fit the controller's model; the
+controller's health for /diagnostics."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from std_msgs.msg import Header
 
 from movingmass_ros.core.control import Command, Passage, passage_problem
 from movingmass_ros.core.estimator import ModalEstimate
+from movingmass_ros.core.health import ERROR, OK, WARN, Health
 from movingmass_ros.core.loop_stats import LoopStats
 from movingmass_ros.core.mass_id import MassEstimate
 from movingmass_ros.nodes.common import seconds, to_time
@@ -110,3 +112,19 @@ def mass_msg(est: MassEstimate) -> LoadMass:
     out = LoadMass(passage_id=est.passage_id, mass=est.mass_kg, source='identified')
     out.header.stamp = to_time(est.t_s)
     return out
+
+
+def health(mode: str, stats: LoopStats, last: ShakerCommand | None, worker: str, refused: int, recorder_fault: str,
+           missed_now: int) -> Health:
+    """The controller's health: ERROR while the recorder fails or no state comes (stale commands), WARN for
+    deadlines missed since the last report (``missed_now``), with the mode, the loop's counts and the plan
+    worker's state (``worker``)."""
+    values = {'mode': mode, 'ticks': str(stats.ticks), 'missed deadlines': str(stats.missed),
+              'invalid state ticks': str(stats.invalid), 'plan worker': worker, 'refused messages': str(refused)}
+    if recorder_fault:
+        return Health(ERROR, recorder_fault, values)
+    if last is not None and last.stale:
+        return Health(ERROR, f'{last.reason}: commanding {last.voltage:.2f} V', values)
+    if missed_now:
+        return Health(WARN, f'{missed_now} deadlines missed in the last second', values)
+    return Health(OK, f'{mode}: ' + ('commanding' if last is not None else 'no state yet'), values)

@@ -11,6 +11,7 @@ its states carry the samples' stamps), so stamps are checked against the stream 
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,7 @@ from movingmass_interfaces.msg import BeamDeflection, ModalState
 
 from movingmass_ros.core.admission import TickSequence, Verdict
 from movingmass_ros.core.estimator import ModalEstimate, ModalEstimator
+from movingmass_ros.core.health import WARN, Health, RateMeter, stream_level
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
@@ -43,6 +45,7 @@ class EstimatorNode(RigNode):
         cfg = self.cfg
         self.core = ModalEstimator.from_config(cfg)
         self.positions = np.array(cfg.sensors.positions_m)
+        self.period = cfg.controller.period_s
         self.layout = tuple(cfg.sensors.positions_m)
         self.intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(cfg.controller.period_s),
                              sample_bound(self.positions.size))
@@ -51,6 +54,8 @@ class EstimatorNode(RigNode):
             BeamDeflection, self.failures.wrap(self.on_deflection)), STREAM_QOS, raw=True)
         self.inputs = InputWatch(self, {DEFLECTION: self.sub}, self.auth)
         self.last: ModalState | None = None
+        self.samples = RateMeter()
+        self.sample_s: float | None = None      # steady time of the last new sample
         self.get_logger().info(f'modal estimator for sensors at {list(cfg.sensors.positions_m)} m, '
                                f'cond(Psi) = {self.core.condition_number:.2f}, derivative filter settles in '
                                f'{self.core.settle_ticks} ticks')
@@ -66,6 +71,8 @@ class EstimatorNode(RigNode):
             self.pub.publish(self.last)
         if verdict is not Verdict.NEW:
             return
+        self.samples.count += 1
+        self.sample_s = time.monotonic()
         if tuple(msg.sensor_position) != self.layout and (   # exact match (the usual case): 1 us, allclose 18
                 n != self.positions.size or not np.allclose(msg.sensor_position, self.positions)):
             est = ModalEstimate(np.full(self.core.n, np.nan), np.full(self.core.n, np.nan), False, (),
@@ -78,6 +85,18 @@ class EstimatorNode(RigNode):
             est = self.core.step(np.asarray(msg.deflection, dtype=float), list(msg.valid), elapsed)
         self.last = self.to_msg(msg, est)
         self.pub.publish(self.last)
+
+    def health(self) -> Health:
+        """The sample stream (ERROR once it stops, STALE once it is gone) and the estimate."""
+        now = time.monotonic()
+        level, why = stream_level(None if self.sample_s is None else now - self.sample_s, self.period)
+        last = self.last
+        values = {'samples/s': f'{self.samples.rate(now):.1f}', 'refused samples': str(self.intake.refused),
+                  'last tick': str(last.tick) if last else '', 'estimate': ('valid' if last.valid else last.status)
+                  if last else ''}
+        if not why and last is not None and not last.valid:
+            level, why = WARN, f'estimate invalid: {last.status}'
+        return Health(level, why or 'estimating', values)
 
     def to_msg(self, sample: BeamDeflection, est: ModalEstimate) -> ModalState:
         out = ModalState()

@@ -19,6 +19,7 @@ from typing import Any
 from movingmass_interfaces.msg import GatePulse, LoadMass, LoadPassage
 
 from movingmass_ros.core.gates import GateEvent, PassageDetector
+from movingmass_ros.core.health import OK, Health
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import NidaqmxGates
 from movingmass_ros.nodes.base import RigNode
@@ -52,6 +53,8 @@ class LightGateNode(RigNode):
         self.detector = PassageDetector.from_config(cfg)
         self.next_mass = math.nan
         self.seen: set[tuple[int, int, int]] = set()
+        self.passages = self.rejected = 0
+        self.last_event = ''
         self.pulse_intake = Intake(self, GATE_PULSE, self.auth, ('sim_plant',))
         self.mass_intake = Intake(self, MASS, self.auth, ('sim_plant', 'controller', 'series'))
         self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
@@ -127,6 +130,20 @@ class LightGateNode(RigNode):
             msg.traverse_time = math.nan
             self.get_logger().warning(f'rejected: {event.reason}')
         self.pub.publish(self.auth.sign(PASSAGE, msg))
+        self.passages += event.valid
+        self.rejected += not event.valid
+        self.last_event = (f'passage {event.passage_id} at {event.speed_m_s:.3f} m/s' if event.valid
+                           else f'rejected: {event.reason}')
+
+    def health(self) -> Health:
+        """The passages announced and rejected, the last one."""
+        return Health(OK, self.last_event or 'no passage yet', {
+            'backend': self.settings['backend'], 'passages': str(self.passages), 'rejected': str(self.rejected),
+            'refused pulses': str(self.pulse_intake.refused)})
+
+    def hardware_id(self) -> str:
+        return ('topic /gate/pulse' if self.device is None else
+                f'nidaqmx {self.settings["nidaqmx_counter"]} {"/".join(self.settings["nidaqmx_terminals"])}')
 
     def close(self) -> None:
         if self.device is not None:

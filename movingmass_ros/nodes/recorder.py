@@ -21,6 +21,7 @@ copies into its diagnostics).
 from __future__ import annotations
 
 import math
+import shutil
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.time import Time
 
 from movingmass_ros import params
+from movingmass_ros.core.health import ERROR, OK, WARN, Health
 from movingmass_ros.io.bag import QueuedBagWriter, header_stamp_ns, header_tick
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
@@ -73,6 +75,8 @@ from movingmass_ros.nodes.series_plan import plan_of_msg
 from movingmass_ros.series import SeriesCursor, bag_metadata
 from movingmass_ros.truth import truth_overlay
 
+_LOW_DISK_BYTES = 1_000_000_000   # below 1 GB free a passage series (~20 MB a passage bag) is at risk
+
 
 class RecorderNode(RigNode):
     """The ``recorder`` node (the module docstring says what it does)."""
@@ -89,6 +93,7 @@ class RecorderNode(RigNode):
         self.revision = git_revision()
         self.writer = QueuedBagWriter(bag_topics(), self.settings['queue_limit'], self.settings['flush_period_s'])
         self.writer.start()
+        self._dropped_reported = 0
         self.pre: deque[tuple[str, bytes, int]] = deque()
         self.last_tick: dict[str, int] = {}
         self.bag_dir: Path | None = None
@@ -230,6 +235,26 @@ class RecorderNode(RigNode):
         self.status_pub.publish(self.auth.sign(RECORDER_STATUS, msg))
         if self.bag_dir is not None:
             self.writer.put(('write', RECORDER_STATUS, serialize_message(msg), self.get_clock().now().nanoseconds))
+
+    def health(self) -> Health:
+        """The bag being written, what was written and dropped, the free disk under the root."""
+        w = self.writer
+        messages, size = w.written
+        try:
+            free = shutil.disk_usage(self.root if self.root.exists() else self.root.parent).free
+        except OSError:
+            free = -1
+        values = {'bag': str(self.bag_dir or ''), 'split': self.settings['split'], 'messages written': str(messages),
+                  'bytes written': str(size), 'messages dropped': str(w.dropped),
+                  'free disk [bytes]': str(free)}
+        dropped, self._dropped_reported = w.dropped - self._dropped_reported, w.dropped
+        if w.failed:
+            return Health(ERROR, f'recording failed: {w.error}', values)
+        if dropped:
+            return Health(WARN, f'{dropped} messages dropped in the last second (the disk is behind)', values)
+        if 0 <= free < _LOW_DISK_BYTES:
+            return Health(WARN, f'{free / 1e9:.2f} GB free under {self.root}', values)
+        return Health(OK, f'recording into {self.bag_dir}' if self.bag_dir else 'waiting for a passage', values)
 
     def close(self) -> None:
         """Close the bag cleanly (SIGINT, SIGTERM): drain the queue, write summary and metadata.yaml."""

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
 
+from movingmass_ros.core.health import ERROR, OK, WARN, Health
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
@@ -58,6 +59,7 @@ class SensorDriverNode(RigNode):
         self.tare_ticks = max(1, round(settings['tare_s'] / cfg.controller.period_s))
         self.tare_samples: list[list[float]] = [[] for _ in range(n)]
         self.tick = 0
+        self.window = [[0, 0] for _ in range(n)]    # per sensor: valid and all readings since the last report
         self.rate_hz = settings['sensor_rate_hz']
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS)
@@ -87,6 +89,8 @@ class SensorDriverNode(RigNode):
             msg.deflection.append(reading.deflection_m if reading_valid else float('nan'))
             msg.valid.append(reading_valid)
             msg.sample_count.append(reading.samples)
+            self.window[i][0] += reading_valid
+            self.window[i][1] += 1
             if reason and not taring:
                 self.get_logger().warning(f'sensor {i} ({self.positions[i]} m): {reason}', throttle_duration_sec=1.0)
         if self.tick == self.tare_ticks - 1:
@@ -94,6 +98,25 @@ class SensorDriverNode(RigNode):
         self.pub.publish(self.auth.sign(DEFLECTION, msg))
         self.pub_raw.publish(self._raw(msg, raw))
         self.tick += 1
+
+    def health(self) -> Health:
+        """Each laser's valid fraction since the last report, the port errors, taring."""
+        fractions = [valid / count if count else 0.0 for valid, count in self.window]
+        ticks = self.window[0][1] if self.window else 0
+        self.window = [[0, 0] for _ in self.window]
+        values = {f'sensor {i} valid': f'{f:.3f}' for i, f in enumerate(fractions)}
+        values |= {'ticks/s': str(ticks), 'sensor rate [Hz]': f'{self.rate_hz:g}'}
+        errors = [f'sensor {i}: {port.error}' for i, port in enumerate(self.ports) if port.error]
+        if errors:
+            return Health(ERROR, '; '.join(errors), values)
+        if self.tick < self.tare_ticks:
+            return Health(OK, 'taring', values)
+        if min(fractions, default=0.0) < 1.0:
+            return Health(WARN, f'invalid readings: the worst sensor {min(fractions):.1%} valid', values)
+        return Health(OK, 'every reading valid', values)
+
+    def hardware_id(self) -> str:
+        return 'ILD1700 on ' + ', '.join(self.settings['ports'])
 
     def _raw(self, tick: BeamDeflection, samples: list[list[float]]) -> BeamDeflectionRaw:
         """The tick's samples per sensor as rows aligned at the tick's end (module docstring)."""

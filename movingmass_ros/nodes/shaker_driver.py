@@ -33,7 +33,8 @@ from rclpy.clock import Clock, ClockType
 
 from movingmass_ros.auth import TAG_BYTES
 from movingmass_ros.core.admission import TickSequence, Verdict
-from movingmass_ros.core.shaker import FAULT_BACKEND, Output, ShakerOutput
+from movingmass_ros.core.health import ERROR, OK, WARN, Health
+from movingmass_ros.core.shaker import FAULT_BACKEND, FAULT_SATURATED, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
 from movingmass_ros.nodes.base import RigNode
@@ -49,6 +50,8 @@ from movingmass_ros.nodes.intake import Intake, command_bound
 from movingmass_ros.nodes.readiness import InputWatch
 from movingmass_ros.nodes.watchdog import WatchdogThread
 
+_WATCHDOG = {ShakerStatus.WATCHDOG_OK: 'ok', ShakerStatus.WATCHDOG_RAMPING: 'ramping to 0 V',
+             ShakerStatus.WATCHDOG_TRIPPED: 'tripped: 0 V'}
 _MAX_LEAD_S = 0.1  # a command stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 
 
@@ -66,6 +69,8 @@ class ShakerDriverNode(RigNode):
         self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
         self.backend = settings['backend']
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
+        self.last_status: ShakerStatus | None = None
+        self.saturated = 0               # statuses with the command clipped to the limit
         self.n_states = 2 * cfg.controller.n_modes + 1    # the gain's length: [q, q_dot, z]
         self.intake = Intake(self, COMMAND, self.auth, ('controller',), TickSequence(cfg.controller.period_s),
                              command_bound(cfg.controller.n_modes))
@@ -166,6 +171,25 @@ class ShakerDriverNode(RigNode):
         msg.backend = self.backend
         msg.refused_commands = self.intake.refused
         self.pub.publish(self.auth.sign(STATUS, msg))
+        self.last_status = msg
+        self.saturated += bool(faults & FAULT_SATURATED)
+
+    def health(self) -> Health:
+        """The output: its voltage, the watchdog, saturation, commands refused or not applied."""
+        with self.lock:
+            last = self.last_status
+        values = {'backend': self.backend, 'voltage [V]': f'{last.voltage:+.3f}' if last else '0.000',
+                  'watchdog': _WATCHDOG[last.watchdog] if last else 'no command yet',
+                  'saturated statuses': str(self.saturated), 'late commands not applied': str(self.ignored),
+                  'refused commands': str(self.intake.refused)}
+        if last is not None and last.faults & FAULT_BACKEND:
+            return Health(ERROR, 'the output device failed: 0 V', values)
+        if last is not None and last.watchdog != ShakerStatus.WATCHDOG_OK:
+            return Health(WARN, f'no fresh command: {values["watchdog"]}', values)
+        return Health(OK, 'commands applied' if last else 'idle at 0 V: no command yet', values)
+
+    def hardware_id(self) -> str:
+        return self.backend if self.backend == 'sim' else f'nidaqmx {self.settings["nidaqmx_channel"]}'
 
     def close(self) -> None:
         self._stop_watchdog()

@@ -44,6 +44,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
 from movingmass_ros.core.arrays import Array
+from movingmass_ros.core.health import OK, WARN, Health
 from movingmass_ros.core.pacing import Pace, Phase
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.sensors import SimulatedSensors
@@ -140,6 +141,7 @@ class SimPlantNode(RigNode):
         self.voltage = 0.0               # last applied voltage received
         self.voltage_before = 0.0        # the voltage the last tick integrated (held until t_k + delay)
         self.outbox: list[tuple[object, object]] = []
+        self._slipped = 0                # missed and late ticks reported so far
         self.t0 = 0.0                    # ROS time of t = 0 (0 in lockstep, the start's wall time in real time)
         self.watch = self.create_timer(_WATCH_S, self.on_watch)
         self.get_logger().info(
@@ -293,6 +295,20 @@ class SimPlantNode(RigNode):
                            self.faults)
         rate = 1.0 / (self.raw_times[1] - self.raw_times[0]) if self.raw_times.size > 1 else 1.0 / self.period
         return raw_msg(to_time(self.t0 + t[0]), self.k, self.positions, w, rate)
+
+    def health(self) -> Health:
+        """The scenario's progress: its phase, the tick, missed (lockstep) and late (real time) ticks."""
+        values = {'clock mode': self.settings['clock_mode'], 'phase': self.pace.phase.value, 'tick': str(self.k),
+                  'ticks': str(self.plant.n_ticks), 'missed ticks': str(self.pace.missed),
+                  'late ticks': str(self.pace.late)}
+        slipped = self.pace.missed + self.pace.late - self._slipped
+        self._slipped += slipped
+        if slipped:
+            return Health(WARN, f'{slipped} ticks missed or late in the last second', values)
+        return Health(OK, f'{self.pace.phase.value} at tick {self.k} of {self.plant.n_ticks}', values)
+
+    def hardware_id(self) -> str:
+        return 'simulated rig'
 
     def send(self, out: list[tuple[Any, Any]]) -> None:
         for pub, msg in out:

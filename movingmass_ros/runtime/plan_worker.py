@@ -168,6 +168,12 @@ class OnDemandWorker:
             report(f'preview plan worker started ({self.worker.scheduling()})')
         return True
 
+    def state(self) -> str:
+        """The worker's state in a word or two: not started, starting, ready."""
+        if self.worker is None:
+            return 'not started'
+        return 'ready' if self.worker.ready() else 'starting'
+
     def close(self) -> None:
         """Stop the worker if it runs."""
         if self.worker is not None:

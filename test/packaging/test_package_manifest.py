@@ -55,3 +55,21 @@ def test_every_message_definition_imports_as_python_message():
     for msg_file in sorted((TOP / 'msg').glob('*.msg')):
         cls = getattr(mmsg, msg_file.stem)
         assert cls.get_fields_and_field_types(), msg_file
+
+
+def test_every_ros_package_the_code_imports_is_an_exec_depend():
+    """A rig's rosdep installs what package.xml names: a message package imported but not named fails there
+    at the first start (rcl_interfaces and diagnostic_msgs were missing)."""
+    import ast
+
+    ros = {'rclpy', 'builtin_interfaces', 'std_msgs', 'rosgraph_msgs', 'rcl_interfaces', 'diagnostic_msgs',
+           'std_srvs', 'lifecycle_msgs', 'movingmass_interfaces', 'ament_index_python'}
+    imported = set()
+    for path in (TOP / 'movingmass_ros').rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.module and not node.level else [])
+            imported |= {n.split('.')[0] for n in names}
+    exec_deps = {d.name for d in parse_package(TOP / 'package.xml').exec_depends}
+    assert imported & ros <= exec_deps, sorted((imported & ros) - exec_deps)
+    assert imported & {'rcl_interfaces', 'diagnostic_msgs'}, 'the check reads no import'
