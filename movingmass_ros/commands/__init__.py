@@ -25,6 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'series': ('series', 'a series of passages in one graph: masses x speeds x controllers x repeats'),
     'identify': ('identify', 'identify the empty beam and the shaker from an excitation bag (sim-run --control '
                              'excite): poles, static gain, a parameter overlay'),
+    'announce': ('announce', 'announce a passage to the running graph as the light gates would (a rig without '
+                             'its gates)'),
     'commission': ('commission', "the rig's first day: excite, identify, check the model against a passage, "
                                  'design preview on it (--sim: on the simulated rig, with a controlled passage)'),
 }

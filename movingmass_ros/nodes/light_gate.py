@@ -42,6 +42,27 @@ _MAX_LEAD_S = 0.1  # a pulse stamped further ahead of the node's clock is refuse
 _POLL_S = 0.005  # how often the pending gate-1 pulse is checked for its timeout (and the DAQ polled)
 
 
+def passage_msg(event: GateEvent, mass_kg: float) -> LoadPassage:
+    """The /load/passage message of a gate event (unsigned): stamped with the time it was decided; a passage
+    carries its predicted entry and exit and ``mass_kg`` (NaN: unknown), a rejection its reason."""
+    msg = LoadPassage()
+    msg.header.stamp = to_time(event.decided_s)
+    msg.passage_id, msg.valid, msg.reason = event.passage_id, event.valid, event.reason
+    if math.isfinite(event.t_first_s):
+        msg.gate_first_stamp = to_time(event.t_first_s)
+    if math.isfinite(event.t_second_s):
+        msg.gate_second_stamp = to_time(event.t_second_s)
+    msg.speed = event.speed_m_s
+    msg.mass = mass_kg if event.valid else math.nan
+    if event.valid:
+        msg.entry_stamp = to_time(event.entry_s)
+        msg.exit_stamp = to_time(event.entry_s + event.traverse_s)
+        msg.traverse_time = event.traverse_s
+    else:
+        msg.traverse_time = math.nan
+    return msg
+
+
 class LightGateNode(RigNode):
     """The ``light_gate`` node (the module docstring says what it does)."""
 
@@ -110,24 +131,12 @@ class LightGateNode(RigNode):
     def publish_event(self, event: GateEvent | None) -> None:
         if event is None:
             return
-        msg = LoadPassage()
-        msg.header.stamp = to_time(event.decided_s)
-        msg.passage_id, msg.valid, msg.reason = event.passage_id, event.valid, event.reason
-        if math.isfinite(event.t_first_s):
-            msg.gate_first_stamp = to_time(event.t_first_s)
-        if math.isfinite(event.t_second_s):
-            msg.gate_second_stamp = to_time(event.t_second_s)
-        msg.speed = event.speed_m_s
-        msg.mass = self.next_mass if event.valid else math.nan
+        msg = passage_msg(event, self.next_mass)
         if event.valid:
-            msg.entry_stamp = to_time(event.entry_s)
-            msg.exit_stamp = to_time(event.entry_s + event.traverse_s)
-            msg.traverse_time = event.traverse_s
             self.get_logger().info(f'passage {event.passage_id}: {event.speed_m_s:.4f} m/s, enters at '
                                    f'{event.entry_s:.4f} s, t_f {event.traverse_s:.4f} s, mass {msg.mass:g} kg')
             self.next_mass = math.nan
         else:
-            msg.traverse_time = math.nan
             self.get_logger().warning(f'rejected: {event.reason}')
         self.pub.publish(self.auth.sign(PASSAGE, msg))
         self.passages += event.valid

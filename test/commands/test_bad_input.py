@@ -94,3 +94,10 @@ def test_commission_at_the_rig_refuses_what_only_the_simulated_rig_has(capsys, t
         line = _fails(capsys, tmp_path, 'commission', '--out', tmp_path / 'day1', *option)
         assert f'{option[0]}: only with --sim' in line, line
     assert not (tmp_path / 'day1').exists()
+
+
+def test_announce_refuses_a_speed_the_gates_reject_and_an_entry_too_soon_before_joining_a_graph(capsys, tmp_path):
+    line = _fails(capsys, tmp_path, 'announce', '--mass', '0.371', '--speed', '3')
+    assert '--speed 3: the light gates would reject it: speed 3 m/s outside 0.15-1.5 m/s' in line, line
+    line = _fails(capsys, tmp_path, 'announce', '--mass', '0.371', '--speed', '0.5', '--entry-in', '0.01')
+    assert '--entry-in 0.01: at 0.5 m/s the load passes the second gate 0.100 s before it enters' in line, line
