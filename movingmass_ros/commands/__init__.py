@@ -27,6 +27,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                              'excite): poles, static gain, a parameter overlay'),
     'announce': ('announce', 'announce a passage to the running graph as the light gates would (a rig without '
                              'its gates)'),
+    'check-sensors': ('check_sensors', "each laser's rest position, noise, valid fraction and rate on the running "
+                                       'graph'),
     'commission': ('commission', "the rig's first day: excite, identify, check the model against a passage, "
                                  'design preview on it (--sim: on the simulated rig, with a controlled passage)'),
 }

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 
 from movingmass_ros.commands import summary
-from movingmass_ros.commands.common import add_config_arguments, load_config, positive, to_json
+from movingmass_ros.commands.common import add_config_arguments, add_joining_arguments, load_config, positive, to_json
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -25,10 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         'passage goes out at once)')
     p.add_argument('--entry-at', type=positive, metavar='T',
                    help='the load enters at the graph\'s time T (s; instead of --entry-in)')
-    p.add_argument('--clock', choices=('lockstep', 'realtime'), default='realtime',
-                   help='realtime: the system clock (a rig; the default); lockstep: the graph\'s /clock')
-    p.add_argument('--timeout', type=positive, default=30.0, metavar='S',
-                   help='how long to wait for the controller (default 30 s)')
+    add_joining_arguments(p, 'the controller')
     add_config_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.set_defaults(run=run)

@@ -86,6 +86,14 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
                         help='override one parameter, e.g. --set controller.r_weight=1e-4 (repeatable)')
 
 
+def add_joining_arguments(parser: argparse.ArgumentParser, awaited: str) -> None:
+    """--clock and --timeout of a command that joins the running graph (``awaited``: what --timeout waits for)."""
+    parser.add_argument('--clock', choices=('lockstep', 'realtime'), default='realtime',
+                        help='realtime: the system clock (a rig; the default); lockstep: the graph\'s /clock')
+    parser.add_argument('--timeout', type=positive, default=30.0, metavar='S',
+                        help=f'how long to wait for {awaited} (default 30 s)')
+
+
 def add_truth_arguments(parser: argparse.ArgumentParser) -> None:
     """--truth FILE and --truth-set NAME=VALUE (repeatable): the simulated rig's truth apart from the model."""
     parser.add_argument('--truth', metavar='FILE',

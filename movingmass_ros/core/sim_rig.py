@@ -95,6 +95,14 @@ class RigEvents:
         return out
 
 
+def load_windows(cfg: RigConfig, scenario: Scenario) -> list[tuple[str, float, float]]:
+    """(name, from, until) of each load: from its first gate pulse to ``controller.preview_settle_s`` after its
+    exit (scenario time, s): while it is announced or on the beam."""
+    settle, length = cfg.controller.preview_settle_s, cfg.beam.length_m
+    return [(f'load {i + 1} ({ld.mass_kg:g} kg)', ld.entry_s - gate_lead_s(cfg, ld.speed_m_s),
+             ld.exit_s(length) + settle) for i, ld in enumerate(scenario.loads)]
+
+
 def raw_deflection(plant: SampledPlant, k: int, x: Array, u: float, u_before: float, times_s: Array,
                    sensors: SimulatedSensors, faults: Faults) -> Array:
     """The lasers' samples (samples x sensors, m) at ``times_s`` within tick k, from state ``x`` with the

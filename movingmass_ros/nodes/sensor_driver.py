@@ -12,6 +12,10 @@ lasers' output rate (``sensor_rate_hz``), NaN for an error code and while taring
 own clocks, so one may send a sample more than another in a tick: the rows align at the tick's end (the
 newest sample last) and a sensor short of samples has NaN in the first rows; the stamp is the first
 row's, the tick's end less the rows over the rate.
+
+``~/tare`` (std_srvs/Trigger) tares again on demand: each laser's mean distance over the last ``tare_s``
+becomes its rest position; refused while a passage is announced or on the beam (from its first gate pulse
+to ``controller.preview_settle_s`` after its exit, as /load/passage says), or with too few valid samples.
 """
 
 from __future__ import annotations
@@ -20,20 +24,27 @@ import contextlib
 from typing import Any
 
 import numpy as np
-from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
+from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw, LoadPassage
+from std_srvs.srv import Trigger
 
 from movingmass_ros.core.health import ERROR, OK, WARN, Health
+from movingmass_ros.core.tare import RestWindow, occupied
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
+    EVENT_QOS,
+    PASSAGE,
     RAW,
     STREAM_QOS,
+    now_s,
     run,
+    seconds,
     to_time,
 )
+from movingmass_ros.nodes.intake import Intake
 
 
 class SensorDriverNode(RigNode):
@@ -61,6 +72,11 @@ class SensorDriverNode(RigNode):
         self.tick = 0
         self.window = [[0, 0] for _ in range(n)]    # per sensor: valid and all readings since the last report
         self.rate_hz = settings['sensor_rate_hz']
+        self.rest = RestWindow(n, max(1, round(settings['tare_s'] * self.rate_hz)))   # distances, m
+        self.loads: list[tuple[str, float, float]] = []     # passages announced: (name, from, until), s
+        self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate', 'announce'))
+        self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS)
+        self.create_service(Trigger, '~/tare', self.on_tare)
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS)
         self.create_timer(cfg.controller.period_s, self.on_tick)
@@ -78,8 +94,9 @@ class SensorDriverNode(RigNode):
         for i, (port, avg) in enumerate(zip(self.ports, self.averagers, strict=True)):
             values = port.drain()
             raw.append(avg.samples(values))
+            distances = [distance_m(v, self.range_m) for v in values if v not in ERROR_CODES]
             if taring:
-                self.tare_samples[i] += [distance_m(v, self.range_m) for v in values if v not in ERROR_CODES]
+                self.tare_samples[i] += distances
             avg.add(values)
             reading = avg.take()
             if port.error:
@@ -89,6 +106,10 @@ class SensorDriverNode(RigNode):
             msg.deflection.append(reading.deflection_m if reading_valid else float('nan'))
             msg.valid.append(reading_valid)
             msg.sample_count.append(reading.samples)
+            if port.error or not distances or len(distances) < len(values):
+                self.rest.drop(i)            # a tick with an error code or nothing: the rest window starts again
+            else:
+                self.rest.add(i, distances)
             self.window[i][0] += reading_valid
             self.window[i][1] += 1
             if reason and not taring:
@@ -98,6 +119,25 @@ class SensorDriverNode(RigNode):
         self.pub.publish(self.auth.sign(DEFLECTION, msg))
         self.pub_raw.publish(self._raw(msg, raw))
         self.tick += 1
+
+    def on_passage(self, msg: LoadPassage) -> None:
+        if self.passage_intake.authentic(msg) and msg.valid:
+            start = seconds(msg.gate_first_stamp)
+            self.loads = [*self.loads[-9:], (f'passage {msg.passage_id} ({msg.mass:g} kg)', start,
+                                             seconds(msg.exit_stamp) + self.cfg.controller.preview_settle_s)]
+
+    def on_tare(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """~/tare: each laser's mean distance over the last tare_s is its rest position from now."""
+        now = now_s(self)
+        rest, why = self.rest.rest()
+        why = occupied(self.loads, now - self.settings['tare_s'], now) or why
+        if not why:
+            for i, samples in enumerate(self.rest.recent):
+                self.averagers[i].set_tare(list(samples))
+        response.success = not why
+        response.message = why or 'rest at ' + ', '.join(f'{r * 1e3:.4f}' for r in rest) + ' mm'
+        self.say(('warning' if why else 'info', f'tare: {response.message}'))
+        return response
 
     def health(self) -> Health:
         """Each laser's valid fraction since the last report, the port errors, taring."""

@@ -252,6 +252,7 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
              default=float('nan'), allow_nan=True),
         ParamSpec('exit_when_done', bool, '', 'exit (code 0) once the scenario is done and every sample is '
                   'delivered: a launch then ends by itself', default=False),
+        _pos('tare_s', 's', 'readings averaged by a tare on demand (~/tare) for the rest position', default=0.5),
     ),
     'sensor_driver': (
         ParamSpec('ports', 'str[]', '', 'serial device of each laser, in the order of sensors.positions_m',
@@ -261,7 +262,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
         _pos('sensor_rate_hz', 'Hz', 'output rate the lasers are set to (2500, 1250, 625 or 312.5)', default=2500.0),
         ParamSpec('direction', 'float[]', '', 'per sensor: +1.0 if a growing distance is an upward deflection, -1.0 '
                   'if downward', default=(-1.0, -1.0, -1.0)),
-        _pos('tare_s', 's', 'time averaged at start for the rest position', default=0.5),
+        _pos('tare_s', 's', 'time averaged for the rest position: at start, and by a tare on demand (~/tare)',
+             default=0.5),
         _f('range_margin_m', 'm', 'deflections beyond +- this are out of range (invalid)', 0.0, open_lower=True,
            default=0.008),
     ),

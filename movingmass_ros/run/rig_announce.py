@@ -13,7 +13,6 @@ gates count from 1: the two never meet).
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -26,12 +25,12 @@ from rclpy.parameter import Parameter
 from rclpy.time import Time
 
 from movingmass_ros.core.gates import FIRST, SECOND, GateEvent, PassageDetector
-from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, authenticator, make_executor
+from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, authenticator
 from movingmass_ros.nodes.light_gate import passage_msg
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.launcher import RunError
+from movingmass_ros.run.rig_client import joined, spin_until
 
 _HISTORY_TURNS = 5       # executor turns (0.1 s each at most) for the latched passages once the publishers match
 
@@ -110,25 +109,11 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
         raise ConfigError(f'--entry-in {entry_in_s:g}: at {speed_m_s:g} m/s the load passes the second gate '
                           f'{lead:.3f} s before it enters; the earliest entry is --entry-in {lead:.3f}')
     gate_event(cfg, speed_m_s, 0.0)             # a speed the gates refuse: said before joining the graph
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    use_profile(os.environ)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = Announcer(cfg, context, sim_time)
-    executor = make_executor(context)
-    executor.add_node(node)
-
-    def spin_until(done: Callable[[], bool], deadline: float, what: str) -> None:
-        while not done():
-            if time.monotonic() > deadline:
-                raise RunError(f'timed out waiting for {what}')
-            executor.spin_once(timeout_sec=0.1)
-
-    try:
+    with joined(lambda context: Announcer(cfg, context, sim_time)) as (node, executor):
         deadline = time.monotonic() + timeout_s
-        spin_until(node.controller_listens, deadline, f'the controller to subscribe {PASSAGE}: is the graph up in '
-                                                      'this ROS_DOMAIN_ID?')
-        spin_until(node.history_matched, deadline, f'the publishers of {PASSAGE}')
+        spin_until(executor, node.controller_listens, deadline,
+                   f'the controller to subscribe {PASSAGE}: is the graph up in this ROS_DOMAIN_ID?')
+        spin_until(executor, node.history_matched, deadline, f'the publishers of {PASSAGE}')
         for _ in range(_HISTORY_TURNS):         # their latched passages: delivered after the match, no signal
             executor.spin_once(timeout_sec=0.1)
         now = node.now_s()
@@ -148,20 +133,17 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
 
         refuse_overlap()
         event = replace(gate_event(cfg, speed_m_s, t_second), passage_id=int(time.time()) % 2**32)
-        spin_until(lambda: node.now_s() >= t_second, deadline + (t_second - now), 'the time of the second gate')
+        spin_until(executor, lambda: node.now_s() >= t_second, deadline + (t_second - now),
+                   'the time of the second gate')
         refuse_overlap()                        # one announced while this one waited
         msg = passage_msg(event, mass_kg)
         node.pub.publish(node.auth.sign(PASSAGE, msg))
         say(f'passage {event.passage_id} announced: {mass_kg:g} kg at {event.speed_m_s:.3f} m/s, enters at '
             f'{event.entry_s:.3f} s, leaves at {event.entry_s + event.traverse_s:.3f} s')
         try:                                    # latched until the load is over (another announce sees it)
-            spin_until(lambda: node.now_s() >= end, time.monotonic() + (end - node.now_s()) + timeout_s,
+            spin_until(executor, lambda: node.now_s() >= end, time.monotonic() + (end - node.now_s()) + timeout_s,
                        'the end of the passage')
         except KeyboardInterrupt:
             say('stopped before the passage was over: it stays announced to the nodes that have it')
-    finally:
-        node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
     return {'passage_id': event.passage_id, 'mass_kg': mass_kg, 'speed_m_s': event.speed_m_s,
             'entry_s': event.entry_s, 'exit_s': event.entry_s + event.traverse_s, 'decided_s': event.decided_s}

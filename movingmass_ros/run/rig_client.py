@@ -3,12 +3,17 @@ does, collects the light gates' passages and the bags the recorder closes, and w
 sleep). `movingmass series` and `movingmass commission` at the rig are built on it.
 
 Only what comes after ``since()`` counts: the latched passages of before are not this command's.
+:func:`joined` puts any command's node into the running graph (its domain, the Fast DDS profile, loopback
+discovery unless the environment says otherwise) and takes it out again; :func:`spin_until` waits on it.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import TypeVar
 
 import rclpy
 from movingmass_interfaces.msg import LoadMass, LoadPassage, RecorderStatus
@@ -17,9 +22,51 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 
-from movingmass_ros.nodes.common import EVENT_QOS, MASS, PASSAGE, RECORDER_STATUS, STREAM_QOS, authenticator
+from movingmass_ros.dds import use_profile
+from movingmass_ros.nodes.common import (
+    EVENT_QOS,
+    MASS,
+    PASSAGE,
+    RECORDER_STATUS,
+    STREAM_QOS,
+    authenticator,
+    make_executor,
+)
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.launcher import RunError
+
+N = TypeVar('N', bound=Node)
+
+
+@contextlib.contextmanager
+def joined(make_node: Callable[[rclpy.Context], N]) -> Iterator[tuple[N, Executor]]:
+    """A command's node (``make_node(context)``) in the running graph, on an executor of its own; destroyed,
+    with its context, on leaving."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    use_profile(os.environ)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = make_node(context)
+    executor = make_executor(context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)
+
+
+def spin_until(executor: Executor, done: Callable[[], bool], deadline: float, what: str) -> None:
+    """Spin until ``done()``.
+
+    Raises:
+        RunError: ``deadline`` (time.monotonic) passed first; ``what`` says what was awaited.
+    """
+    while not done():
+        if time.monotonic() > deadline:
+            raise RunError(f'timed out waiting for {what}')
+        executor.spin_once(timeout_sec=0.1)
 
 
 class RigClient(Node):
@@ -71,15 +118,8 @@ class RigClient(Node):
             self.ending.remove(msg.closed_bag_path)
 
     def spin_until(self, executor: Executor, done: Callable[[], bool], deadline: float, what: str) -> None:
-        """Spin until ``done()``.
-
-        Raises:
-            RunError: ``deadline`` (time.monotonic) passed first; ``what`` says what was awaited.
-        """
-        while not done():
-            if time.monotonic() > deadline:
-                raise RunError(f'timed out waiting for {what}')
-            executor.spin_once(timeout_sec=0.1)
+        """:func:`spin_until` (the node's own executor)."""
+        spin_until(executor, done, deadline, what)
 
     def next_accepted(self, executor: Executor, say: Callable[[str], None], deadline: float) -> LoadPassage:
         """The next passage the gates accept (rejections are said: the same ball again)."""

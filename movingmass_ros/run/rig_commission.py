@@ -12,7 +12,6 @@ swapping a running controller's model.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -27,12 +26,11 @@ from rclpy.parameter_client import AsyncParameterClient
 from movingmass_ros import params
 from movingmass_ros.core import identify as idf
 from movingmass_ros.core.plant import gate_lead_s
-from movingmass_ros.dds import use_profile
-from movingmass_ros.nodes.common import COMMAND, STREAM_QOS, make_executor
+from movingmass_ros.nodes.common import COMMAND, STREAM_QOS
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.commission import Commissioning, passage_of, rest_of
 from movingmass_ros.run.launcher import RunError
-from movingmass_ros.run.rig_client import RigClient
+from movingmass_ros.run.rig_client import RigClient, joined
 
 CONTROLLER, RECORDER = 'controller', 'recorder'
 EXCITE = params.MODES.index('excite')
@@ -91,52 +89,43 @@ def run_rig_commission(cfg: RigConfig, out: Path, mass_kg: float, *, modes: int 
 
     started = time.monotonic()
     deadline = started + timeout_s
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    use_profile(os.environ)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = CommissionNode(cfg, context, sim_time)
-    executor = make_executor(context)
-    executor.add_node(node)
     try:
-        node.spin_until(executor, lambda: all(c.services_are_ready() for c in node.parameter_clients.values())
-                        and node.recorder_seen, min(deadline, time.monotonic() + 30.0),
-                        f'/{CONTROLLER}\'s and /{RECORDER}\'s parameter services and the recorder\'s status for '
-                        '30 s: is the graph up in this ROS_DOMAIN_ID (and is this the rig\'s key)?')
-        split = node.parameter(executor, 'split', deadline, RECORDER)
-        if split != 'passage':
-            raise RunError(f'/{RECORDER} splits by {split}: commissioning reads the excitation\'s and the passage\'s '
-                           'bags, which it writes with split: passage (its section of the parameter file)')
-        duration = float(node.parameter(executor, 'controller.excitation_duration_s', deadline))
-        period = float(node.parameter(executor, 'controller.period_s', deadline))
-        node.since()
-        say(f'excitation of the empty beam for {duration:g} s: keep the beam empty')
-        node.set_mode(executor, 'excite', deadline)
-        ticks = round(duration / period) + SETTLE_TICKS
-        node.spin_until(executor, lambda: node.excite_commands >= ticks, deadline, f'{ticks} excitation commands')
-        node.set_mode(executor, 'none', deadline)
-        excitation = Path(node.bag_closed(executor, deadline))
-        say(f'  recorded {excitation}; identification')
-        recorded, spectra = bag_spectra(excitation)
-        found = idf.identify(recorded, spectra, modes)
-        model = recorded.updated(found.parameters)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / 'identified.yaml').write_text(overlay_yaml(found))
-        parameter_file = out / 'rig_identified.yaml'
-        parameter_file.write_text(yaml.safe_dump(params.parameter_file(model), sort_keys=False))
-        say(f'  static gain {found.static_gain_n_per_v:.4g} N/V, poles '
-            + ', '.join(f'{f:.2f} Hz' for f in found.frequencies_hz))
-        node.announce(mass_kg, 'commission')
-        say(f'roll the {mass_kg:g} kg ball (no control)')
-        node.next_accepted(executor, say, deadline)
-        passive = load_run(node.bag_closed(executor, deadline))
-        say(f'  recorded {passive.path}')
+        with joined(lambda context: CommissionNode(cfg, context, sim_time)) as (node, executor):
+            node.spin_until(executor, lambda: all(c.services_are_ready() for c in node.parameter_clients.values())
+                            and node.recorder_seen, min(deadline, time.monotonic() + 30.0),
+                            f'/{CONTROLLER}\'s and /{RECORDER}\'s parameter services and the recorder\'s status for '
+                            '30 s: is the graph up in this ROS_DOMAIN_ID (and is this the rig\'s key)?')
+            split = node.parameter(executor, 'split', deadline, RECORDER)
+            if split != 'passage':
+                raise RunError(f'/{RECORDER} splits by {split}: commissioning reads the excitation\'s and the '
+                               'passage\'s bags, which it writes with split: passage (its section of the parameter '
+                               'file)')
+            duration = float(node.parameter(executor, 'controller.excitation_duration_s', deadline))
+            period = float(node.parameter(executor, 'controller.period_s', deadline))
+            node.since()
+            say(f'excitation of the empty beam for {duration:g} s: keep the beam empty')
+            node.set_mode(executor, 'excite', deadline)
+            ticks = round(duration / period) + SETTLE_TICKS
+            node.spin_until(executor, lambda: node.excite_commands >= ticks, deadline, f'{ticks} excitation commands')
+            node.set_mode(executor, 'none', deadline)
+            excitation = Path(node.bag_closed(executor, deadline))
+            say(f'  recorded {excitation}; identification')
+            recorded, spectra = bag_spectra(excitation)
+            found = idf.identify(recorded, spectra, modes)
+            model = recorded.updated(found.parameters)
+            out.mkdir(parents=True, exist_ok=True)
+            (out / 'identified.yaml').write_text(overlay_yaml(found))
+            parameter_file = out / 'rig_identified.yaml'
+            parameter_file.write_text(yaml.safe_dump(params.parameter_file(model), sort_keys=False))
+            say(f'  static gain {found.static_gain_n_per_v:.4g} N/V, poles '
+                + ', '.join(f'{f:.2f} Hz' for f in found.frequencies_hz))
+            node.announce(mass_kg, 'commission')
+            say(f'roll the {mass_kg:g} kg ball (no control)')
+            node.next_accepted(executor, say, deadline)
+            passive = load_run(node.bag_closed(executor, deadline))
+            say(f'  recorded {passive.path}')
     except KeyboardInterrupt:
         raise RunError('commissioning stopped by the operator (Ctrl-C)') from None
-    finally:
-        node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
     load = passive.passages[0][1]
     first_pulse = load.entry_s - gate_lead_s(model, load.speed_m_s) - passive.t[0]   # the beam at rest before
     fit_nrmse = float(max(fit(passive, model, 'none').nrmse.values()))

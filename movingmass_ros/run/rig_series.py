@@ -9,7 +9,6 @@ covers the passages recorded so far.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -19,12 +18,11 @@ import rclpy
 from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 
 from movingmass_ros.analysis.report import build_report
-from movingmass_ros.dds import use_profile
-from movingmass_ros.nodes.common import EVENT_QOS, SERIES, make_executor
+from movingmass_ros.nodes.common import EVENT_QOS, SERIES
 from movingmass_ros.nodes.series_plan import plan_to_msg
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.launcher import RunError
-from movingmass_ros.run.rig_client import RigClient
+from movingmass_ros.run.rig_client import RigClient, joined
 from movingmass_ros.run.series import passage_rows, report_keys
 from movingmass_ros.series import SeriesPlan
 
@@ -62,35 +60,26 @@ def run_rig_series(cfg: RigConfig, plan: SeriesPlan, report_dir: Path, say: Call
     """
     say = say or (lambda _text: None)
     started = time.monotonic()
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    use_profile(os.environ)
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = SeriesNode(cfg, plan, context, sim_time)
-    executor = make_executor(context)
-    executor.add_node(node)
     bags: list[str] = []
     try:
-        node.spin_until(executor, lambda: node.followers() >= 2, time.monotonic() + 30.0,   # the match, no sleep
-                        f'{SERIES}: 2 subscribers (controller, recorder) for 30 s: is the graph up in this '
-                        'ROS_DOMAIN_ID?')
-        node.publish_plan()
-        say(f'series {plan.series_id}: {len(plan.steps)} passages')
-        for index, step in enumerate(plan.steps):
-            node.announce(step.mass_kg, 'series plan')
-            say(f'[{index + 1}/{len(plan.steps)}] roll the {step.mass_kg:g} kg ball at {step.speed_m_s:g} m/s '
-                f'({step.control}, repeat {step.repeat})')
-            passage = node.next_accepted(executor, say, started + timeout_s)
-            if abs(passage.speed - step.speed_m_s) > SPEED_WARNING * step.speed_m_s:
-                say(f'  measured {passage.speed:.3f} m/s, planned {step.speed_m_s:g} m/s: grouped by the plan anyway')
-            bags.append(node.bag_closed(executor, started + timeout_s))
-            say(f'  recorded {bags[-1]}')
+        with joined(lambda context: SeriesNode(cfg, plan, context, sim_time)) as (node, executor):
+            node.spin_until(executor, lambda: node.followers() >= 2, time.monotonic() + 30.0,   # the match, no sleep
+                            f'{SERIES}: 2 subscribers (controller, recorder) for 30 s: is the graph up in this '
+                            'ROS_DOMAIN_ID?')
+            node.publish_plan()
+            say(f'series {plan.series_id}: {len(plan.steps)} passages')
+            for index, step in enumerate(plan.steps):
+                node.announce(step.mass_kg, 'series plan')
+                say(f'[{index + 1}/{len(plan.steps)}] roll the {step.mass_kg:g} kg ball at {step.speed_m_s:g} m/s '
+                    f'({step.control}, repeat {step.repeat})')
+                passage = node.next_accepted(executor, say, started + timeout_s)
+                if abs(passage.speed - step.speed_m_s) > SPEED_WARNING * step.speed_m_s:
+                    say(f'  measured {passage.speed:.3f} m/s, planned {step.speed_m_s:g} m/s: grouped by the plan '
+                        'anyway')
+                bags.append(node.bag_closed(executor, started + timeout_s))
+                say(f'  recorded {bags[-1]}')
     except KeyboardInterrupt:
         say(f'series stopped after {len(bags)} of {len(plan.steps)} passages')
-    finally:
-        node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
     if not bags:
         raise RunError(f'series {plan.series_id}: no passage recorded')
     report = build_report(bags, report_dir)

@@ -13,6 +13,7 @@ import rclpy
 import yaml
 from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from movingmass_ros import params
 from movingmass_ros.io.ild1700 import Decoder, TickAverager, distance_m, encode
@@ -152,6 +153,12 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
         while time.monotonic() - started < 25 and not ended():
             executor.spin_once(timeout_sec=0.05)
             assert proc.poll() is None, proc.stderr.read().decode()
+        client = node.create_client(Trigger, '/sensor_driver/tare')      # as `ros2 service call` asks
+        assert client.wait_for_service(timeout_sec=20), 'no /sensor_driver/tare'
+        future = client.call_async(Trigger.Request())
+        while not future.done() and time.monotonic() - started < 60:
+            executor.spin_once(timeout_sec=0.05)
+        tare = future.result()
     finally:
         proc.terminate()
         proc.wait(timeout=10)
@@ -175,6 +182,8 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     assert True in flags1 and False in flags1[flags1.index(True):]      # invalid during the error codes...
     assert flags1[-1]                                                   # ...and valid again after
     assert not msgs[-1].valid[2] and msgs[-1].sample_count[2] == 0      # the stopped sensor is stale
+    # a tare on demand needs every laser's unbroken window: the stopped one has none, so nothing changes
+    assert not tare.success and 'sensor 2: 0 readings of 750' in tare.message, tare.message
 
     # the raw samples: each tick's tared samples at the lasers' rate, the rows aligned at the tick's end
     assert raw and {m.sample_rate_hz for m in raw} == {2500.0} and {m.tick for m in raw} >= {m.tick for m in msgs[5:-5]}
