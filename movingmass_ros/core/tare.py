@@ -3,12 +3,18 @@
 :class:`RestWindow` keeps each sensor's readings of the last ``tare_s`` (m); their mean is the rest
 position a tare subtracts from then on. :func:`occupied` says why the beam is not at rest over that window:
 a load announced (from its first gate pulse) or on the beam, until ``settle_s`` after its exit.
+:class:`Tare` is a source's tare of readings already in metres (the simulated lasers): the offset it
+subtracts, set on demand from its window.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from movingmass_ros.core.arrays import Array, Flags
 
 
 def occupied(loads: Sequence[tuple[str, float, float]], since_s: float, now_s: float) -> str:
@@ -54,3 +60,40 @@ class RestWindow:
         if short:
             return [], 'too few valid readings to tare (' + '; '.join(short) + ')'
         return [sum(d) / len(d) for d in self.recent], ''
+
+
+class Tare:
+    """The offset a source subtracts from its readings (m), set on demand to their rest.
+
+    Args:
+        n_sensors: the sensors.
+        samples: readings averaged per sensor (``tare_s`` over the period).
+        window_s: their time span, s.
+        loads: (name, from s, until s) of each load: no tare while one is announced or on the beam.
+    """
+
+    def __init__(self, n_sensors: int, samples: int, window_s: float,
+                 loads: Sequence[tuple[str, float, float]]) -> None:
+        self.offset: Array = np.zeros(n_sensors)
+        self.window = RestWindow(n_sensors, samples)
+        self.window_s = window_s
+        self.loads = list(loads)
+
+    def take(self, w: Array, valid: Flags) -> None:
+        """A tick's readings as published (tared), valid per sensor."""
+        for i, ok in enumerate(np.asarray(valid, dtype=bool) & np.isfinite(w)):
+            if ok:
+                self.window.add(i, (float(w[i]),))
+            else:
+                self.window.drop(i)             # an unbroken window of valid readings, as on the rig
+
+    def request(self, now_s: float) -> tuple[bool, str]:
+        """A tare at ``now_s``: whether it was done, and what was subtracted or why not."""
+        rest, why = self.window.rest()
+        why = occupied(self.loads, now_s - self.window_s, now_s) or why
+        if why:
+            return False, why
+        self.offset = self.offset + np.asarray(rest)
+        self.window.clear()
+        return True, ('rest ' + ', '.join(f'{r * 1e3:+.4f}' for r in rest) + ' mm subtracted, now '
+                      + ', '.join(f'{r * 1e3:+.4f}' for r in self.offset) + ' mm in all')

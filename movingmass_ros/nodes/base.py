@@ -49,7 +49,8 @@ class RigNode(Node):
         self.failures = Failures(self)
         self._failed_reported = 0
         self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_health, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self.failures.wrap(self._publish_health),    # a fault: logged
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def say(self, note: Note | None) -> None:
         """Log a note of the core at its level (rclpy's logger takes one level per call site: one each)."""

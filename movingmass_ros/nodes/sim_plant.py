@@ -50,7 +50,7 @@ from movingmass_ros.core.pacing import Pace, Phase
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.core.sim_rig import RigEvents, load_windows, raw_deflection, raw_sample_times, subscriber_counts
-from movingmass_ros.core.tare import RestWindow, occupied
+from movingmass_ros.core.tare import Tare
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.nodes.base import RigNode
 from movingmass_ros.nodes.common import (
@@ -106,10 +106,8 @@ class SimPlantNode(RigNode):
         self.positions = list(cfg.sensors.positions_m)
         self.period = cfg.controller.period_s
         self.events = RigEvents(cfg, scenario)
-        self.loads = load_windows(cfg, scenario)          # when each load is announced or on the beam
-        self.tare_m = np.zeros(len(self.positions))       # subtracted from the readings since the last ~/tare
-        self.tare_s = settings['tare_s']
-        self.rest = RestWindow(len(self.positions), max(1, round(self.tare_s / self.period)))
+        self.tare = Tare(len(self.positions), max(1, round(settings['tare_s'] / self.period)), settings['tare_s'],
+                         load_windows(cfg, scenario))     # the lasers' zero, moved by ~/tare
         self.lockstep = settings['clock_mode'] == 'lockstep'
         self.faults = scenario.faults
         if self.lockstep and self.faults.stops_samples:
@@ -287,12 +285,8 @@ class SimPlantNode(RigNode):
         w_true = self.plant.C_sensors @ self.x
         truth = sample_msg(stamp, self.k, self.positions, w_true, [True] * len(self.positions))
         out.append((self.pub_truth, self.auth.sign(TRUTH, truth)))
-        w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true) - self.tare_m)
-        for i, ok in enumerate(np.asarray(valid) & np.isfinite(w) & publish):
-            if ok:
-                self.rest.add(i, (float(w[i]),))
-            else:
-                self.rest.drop(i)              # an unbroken window of valid readings, as on the rig
+        w, valid, publish = self.faults.apply_sensors(t, self.sensors.read(w_true) - self.tare.offset)
+        self.tare.take(w, np.asarray(valid) & publish)
         if publish:
             out.append((self.pub_w, self.auth.sign(DEFLECTION, sample_msg(stamp, self.k, self.positions, w, valid))))
         self.outbox = out
@@ -304,23 +298,15 @@ class SimPlantNode(RigNode):
         scenario's sensor faults (an invalid sample NaN)."""
         t = self.plant.t[self.k] + self.raw_times
         w = raw_deflection(self.plant, self.k, self.x, self.voltage, self.voltage_before, t, self.raw_sensors,
-                           self.faults) - self.tare_m
+                           self.faults) - self.tare.offset
         rate = 1.0 / (self.raw_times[1] - self.raw_times[0]) if self.raw_times.size > 1 else 1.0 / self.period
         return raw_msg(to_time(self.t0 + t[0]), self.k, self.positions, w, rate)
 
     def on_tare(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """~/tare: the simulated lasers' mean reading of the last tare_s becomes their zero, as the rig's
         sensor driver does; refused while a load is announced or on the beam."""
-        t = float(self.plant.t[min(self.k, self.plant.n_ticks - 1)])
-        rest, why = self.rest.rest()
-        why = occupied(self.loads, t - self.tare_s, t) or why
-        if not why:
-            self.tare_m += np.asarray(rest)
-            self.rest.clear()
-        response.success = not why
-        response.message = why or ('rest ' + ', '.join(f'{r * 1e3:+.4f}' for r in rest) + ' mm subtracted, now '
-                                   + ', '.join(f'{r * 1e3:+.4f}' for r in self.tare_m) + ' mm in all')
-        self.say(('warning' if why else 'info', f'tare: {response.message}'))
+        response.success, response.message = self.tare.request(float(self.plant.t[min(self.k, self.plant.n_ticks - 1)]))
+        self.say(('info' if response.success else 'warning', f'tare: {response.message}'))
         return response
 
     def health(self) -> Health:
