@@ -9,7 +9,7 @@ the launch, exit 1: no half rig keeps running. `--show-args` describes every arg
 from launch.substitutions import LaunchConfiguration
 
 from movingmass_ros.graph import RIG
-from movingmass_ros.launching import argument, default_params_file, description, required_nodes
+from movingmass_ros.launching import argument, default_params_file, description, flag, required_nodes
 from movingmass_ros.params import CONTROLS, NODE_SPECS
 
 
@@ -29,6 +29,8 @@ ARGUMENTS = [
     argument('control', 'tv', 'controller mode at start-up', CONTROLS),
     argument('runs_root', 'runs', 'directory the recorder writes the bags under'),
     argument('params_file', default_params_file(), 'ROS 2 parameter file of the rig'),
+    argument('autostart', 'true', 'the shaker driver (a managed node) configures and activates itself; false: it '
+             'waits for `ros2 lifecycle set /shaker_driver configure` and `activate`', ('true', 'false')),
 ]
 
 
@@ -39,7 +41,8 @@ def nodes(context):
         'sensor_driver': {'ports': value['laser_ports'].split(',')},
         'light_gate': {'backend': 'nidaqmx', 'nidaqmx_counter': value['gate_counter'],
                        'nidaqmx_terminals': value['gate_terminals'].split(',')},
-        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': value['shaker_channel']},
+        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': value['shaker_channel'],
+                          'autostart': flag(context, 'autostart')},
         'recorder': {'root': value['runs_root']},
     }
     return required_nodes(RIG, {n.name: [value['params_file'], {'controller.mode': value['control']},

@@ -15,6 +15,7 @@ uint32 FAULT_SATURATED = 2         # command outside +-u_max, clipped
 uint32 FAULT_NONFINITE_COMMAND = 4 # NaN or inf command, replaced by 0 V
 uint32 FAULT_BACKEND = 8           # the output device reported an error
 uint32 FAULT_LATE_COMMAND = 16     # the answered command was older than the watchdog timeout: not applied, output held
+uint32 FAULT_INACTIVE = 32         # the driver is not active (lifecycle): 0 V, the command answered and not applied
 uint32 faults                 # bit set of FAULT_* active in this period
 string backend                # "sim" or "nidaqmx"
 uint64 refused_commands       # commands refused since start: not authenticated, tick or stamp implausible, or malformed

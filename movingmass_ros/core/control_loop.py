@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 from movingmass_ros.core.arrays import Array, Flags
@@ -35,6 +36,7 @@ from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.supervisor import StepCursor, Supervisor
 from movingmass_ros.params import RigConfig
 
+DRIVER_INACTIVE = 'the shaker driver is not active'
 UNCONFIRMED_TICKS = 3    # preview: commands in a row the driver has not answered by the next sample -> open loop
 
 
@@ -73,6 +75,7 @@ class ControlLoop:
         self.say = say
         self.publish_mass = publish_mass
         self.stats = LoopStats(deadline_s)
+        self.driver_inactive = False                 # the shaker driver said it is not active (lifecycle)
         self.last_sample_s: float | None = None      # of any mode: a series switches to preview between samples
         if self.laws.law.ti_refused:
             say(('error', f'{self.laws.law.ti_refused}: 0 V instead of the time-invariant law'))
@@ -188,12 +191,20 @@ class ControlLoop:
         cmd = self.laws.preview.step(t_s, w, valid, self.sup.announced(), wait=self.lockstep)
         if (note := self.laws.late_plan(t_s, cmd.reason)) is not None:
             self.say(note)
-        return cmd
+        return self._held(cmd)
 
     def state(self, tick: int, t_s: float, now_s: float, estimate: ModalEstimate) -> Command:
         """A new tick's modal state (not in preview): its command."""
         self._arrived(tick, t_s, now_s)
-        return self.laws.state_law(self.mode).step(t_s, estimate, list(self.sup.passages.values()))
+        return self._held(self.laws.state_law(self.mode).step(t_s, estimate, list(self.sup.passages.values())))
+
+    def _held(self, cmd: Command) -> Command:
+        """0 V while the shaker driver is not active, with the reason (the law ran: its filter follows the
+        0 V the driver reports)."""
+        if not self.driver_inactive:
+            return cmd
+        return replace(cmd, voltage=0.0, voltage_unsaturated=0.0, mode='none',
+                       reason=f'{DRIVER_INACTIVE}: 0 V until it is active again')
 
     def _arrived(self, tick: int, t_s: float, now_s: float) -> None:
         """The input a tick is answered on came (counted; passages long gone are dropped)."""
@@ -209,13 +220,20 @@ class ControlLoop:
         """The command of a tick that could not be computed: 0 V."""
         return self.laws.law.fail(reason)
 
-    def status(self, tick: int, voltage_v: float) -> str:
-        """The driver's status for ``tick`` with the voltage it applied: why it is refused ('' if taken; the
-        first status of the last command gives the preview filter the voltage the shaker got)."""
+    def status(self, tick: int, voltage_v: float, inactive: bool = False) -> str:
+        """The driver's status for ``tick`` with the voltage it applied and whether it is not active: why it
+        is refused ('' if taken; the first status of the last command gives the preview filter the voltage
+        the shaker got)."""
         refused, first = self.sup.status(tick)
-        if first and not refused:
+        if refused:
+            return refused
+        if first:
             self.laws.preview.set_applied(voltage_v)
-        return refused
+        if inactive != self.driver_inactive:
+            self.driver_inactive = inactive
+            self.say(('error', f'{DRIVER_INACTIVE} (lifecycle): commanding 0 V until it is active again')
+                     if inactive else ('info', 'the shaker driver is active again: the law\'s commands go out'))
+        return ''
 
     def stale(self, now_s: float) -> Command | None:
         """The stale command due now (no state for ``stale_after_s``), else None."""

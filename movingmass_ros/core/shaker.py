@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 OK, RAMPING, TRIPPED = 0, 1, 2
 
-FAULT_STALE, FAULT_SATURATED, FAULT_NONFINITE, FAULT_BACKEND, FAULT_LATE = 1, 2, 4, 8, 16
+FAULT_STALE, FAULT_SATURATED, FAULT_NONFINITE, FAULT_BACKEND, FAULT_LATE, FAULT_INACTIVE = 1, 2, 4, 8, 16, 32
 
 
 @dataclass(frozen=True)
@@ -54,6 +54,11 @@ class ShakerOutput:
         self.command_v, self.command_t = voltage_v, t_s
         self.voltage = voltage_v
         return Output(self.voltage, OK, faults, age_s)
+
+    def stop(self) -> Output:
+        """0 V now, as if no command had come (the driver is not active): a fresh command starts again."""
+        self.command_v, self.command_t, self.voltage, self._ramp_from = 0.0, None, 0.0, 0.0
+        return Output(0.0, TRIPPED, FAULT_INACTIVE, math.nan)
 
     def tick(self, t_s: float) -> Output:
         """The output at t_s without a new command: held while fresh, ramped to 0 V once stale."""

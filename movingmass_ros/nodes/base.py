@@ -11,6 +11,11 @@ Every node reports its health on /diagnostics once a second, as diagnostic_updat
 ``diagnostic_msgs/DiagnosticArray`` with one status named after the node, its ``hardware_id``, level
 (OK / WARN / ERROR / STALE), a sentence and key values (:meth:`RigNode.health`, ``core.health``). The timer
 runs on the steady clock, so a graph whose simulated time stands still still reports.
+
+A :class:`ManagedRigNode` is a ROS 2 managed (lifecycle) node, as a hardware driver is: ``configure`` opens
+its device, ``activate`` starts its output, ``deactivate`` stops the output and keeps the device,
+``cleanup`` closes it, ``shutdown`` from any state ends at rest (``ros2 lifecycle set /NODE TRANSITION``).
+With ``autostart`` (the default) it configures and activates itself at start.
 """
 
 from __future__ import annotations
@@ -19,6 +24,7 @@ from typing import Any, ClassVar
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.lifecycle import LifecycleNodeMixin, LifecycleState, TransitionCallbackReturn
 from rclpy.node import Node
 
 from movingmass_ros import params
@@ -87,3 +93,67 @@ class RigNode(Node):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(msg)
+
+
+class ManagedRigNode(LifecycleNodeMixin, RigNode):
+    """A :class:`RigNode` with the lifecycle's services and transitions; a subclass implements ``open``,
+    ``start``, ``stop`` and ``close`` (its device) and calls :meth:`autostart` at the end of its constructor."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        RigNode.__init__(self, **kwargs)
+        LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
+        self.active = False
+
+    def autostart(self) -> None:
+        """Configure and activate now if the node's ``autostart`` says so."""
+        if self.settings['autostart']:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    def open(self) -> str:
+        """Open and check the device; why it cannot be opened ('' if it is)."""
+        return ''
+
+    def start(self) -> None:
+        """Start the output."""
+
+    def stop(self) -> None:
+        """Stop the output at rest (0 V), keep the device."""
+
+    def close_device(self) -> None:
+        """Close the device (at rest)."""
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        if why := self.open():
+            self.get_logger().error(f'configure: {why}')
+            return TransitionCallbackReturn.FAILURE
+        self.get_logger().info('configured')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.start()
+        self.active = True
+        self.get_logger().info('active')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.stop()
+        self.get_logger().warning('inactive: output stopped')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.close_device()
+        self.get_logger().info('unconfigured: device closed')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.stop()
+        self.close_device()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.stop()
+        return TransitionCallbackReturn.SUCCESS

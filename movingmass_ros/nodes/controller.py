@@ -184,7 +184,8 @@ class ControllerNode(RigNode):
     def on_status(self, msg: ShakerStatus) -> None:
         """The voltage the shaker applied for the last command: the preview filter predicts with it, also when
         the driver did not apply the command (late: the watchdog's voltage), or it would wind the law up."""
-        if self.status_intake.authentic(msg) and (refused := self.loop.status(msg.tick, msg.voltage)):
+        inactive = bool(msg.faults & ShakerStatus.FAULT_INACTIVE)
+        if self.status_intake.authentic(msg) and (refused := self.loop.status(msg.tick, msg.voltage, inactive)):
             self.status_intake.refuse(refused)
 
     def on_state(self, msg: ModalState) -> None:

@@ -19,6 +19,11 @@ clock (``core.admission``) is refused: not applied, not answered, counted in
 ShakerStatus.refused_commands and logged. A late command is answered but its tick is not adopted.
 No change of the system clock can hold a voltage (the steady clock); ``use_sim_time`` cannot change
 while the node runs.
+
+A managed node (``nodes.base.ManagedRigNode``): ``configure`` opens the output device at 0 V, ``activate``
+applies commands, ``deactivate`` writes 0 V at once and keeps the device, ``cleanup`` closes it. While not
+active every command is still answered, with 0 V and FAULT_INACTIVE (the controller then commands 0 V and
+says why; the lockstep plant keeps stepping); the graph's readiness waits for the driver to be active.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from movingmass_ros.core.health import ERROR, OK, WARN, Health
 from movingmass_ros.core.shaker import FAULT_BACKEND, FAULT_SATURATED, Output, ShakerOutput
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import OUTPUTS
-from movingmass_ros.nodes.base import RigNode
+from movingmass_ros.nodes.base import ManagedRigNode
 from movingmass_ros.nodes.common import (
     COMMAND,
     STATUS,
@@ -55,7 +60,7 @@ _WATCHDOG = {ShakerStatus.WATCHDOG_OK: 'ok', ShakerStatus.WATCHDOG_RAMPING: 'ram
 _MAX_LEAD_S = 0.1  # a command stamped further ahead of the node's clock is refused (lockstep: /clock may lag a tick)
 
 
-class ShakerDriverNode(RigNode):
+class ShakerDriverNode(ManagedRigNode):
     """The ``shaker_driver`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'shaker_driver'
@@ -66,7 +71,7 @@ class ShakerDriverNode(RigNode):
         cfg, settings = self.cfg, self.settings
         limit = cfg.shaker.voltage_limit_v
         self.output = ShakerOutput(limit, settings['watchdog_timeout_s'], settings['ramp_time_s'])
-        self.device = OUTPUTS[settings['backend']](limit, settings['nidaqmx_channel'])
+        self.device: Any = None                     # opened by configure
         self.backend = settings['backend']
         self.ignored = 0                 # commands not applied: older than the watchdog timeout on arrival
         self.last_status: ShakerStatus | None = None
@@ -81,7 +86,7 @@ class ShakerDriverNode(RigNode):
         self.pub = self.create_publisher(ShakerStatus, STATUS, STREAM_QOS)
         self.inputs = InputWatch(self, {COMMAND: self.create_subscription(ShakerCommand, COMMAND, self.intake.taken(
             ShakerCommand, self.failures.wrap(self.on_command, self.on_command_failed)), STREAM_QOS, raw=True)},
-            self.auth)
+            self.auth, {'active (lifecycle)': lambda: self.active})
         self.watchdog: WatchdogThread | None = None
         if sim_time:
             self.create_timer(cfg.controller.period_s, self.on_timer, clock=self.watch_clock)
@@ -91,6 +96,29 @@ class ShakerDriverNode(RigNode):
             self.watchdog.start()
         self.get_logger().info(f'backend {self.backend}, limit +-{limit:g} V, watchdog '
                                f'{settings["watchdog_timeout_s"]:g} s')
+        self.autostart()
+
+    def open(self) -> str:
+        try:
+            with self.lock:
+                self.device = OUTPUTS[self.backend](self.cfg.shaker.voltage_limit_v, self.settings['nidaqmx_channel'])
+                self.device.write(0.0)
+        except DeviceError as err:
+            self.device = None
+            return str(err)
+        return ''
+
+    def stop(self) -> None:
+        with self.lock:
+            self.apply(self.output.stop(), None, self.tick)
+
+    def close_device(self) -> None:
+        with self.lock:
+            if self.device is not None:
+                with contextlib.suppress(DeviceError):
+                    self.device.write(0.0)
+                self.device.close()
+                self.device = None
 
     def _watch_s(self) -> float:
         return self.watch_clock.now().nanoseconds * 1e-9
@@ -126,6 +154,9 @@ class ShakerDriverNode(RigNode):
         if stamped and not msg.stale and self.intake.admit(msg, msg.tick, seconds(msg.header.stamp), now,
                                                            _MAX_LEAD_S) in (Verdict.OLD, Verdict.REFUSED):
             return
+        if not self.active:                # answered (the loop and the lockstep plant go on), not applied
+            self.apply(self.output.stop(), msg, msg.tick)
+            return
         self.apply(self.output.command(msg.voltage, self._watch_s(), age), msg, msg.tick)
 
     def _malformed(self, msg: ShakerCommand) -> str:
@@ -143,6 +174,8 @@ class ShakerDriverNode(RigNode):
             self.apply(self.output.tick(self._watch_s()), None, self.tick)
 
     def on_timer(self) -> None:
+        if not self.active:
+            return                         # at 0 V since it stopped; commands are answered as they come
         with self.lock:
             out = self.output.tick(self._watch_s())
             if out.watchdog != 0:
@@ -152,7 +185,8 @@ class ShakerDriverNode(RigNode):
         faults = out.faults
         voltage = out.voltage
         try:
-            self.device.write(voltage)
+            if self.device is not None:
+                self.device.write(voltage)
         except DeviceError as err:
             self.get_logger().error(f'{err}: output forced to 0 V')
             voltage, faults = 0.0, faults | FAULT_BACKEND
@@ -184,6 +218,8 @@ class ShakerDriverNode(RigNode):
                   'refused commands': str(self.intake.refused)}
         if last is not None and last.faults & FAULT_BACKEND:
             return Health(ERROR, 'the output device failed: 0 V', values)
+        if not self.active:
+            return Health(WARN, 'not active (lifecycle): 0 V, commands answered and not applied', values)
         if last is not None and last.watchdog != ShakerStatus.WATCHDOG_OK:
             return Health(WARN, f'no fresh command: {values["watchdog"]}', values)
         return Health(OK, 'commands applied' if last else 'idle at 0 V: no command yet', values)
@@ -193,9 +229,7 @@ class ShakerDriverNode(RigNode):
 
     def close(self) -> None:
         self._stop_watchdog()
-        with contextlib.suppress(DeviceError):
-            self.device.write(0.0)
-        self.device.close()
+        self.close_device()
 
     def destroy_node(self) -> None:
         self._stop_watchdog()

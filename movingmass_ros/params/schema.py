@@ -307,6 +307,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
                   'series sets it in simulation)', default=False),
     ),
     'shaker_driver': (
+        ParamSpec('autostart', bool, '', 'configure and activate at start (a managed node: false leaves it '
+                  'unconfigured until `ros2 lifecycle set /shaker_driver configure`, then activate)', default=True),
         ParamSpec('backend', str, '', 'output device: sim (publish the voltage for sim_plant) or nidaqmx (analog out)',
                   default='sim', choices=('sim', 'nidaqmx')),
         _f('watchdog_timeout_s', 's',

@@ -14,6 +14,8 @@ from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import passages_of, simulate
 from movingmass_ros.series import SeriesCursor, SeriesPlan
 
+T = 0.015
+
 
 @pytest.fixture(scope='module')
 def schedule(cfg):
@@ -136,3 +138,24 @@ def test_no_state_for_stale_after_s_gives_a_stale_zero_volt_command_every_period
     loop.sent(0, first, 0.031)
     assert loop.stale(0.035) is None and loop.stale(0.031 + 0.015) is not None
     assert loop.stats.invalid == 2                                   # the two stale periods
+
+
+def test_while_the_shaker_driver_says_it_is_not_active_the_commands_are_0_v_with_the_reason(cfg, schedule):
+    from movingmass_ros.core.control_loop import DRIVER_INACTIVE
+
+    ports = _Ports()
+    loop = _loop(cfg, schedule, ports, mode='ti')
+    estimate = ModalEstimate(np.array([1e-4, 0.0, 0.0]), np.zeros(3), True, (0, 1, 2), '')
+    loop.begin_tick(0, 0.0)
+    on = loop.state(0, 0.0, 0.0, estimate)
+    loop.sent(0, on, 0.0)
+    assert on.voltage != 0.0
+    assert loop.status(0, on.voltage, inactive=True) == ''
+    assert ports.notes[-1] == ('error', f'{DRIVER_INACTIVE} (lifecycle): commanding 0 V until it is active again')
+    loop.begin_tick(1, T)
+    off = loop.state(1, T, T, estimate)
+    assert off.voltage == 0.0 and off.reason.startswith(DRIVER_INACTIVE) and off.mode == 'none'
+    loop.sent(1, off, T)
+    loop.status(1, 0.0, inactive=False)
+    loop.begin_tick(2, 2 * T)
+    assert loop.state(2, 2 * T, 2 * T, estimate).voltage != 0.0 and ports.notes[-1][0] == 'info'

@@ -1,0 +1,65 @@
+"""The shaker driver as a managed node in the running graph (lockstep, tv): the lifecycle services, as
+`ros2 lifecycle set` calls them, deactivate it mid-passage (the output 0 V from the next tick, the controller
+commanding 0 V and saying why) and activate it again (the law's commands applied again). Under preview the
+law resumes too, unless its deflection guard opened the loop while the beam went uncontrolled (then 0 V
+until the next load: the guard's rule)."""
+
+import pytest
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
+from movingmass_interfaces.msg import ShakerStatus
+
+from movingmass_ros import params
+from movingmass_ros.core.control_loop import DRIVER_INACTIVE
+from movingmass_ros.core.plant import Scenario
+from movingmass_ros.nodes.common import STATUS, STREAM_QOS
+from movingmass_ros.run.graph import run_graph
+
+pytestmark = pytest.mark.integration
+
+OFF_TICKS = 15          # ticks the driver stays inactive
+
+
+def test_deactivating_the_shaker_driver_mid_passage_gives_0_v_at_once_and_activating_resumes(ros_domain, tmp_path):
+    cfg = params.load().updated({'controller.mode': 'tv'})
+    T = cfg.controller.period_s
+    scenario = Scenario.single(cfg, 0.509, 0.3)
+    entry = scenario.loads[0].entry_s
+    statuses: dict[int, ShakerStatus] = {}
+    state: dict = {'calls': []}
+
+    def call(observer, transition):
+        state['calls'].append((max(observer.command), transition, state['change'].call_async(
+            ChangeState.Request(transition=Transition(id=transition)))))
+
+    def hook(observer, _processes):
+        if 'change' not in state:
+            state['change'] = observer.create_client(ChangeState, '/shaker_driver/change_state')
+            state['get'] = observer.create_client(GetState, '/shaker_driver/get_state')
+            observer.create_subscription(ShakerStatus, STATUS, lambda m: statuses.setdefault(m.tick, m), STREAM_QOS)
+            return
+        tick = max(observer.command, default=0)
+        calls = state['calls']
+        if not calls and tick * T > entry + 0.5 and state['change'].service_is_ready():
+            call(observer, Transition.TRANSITION_DEACTIVATE)
+        elif len(calls) == 1 and calls[0][2].done() and 'state' not in state:
+            state['state'] = (tick, state['get'].call_async(GetState.Request()))
+        elif len(calls) == 1 and calls[0][2].done() and tick > calls[0][0] + OFF_TICKS:
+            call(observer, Transition.TRANSITION_ACTIVATE)
+        state['observer'] = observer
+
+    run_graph(cfg, scenario, domain=ros_domain, run_dir=tmp_path / 'run', hook=hook)
+    (off_at, _t, off), (on_at, _t2, on) = state['calls']
+    assert off.result().success and on.result().success
+    assert state['state'][1].result().current_state.label == 'inactive'
+    commands = state['observer'].command
+    # 0 V from the tick after the one the deactivation was asked at (the driver answers every command)
+    held = [statuses[k] for k in range(off_at + 2, on_at)]
+    assert held and all(s.voltage == 0.0 and s.faults & ShakerStatus.FAULT_INACTIVE for s in held), held[:3]
+    said = [commands[k].reason for k in range(off_at + 3, on_at)]
+    assert said and all(r.startswith(DRIVER_INACTIVE) for r in said), said[:3]
+    before = [statuses[k].voltage for k in range(off_at - 10, off_at)]
+    after = [statuses[k].voltage for k in range(on_at + 3, on_at + 30)]
+    assert any(abs(v) > 1e-3 for v in before) and any(abs(v) > 1e-3 for v in after), (before, after)
+    assert not any(commands[k].reason.startswith(DRIVER_INACTIVE) for k in range(on_at + 3, on_at + 30))
+    assert not any(statuses[k].faults & ShakerStatus.FAULT_INACTIVE for k in range(on_at + 3, on_at + 30))
