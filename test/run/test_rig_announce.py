@@ -19,11 +19,13 @@ from movingmass_ros.scenario import scenario_from_dict
 pytestmark = [pytest.mark.integration, pytest.mark.realtime]
 
 MASS, SPEED, ENTRY = 0.371, 0.5, 6.0     # the entry leaves the commands (two at once, beside the graph) time to join
+GATED_ENTRY = 1.2     # the gated references need no time before the load: on the same tick grid (6.0 s = 400 ticks)
 AFTER = 1.0
 
 
 def _doc(gates: bool):
-    doc = {'loads': [{'mass_kg': MASS, 'speed_m_s': SPEED, 'entry_s': ENTRY}], 't_after_s': AFTER}
+    doc = {'loads': [{'mass_kg': MASS, 'speed_m_s': SPEED, 'entry_s': GATED_ENTRY if gates else ENTRY}],
+           't_after_s': AFTER}
     if not gates:
         doc['faults'] = {'gates': [{'load': 0, 'kind': 'drop_first'}]}
     return doc
