@@ -29,20 +29,21 @@ ARGUMENTS = [
     argument('control', 'tv', 'controller mode at start-up', CONTROLS),
     argument('runs_root', 'runs', 'directory the recorder writes the bags under'),
     argument('params_file', default_params_file(), 'ROS 2 parameter file of the rig'),
-    argument('autostart', 'true', 'the shaker driver (a managed node) configures and activates itself; false: it '
-             'waits for `ros2 lifecycle set /shaker_driver configure` and `activate`', ('true', 'false')),
+    argument('autostart', 'true', 'the drivers (managed nodes: sensor_driver, light_gate, shaker_driver) configure and '
+             'activate themselves; false: they wait for `ros2 lifecycle set /NODE configure` and `activate`',
+             ('true', 'false')),
 ]
 
 
 def nodes(context):
     value = {name: LaunchConfiguration(name).perform(context) for name in
              ('laser_ports', 'gate_counter', 'gate_terminals', 'shaker_channel', 'control', 'runs_root', 'params_file')}
+    autostart = flag(context, 'autostart')
     own = {
-        'sensor_driver': {'ports': value['laser_ports'].split(',')},
+        'sensor_driver': {'ports': value['laser_ports'].split(','), 'autostart': autostart},
         'light_gate': {'backend': 'nidaqmx', 'nidaqmx_counter': value['gate_counter'],
-                       'nidaqmx_terminals': value['gate_terminals'].split(',')},
-        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': value['shaker_channel'],
-                          'autostart': flag(context, 'autostart')},
+                       'nidaqmx_terminals': value['gate_terminals'].split(','), 'autostart': autostart},
+        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': value['shaker_channel'], 'autostart': autostart},
         'recorder': {'root': value['runs_root']},
     }
     return required_nodes(RIG, {n.name: [value['params_file'], {'controller.mode': value['control']},

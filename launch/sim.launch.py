@@ -34,9 +34,9 @@ ARGUMENTS = [
              'movingmass_ros/truth.py); empty: simulation.truth_file of the parameter file'),
     argument('stay_up', 'false', 'true: the graph stays up after the scenario (stop it with Ctrl-C)',
              ('true', 'false')),
-    argument('autostart', 'true', 'the shaker driver (a managed node) configures and activates itself; false: it '
-             'waits for `ros2 lifecycle set /shaker_driver configure` and `activate` (the plant waits for it)',
-             ('true', 'false')),
+    argument('autostart', 'true', 'the drivers (managed nodes: light_gate, shaker_driver) configure and activate '
+             'themselves; false: they wait for `ros2 lifecycle set /NODE configure` and `activate` (the plant waits '
+             'for them)', ('true', 'false')),
 ]
 
 
@@ -52,6 +52,7 @@ def nodes(context):
                       'wait_for_nodes': ','.join(n.name for n in SIM if n.name != 'sim_plant'),
                       'exit_when_done': not flag(context, 'stay_up')},
         'shaker_driver': {'autostart': flag(context, 'autostart')},
+        'light_gate': {'autostart': flag(context, 'autostart')},
         'recorder': {'root': value['runs_root'], 'scenario_file': value['scenario'],
                      'split': 'session'},    # one bag a run, as sim-run (rig.yaml's recorder splits per passage)
     }

@@ -30,6 +30,7 @@ from rclpy.node import Node
 from movingmass_ros import params
 from movingmass_ros.core.health import OK, WARN, Health
 from movingmass_ros.core.notes import Note
+from movingmass_ros.errors import DeviceError
 from movingmass_ros.nodes.common import authenticator, declare_rig, declare_settings
 from movingmass_ros.nodes.intake import Failures
 
@@ -97,18 +98,29 @@ class RigNode(Node):
 
 class ManagedRigNode(LifecycleNodeMixin, RigNode):
     """A :class:`RigNode` with the lifecycle's services and transitions; a subclass implements ``open``,
-    ``start``, ``stop`` and ``close`` (its device) and calls :meth:`autostart` at the end of its constructor."""
+    ``start``, ``stop`` and ``close_device`` (its device) and calls :meth:`autostart` at the end of its constructor."""
 
     def __init__(self, **kwargs: Any) -> None:
         RigNode.__init__(self, **kwargs)
         LifecycleNodeMixin.__init__(self, enable_communication_interface=True)
         self.active = False
+        self.opened = False                  # open() succeeded, close_device() not called since
 
     def autostart(self) -> None:
-        """Configure and activate now if the node's ``autostart`` says so."""
-        if self.settings['autostart']:
-            self.trigger_configure()
-            self.trigger_activate()
+        """Configure and activate now if the node's ``autostart`` says so.
+
+        Raises:
+            DeviceError: the device cannot be opened (the node refuses to start, as before it was managed;
+                without autostart the node stays unconfigured and ``configure`` fails with the reason).
+        """
+        if not self.settings['autostart']:
+            return
+        if why := self.open():
+            raise DeviceError(why)
+        self.opened = True
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            raise DeviceError('configure failed')
+        self.trigger_activate()
 
     def open(self) -> str:
         """Open and check the device; why it cannot be opened ('' if it is)."""
@@ -124,9 +136,10 @@ class ManagedRigNode(LifecycleNodeMixin, RigNode):
         """Close the device (at rest)."""
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        if why := self.open():
+        if not self.opened and (why := self.open()):
             self.get_logger().error(f'configure: {why}')
             return TransitionCallbackReturn.FAILURE
+        self.opened = True
         self.get_logger().info('configured')
         return TransitionCallbackReturn.SUCCESS
 
@@ -144,6 +157,7 @@ class ManagedRigNode(LifecycleNodeMixin, RigNode):
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.close_device()
+        self.opened = False
         self.get_logger().info('unconfigured: device closed')
         return TransitionCallbackReturn.SUCCESS
 
@@ -151,6 +165,7 @@ class ManagedRigNode(LifecycleNodeMixin, RigNode):
         self.active = False
         self.stop()
         self.close_device()
+        self.opened = False
         return TransitionCallbackReturn.SUCCESS
 
     def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:

@@ -22,7 +22,7 @@ from movingmass_ros.core.gates import GateEvent, PassageDetector
 from movingmass_ros.core.health import OK, Health
 from movingmass_ros.errors import DeviceError
 from movingmass_ros.io.daq import NidaqmxGates
-from movingmass_ros.nodes.base import RigNode
+from movingmass_ros.nodes.base import ManagedRigNode
 from movingmass_ros.nodes.common import (
     EVENT_QOS,
     GATE_PULSE,
@@ -63,7 +63,7 @@ def passage_msg(event: GateEvent, mass_kg: float) -> LoadPassage:
     return msg
 
 
-class LightGateNode(RigNode):
+class LightGateNode(ManagedRigNode):
     """The ``light_gate`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'light_gate'
@@ -80,19 +80,35 @@ class LightGateNode(RigNode):
         self.mass_intake = Intake(self, MASS, self.auth, ('sim_plant', 'controller', 'series'))
         self.pub = self.create_publisher(LoadPassage, PASSAGE, EVENT_QOS)
         inputs = {MASS: self.create_subscription(LoadMass, MASS, self.failures.wrap(self.on_mass), EVENT_QOS)}
-        self.device = None
+        self.device: NidaqmxGates | None = None          # opened by configure (nidaqmx backend)
         if settings['backend'] == 'topic':
             inputs[GATE_PULSE] = self.create_subscription(GatePulse, GATE_PULSE, self.failures.wrap(self.on_pulse),
                                                           STREAM_QOS)
-        else:
-            self.device = NidaqmxGates(settings['nidaqmx_counter'], tuple(settings['nidaqmx_terminals']),
-                                       self.detector.timeout_s)
         self.create_timer(_POLL_S, self.on_poll)
-        self.inputs = InputWatch(self, inputs, self.auth)
+        self.inputs = InputWatch(self, inputs, self.auth, {'active (lifecycle)': lambda: self.active})
         g = cfg.light_gates
         self.get_logger().info(f'backend {settings["backend"]}: gates {g.spacing_m:g} m apart, '
                                f'{g.distance_to_beam_m:g} m before the beam, {g.min_speed_m_s:g}-'
                                f'{g.max_speed_m_s:g} m/s')
+        self.autostart()
+
+    def open(self) -> str:
+        if self.settings['backend'] == 'topic':
+            return ''
+        try:
+            self.device = NidaqmxGates(self.settings['nidaqmx_counter'], tuple(self.settings['nidaqmx_terminals']),
+                                       self.detector.timeout_s)
+        except DeviceError as err:
+            return str(err)
+        return ''
+
+    def stop(self) -> None:
+        self.detector.pending = None                     # a half-seen pair is forgotten: no stale passage later
+
+    def close_device(self) -> None:
+        if self.device is not None:
+            self.device.close()
+            self.device = None
 
     def on_mass(self, msg: LoadMass) -> None:
         implausible = '' if math.isfinite(msg.mass) and msg.mass > 0.0 else \
@@ -103,7 +119,7 @@ class LightGateNode(RigNode):
             self.next_mass = msg.mass
 
     def on_pulse(self, msg: GatePulse) -> None:
-        if not self.pulse_intake.authentic(msg):
+        if not self.active or not self.pulse_intake.authentic(msg):
             return
         t = seconds(msg.header.stamp)
         key = (msg.gate, msg.sequence, stamp_ns(msg.header.stamp))
@@ -119,6 +135,8 @@ class LightGateNode(RigNode):
         self.publish_event(self.detector.pulse(msg.gate, t))
 
     def on_poll(self) -> None:
+        if not self.active:
+            return
         now = now_s(self)
         if self.device is not None:
             try:
@@ -155,8 +173,7 @@ class LightGateNode(RigNode):
                 f'nidaqmx {self.settings["nidaqmx_counter"]} {"/".join(self.settings["nidaqmx_terminals"])}')
 
     def close(self) -> None:
-        if self.device is not None:
-            self.device.close()
+        self.close_device()
 
 
 def main(args: list[str] | None = None) -> int:

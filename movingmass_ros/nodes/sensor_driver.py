@@ -16,6 +16,9 @@ row's, the tick's end less the rows over the rate.
 ``~/tare`` (std_srvs/Trigger) tares again on demand: each laser's mean distance over the last ``tare_s``
 becomes its rest position; refused while a passage is announced or on the beam (from its first gate pulse
 to ``controller.preview_settle_s`` after its exit, as /load/passage says), or with too few valid samples.
+
+A managed node (``nodes.base.ManagedRigNode``): ``configure`` opens the ports, ``activate`` starts the ticks
+(and the tare at start, again), ``deactivate`` stops publishing and keeps the ports, ``cleanup`` closes them.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from movingmass_ros.core.tare import RestWindow, occupied
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
-from movingmass_ros.nodes.base import RigNode
+from movingmass_ros.nodes.base import ManagedRigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
@@ -47,7 +50,7 @@ from movingmass_ros.nodes.common import (
 from movingmass_ros.nodes.intake import Intake
 
 
-class SensorDriverNode(RigNode):
+class SensorDriverNode(ManagedRigNode):
     """The ``sensor_driver`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'sensor_driver'
@@ -65,7 +68,7 @@ class SensorDriverNode(RigNode):
             raise ConfigError(f'sensor_driver.sensor_rate_hz = {settings["sensor_rate_hz"]}: expected one of '
                               f'{", ".join(f"{r:g}" for r in RATES_HZ)}')
         self.range_m = settings['measuring_range_m']
-        self.ports = [LaserPort(port, settings['baud']) for port in settings['ports']]
+        self.ports: list[LaserPort] = []                     # opened by configure
         self.averagers = [TickAverager(self.range_m, d, settings['range_margin_m']) for d in settings['direction']]
         self.tare_ticks = max(1, round(settings['tare_s'] / cfg.controller.period_s))
         self.tare_samples: list[list[float]] = [[] for _ in range(n)]
@@ -79,9 +82,32 @@ class SensorDriverNode(RigNode):
         self.create_service(Trigger, '~/tare', self.on_tare)
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)
         self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS)
-        self.create_timer(cfg.controller.period_s, self.on_tick)
+        self.ticker = self.create_timer(cfg.controller.period_s, self.on_tick, autostart=False)
         self.get_logger().info(f'lasers on {list(settings["ports"])} at {settings["baud"]} baud, MR '
-                               f'{self.range_m * 1e3:g} mm; taring for {settings["tare_s"]:g} s')
+                               f'{self.range_m * 1e3:g} mm; taring for {settings["tare_s"]:g} s once active')
+        self.autostart()
+
+    def open(self) -> str:
+        try:
+            self.ports = [LaserPort(port, self.settings['baud']) for port in self.settings['ports']]
+        except DeviceError as err:
+            self.close_device()
+            return str(err)
+        return ''
+
+    def start(self) -> None:
+        self.tick = 0                                    # a tare first, then deflections
+        self.tare_samples = [[] for _ in self.positions]
+        self.ticker.reset()
+
+    def stop(self) -> None:
+        self.ticker.cancel()
+
+    def close_device(self) -> None:
+        for port in self.ports:
+            with contextlib.suppress(DeviceError):
+                port.close()
+        self.ports = []
 
     def on_tick(self) -> None:
         msg = BeamDeflection()
@@ -185,9 +211,8 @@ class SensorDriverNode(RigNode):
                                         'it stays invalid')
 
     def close(self) -> None:
-        for port in self.ports:
-            with contextlib.suppress(DeviceError):
-                port.close()
+        self.stop()
+        self.close_device()
 
 
 def main(args: list[str] | None = None) -> int:

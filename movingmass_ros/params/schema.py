@@ -255,6 +255,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
         _pos('tare_s', 's', 'readings averaged by a tare on demand (~/tare) for the rest position', default=0.5),
     ),
     'sensor_driver': (
+        ParamSpec('autostart', bool, '', 'configure (open the ports) and activate (publish) at start; false: wait '
+                  'for `ros2 lifecycle set /sensor_driver configure`, then activate', default=True),
         ParamSpec('ports', 'str[]', '', 'serial device of each laser, in the order of sensors.positions_m',
                   default=('/dev/ttyUSB0', '/dev/ttyUSB1', '/dev/ttyUSB2')),
         ParamSpec('baud', int, 'bit/s', 'RS422 baud rate of the lasers', default=115200, bounds=(9600, 921600)),
@@ -268,6 +270,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
            default=0.008),
     ),
     'light_gate': (
+        ParamSpec('autostart', bool, '', 'configure (open the DAQ counter) and activate (announce passages) at '
+                  'start; false: wait for `ros2 lifecycle set /light_gate configure`, then activate', default=True),
         ParamSpec('backend', str, '', 'source of the gate pulses: topic (/gate/pulse) or nidaqmx (counter inputs)',
                   default='topic', choices=('topic', 'nidaqmx')),
         ParamSpec('nidaqmx_counter', str, '', 'counter timing gate 1 -> gate 2 (nidaqmx backend)',

@@ -194,3 +194,68 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     assert np.median([b.shape[0] for b in blocks.values()]) > 20                  # ~37 rows a tick
     erroring = [blocks[m.tick][:, 1] for m in msgs if not m.valid[1] and m.tick in blocks and m.tick > 30]
     assert erroring and any(np.isnan(col).all() for col in erroring)            # error codes: NaN
+
+
+@pytest.mark.integration
+def test_the_sensor_driver_is_a_managed_node_its_lifecycle_opens_publishes_and_stops(ros_env, ros_domain, tmp_path):
+    """With autostart false the driver waits unconfigured: `configure` opens the ports, `activate` starts the
+    ticks (a tare first), `deactivate` stops them and keeps the ports; through the lifecycle services, as
+    `ros2 lifecycle set` calls them."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+
+    lasers = [Laser(lambda _t, _i: encode(8000)) for _ in range(3)]
+    cfg = params.load()
+    doc = params.parameter_file(cfg, {'sensor_driver': {
+        'ports': [las.path for las in lasers], 'direction': [1.0, 1.0, 1.0], 'tare_s': 0.1, 'autostart': False}})
+    path = tmp_path / 'p.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    node = Node('lifecycle_test', context=context)
+    got: list[BeamDeflection] = []
+    node.create_subscription(BeamDeflection, DEFLECTION, got.append, STREAM_QOS)
+    change = node.create_client(ChangeState, '/sensor_driver/change_state')
+    get = node.create_client(GetState, '/sensor_driver/get_state')
+    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+
+    def answer(client, request):
+        future = client.call_async(request)
+        deadline = time.monotonic() + 30
+        while not future.done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return future.result()
+
+    def state():
+        return answer(get, GetState.Request()).current_state.label
+
+    for las in lasers:
+        las.start()
+    proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.nodes.sensor_driver', '--ros-args',
+                             '--params-file', str(path)], env=ros_env, stderr=subprocess.PIPE)
+    try:
+        assert change.wait_for_service(timeout_sec=30) and get.wait_for_service(timeout_sec=30)
+        assert state() == 'unconfigured' and not got
+        assert answer(change, ChangeState.Request(transition=Transition(id=Transition.TRANSITION_CONFIGURE))).success
+        assert state() == 'inactive' and not got
+        assert answer(change, ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE))).success
+        deadline = time.monotonic() + 30
+        while not any(m.valid[0] for m in got) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        assert state() == 'active' and any(m.valid[0] for m in got) and not got[0].valid[0]   # tared, then valid
+        assert answer(change, ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE))).success
+        assert state() == 'inactive'
+        for _ in range(10):                  # the samples already sent arrive; no new tick is published
+            executor.spin_once(timeout_sec=0.05)
+        stopped_at = got[-1].tick
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.05)
+        assert got[-1].tick == stopped_at and proc.poll() is None
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+        for las in lasers:
+            las.stop.set()
+        executor.shutdown()
+        rclpy.try_shutdown(context=context)

@@ -188,6 +188,40 @@ def test_light_gate_publishes_passages_with_the_announced_mass(context, sign):
     node.destroy_node()
 
 
+def test_the_light_gate_is_a_managed_node_that_announces_only_while_active(context, sign):
+    """autostart false: unconfigured, not ready, pulses ignored; configured and active: a passage; deactivated:
+    a pulse pair is ignored again and a half-seen pair is forgotten (no stale passage on reactivation)."""
+    node = LightGateNode(context=context, parameter_overrides=[Parameter('autostart', value=False)])
+    listener = rclpy.create_node('gate_listener', context=context)
+    out = []
+    listener.create_subscription(LoadPassage, PASSAGE, out.append, EVENT_QOS)
+
+    def pulses(t0, gates=(0, 1)):
+        for gate in gates:
+            pulse = GatePulse(gate=gate, sequence=round(t0))
+            pulse.header.stamp = to_time(t0 + gate * 0.1 / 0.3)
+            node.on_pulse(sign(GATE_PULSE, pulse))
+
+    assert not node.active and 'active (lifecycle)' in node.inputs.waiting_for()
+    pulses(2.0)
+    assert node.detector.passages == 0
+    node.trigger_configure()
+    node.trigger_activate()
+    assert node.active and 'active (lifecycle)' not in node.inputs.waiting_for()
+    pulses(4.0)
+    _receive(context, listener, out, 1)
+    assert len(out) == 1 and out[0].valid and out[0].passage_id == 1
+    pulses(6.0, gates=(0,))                                   # gate 1 seen, then deactivated
+    node.trigger_deactivate()
+    pulses(8.0)
+    node.trigger_activate()
+    pulses(10.0, gates=(1,))                                  # gate 2 alone: rejected, not paired with 6.0
+    _receive(context, listener, out, 2)
+    assert len(out) == 2 and not out[-1].valid and 'gate 2 without gate 1' in out[-1].reason
+    node.destroy_node()
+    listener.destroy_node()
+
+
 def test_the_plant_starts_only_on_an_authentic_start_and_integrates_only_the_latest_status(context, sign):
     """A stray /sim/start (latched, from ros2 topic pub) set the plant going before the graph was ready; a
     genuine status copied off the topic and sent again put an old voltage on the plant."""
