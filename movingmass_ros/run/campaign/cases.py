@@ -134,7 +134,10 @@ CASES: tuple[Case, ...] = (
          'elements (19 MB), preview', 'refused on its serialized size, never deserialized (before: the tag first, '
          '1.3 s; the plant\'s ticks 0.7 s late); control kept, never worse than no control (its flood of the '
          'loopback: see "Message sizes")',
-         _hostile_case(_huge_sample, _refused_by('refused_samples', 'the sample'), 'preview', math.inf),
+         # its 19 MB overflow the loopback's receive buffers: the ticks after it can be lost for up to a second,
+         # far more than 10 % of them; the row asserts the defence and never worse than no control, and reports
+         # the share served
+         _hostile_case(_huge_sample, _refused_by('refused_samples', 'the sample'), 'preview', math.inf, 0.0),
          realtime=True),
     Case('hostile-status-replayed', 'genuine shaker statuses sent again 1 s late', '100 ShakerStatus copied off '
          'the topic, in order, preview', 'refused by the controller and the plant: the loop stays closed, control kept '

@@ -113,10 +113,11 @@ def _served(rec: Recorded, after_tick: int, auth: Any) -> tuple[float, str]:
 
 
 def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any], tuple[bool, str]],
-                  control: str = 'tv', within: float = KEPT) -> Callable[[Context], Outcome]:
+                  control: str = 'tv', within: float = KEPT, served_min: float = 0.9) -> Callable[[Context], Outcome]:
     """A passage with one bad message (or burst): no node dies, the shaker applies only what the
-    controller commanded, >= 90 % of the real ticks after it are served, the defence (``refused``) says it
-    took the message out, and under preview control is kept (:func:`_kept`, ``within`` x the clean run)."""
+    controller commanded, at least ``served_min`` of the real ticks after it are served, the defence
+    (``refused``) says it took the message out, and under preview control is kept (:func:`_kept`, ``within``
+    x the clean run)."""
 
     def run(ctx: Context) -> Outcome:
         hook = injector()
@@ -126,7 +127,7 @@ def _hostile_case(injector: Callable[[], Any], refused: Callable[[Recorded, Any]
         share, stray = _served(rec, hook.tick, rec.auth)
         defended, how = refused(rec, hook)
         kept, peak = _kept(ctx, rec, control, within) if control == 'preview' else (True, '')
-        ok = share >= 0.9 and not stray and defended and kept
+        ok = share >= served_min and not stray and defended and kept
         text = (f'{how}; {share:.0%} of the real ticks after it (its next {_SPARED} excepted) estimated, '
                 f'controlled and applied; the shaker applied only commanded voltages; no node died'
                 + (f'; {peak}' if peak else '') if ok else

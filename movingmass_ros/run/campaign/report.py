@@ -84,9 +84,10 @@ for 50-140 ms. It holds the last voltage for `controller.preview_coast_s`, then 
 through the missed ticks when the samples return, and does not count the samples of a backlog delivered
 at once as commands the shaker driver failed to answer (that opened the loop). `hostile-sample-huge` under
 preview, real time, 32 runs on this machine: 24 within 1.5x the clean peak, the others 1.8-8.5x, at most
-54 % of no control. The row therefore asserts never worse than no control and reports the factor. (A
-writer heartbeat of 50 ms instead of Fast DDS's 3 s was measured too: 13 and 11 of 16 within 1.5x, with
-and without; not kept.)"""
+54 % of no control. The row therefore asserts never worse than no control and reports the factor, and the
+share of the ticks after the sample that were served, without bounding it (the flood can take them out for
+up to a second). (A writer heartbeat of 50 ms instead of Fast DDS's 3 s was measured too: 13 and 11 of 16
+within 1.5x, with and without; not kept.)"""
 
 
 def markdown(outcomes: Mapping[str, Outcome], command: str, images: Mapping[str, str] | None = None) -> str:
