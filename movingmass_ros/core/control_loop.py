@@ -18,7 +18,7 @@ reports it (:meth:`sent`) and the load watch learns from the tick (:meth:`learn`
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -259,7 +259,3 @@ class ControlLoop:
             self.say(note)
         if learned.estimate is not None:
             self.publish_mass(learned.estimate)
-
-    def announced(self) -> Sequence[tuple[float, Passage]]:
-        """The passages known, with the time the gates decided each."""
-        return self.sup.announced()

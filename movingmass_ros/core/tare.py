@@ -2,7 +2,8 @@
 
 :class:`RestWindow` keeps each sensor's readings of the last ``tare_s`` (m); their mean is the rest
 position a tare subtracts from then on. :func:`occupied` says why the beam is not at rest over that window:
-a load announced (from its first gate pulse) or on the beam, until ``settle_s`` after its exit.
+a load announced (from its first gate pulse) or on the beam, until ``settle_s`` after its exit;
+:func:`at_rest` asks both, for every source that tares.
 :class:`Tare` is a source's tare of readings already in metres (the simulated lasers): the offset it
 subtracts, set on demand from its window.
 """
@@ -62,6 +63,14 @@ class RestWindow:
         return [sum(d) / len(d) for d in self.recent], ''
 
 
+def at_rest(window: RestWindow, loads: Sequence[tuple[str, float, float]], window_s: float,
+            now_s: float) -> tuple[list[float], str]:
+    """The rest of each sensor at ``now_s`` (:meth:`RestWindow.rest`), and why there is none: a load about in
+    the last ``window_s`` (:func:`occupied`, said first), or a sensor short of readings."""
+    rest, why = window.rest()
+    return rest, occupied(loads, now_s - window_s, now_s) or why
+
+
 class Tare:
     """The offset a source subtracts from its readings (m), set on demand to their rest.
 
@@ -89,8 +98,7 @@ class Tare:
 
     def request(self, now_s: float) -> tuple[bool, str]:
         """A tare at ``now_s``: whether it was done, and what was subtracted or why not."""
-        rest, why = self.window.rest()
-        why = occupied(self.loads, now_s - self.window_s, now_s) or why
+        rest, why = at_rest(self.window, self.loads, self.window_s, now_s)
         if why:
             return False, why
         self.offset = self.offset + np.asarray(rest)

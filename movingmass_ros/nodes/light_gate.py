@@ -74,7 +74,7 @@ class LightGateNode(ManagedRigNode):
         self.detector = PassageDetector.from_config(cfg)
         self.next_mass = math.nan
         self.seen: set[tuple[int, int, int]] = set()
-        self.passages = self.rejected = 0
+        self.rejected = 0
         self.last_event = ''
         self.pulse_intake = Intake(self, GATE_PULSE, self.auth, ('sim_plant',))
         self.mass_intake = Intake(self, MASS, self.auth, ('sim_plant', 'controller', 'series'))
@@ -157,7 +157,6 @@ class LightGateNode(ManagedRigNode):
         else:
             self.get_logger().warning(f'rejected: {event.reason}')
         self.pub.publish(self.auth.sign(PASSAGE, msg))
-        self.passages += event.valid
         self.rejected += not event.valid
         self.last_event = (f'passage {event.passage_id} at {event.speed_m_s:.3f} m/s' if event.valid
                            else f'rejected: {event.reason}')
@@ -165,8 +164,8 @@ class LightGateNode(ManagedRigNode):
     def health(self) -> Health:
         """The passages announced and rejected, the last one."""
         return Health(OK, self.last_event or 'no passage yet', {
-            'backend': self.settings['backend'], 'passages': str(self.passages), 'rejected': str(self.rejected),
-            'refused pulses': str(self.pulse_intake.refused)})
+            'backend': self.settings['backend'], 'passages': str(self.detector.passages),
+            'rejected': str(self.rejected), 'refused pulses': str(self.pulse_intake.refused)})
 
     def hardware_id(self) -> str:
         return ('topic /gate/pulse' if self.device is None else

@@ -31,7 +31,7 @@ from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw, LoadPas
 from std_srvs.srv import Trigger
 
 from movingmass_ros.core.health import ERROR, OK, WARN, Health
-from movingmass_ros.core.tare import RestWindow, occupied
+from movingmass_ros.core.tare import RestWindow, at_rest
 from movingmass_ros.errors import ConfigError, DeviceError
 from movingmass_ros.io.ild1700 import ERROR_CODES, RATES_HZ, TickAverager, distance_m
 from movingmass_ros.io.serial_lasers import LaserPort
@@ -154,9 +154,7 @@ class SensorDriverNode(ManagedRigNode):
 
     def on_tare(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """~/tare: each laser's mean distance over the last tare_s is its rest position from now."""
-        now = now_s(self)
-        rest, why = self.rest.rest()
-        why = occupied(self.loads, now - self.settings['tare_s'], now) or why
+        rest, why = at_rest(self.rest, self.loads, self.settings['tare_s'], now_s(self))
         if not why:
             for i, samples in enumerate(self.rest.recent):
                 self.averagers[i].set_tare(list(samples))

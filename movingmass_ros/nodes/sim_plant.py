@@ -64,6 +64,7 @@ from movingmass_ros.nodes.common import (
     STATUS,
     STREAM_QOS,
     TRUTH,
+    now_s,
     run,
     stamp_ns,
     to_time,
@@ -228,7 +229,7 @@ class SimPlantNode(RigNode):
         the timer came late)."""
         if self.pace.phase is not Phase.RUNNING:
             return
-        ticks, late = self.pace.due(self.get_clock().now().nanoseconds * 1e-9 - self.t0, self.k)
+        ticks, late = self.pace.due(now_s(self) - self.t0, self.k)
         if late:
             self.get_logger().warning(f'timer {late * self.period * 1e3:.0f} ms late: ticks {self.k + 1}-'
                                       f'{self.k + late} published late ({self.pace.late} so far)',

@@ -18,7 +18,7 @@ from movingmass_interfaces.msg import BeamDeflection
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, authenticator, seconds
+from movingmass_ros.nodes.common import DEFLECTION, STREAM_QOS, authenticator, now_s, seconds
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.rig_client import joined, spin_until
 
@@ -67,7 +67,7 @@ def check_sensors(cfg: RigConfig, duration_s: float, sim_time: bool = False, tim
     with joined(lambda context: SampleTaker(cfg, context, sim_time)) as (node, executor):
         spin_until(executor, lambda: node.sub.get_publisher_count() >= 1, time.monotonic() + timeout_s,
                    f'a node publishing {DEFLECTION}: is the graph up in this ROS_DOMAIN_ID?')
-        node.since_s = node.get_clock().now().nanoseconds * 1e-9
+        node.since_s = now_s(node)
         end = node.since_s + duration_s
         spin_until(executor, lambda: bool(node.samples) and seconds(node.samples[-1].header.stamp) >= end,
                    time.monotonic() + duration_s + timeout_s, f'{duration_s:g} s of {DEFLECTION} (the stream stopped?)')

@@ -22,11 +22,10 @@ import rclpy
 from movingmass_interfaces.msg import LoadPassage
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.time import Time
 
 from movingmass_ros.core.gates import FIRST, SECOND, GateEvent, PassageDetector
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, authenticator
+from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, authenticator, now_s, seconds
 from movingmass_ros.nodes.light_gate import passage_msg
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.launcher import RunError
@@ -50,10 +49,6 @@ class Announcer(Node):
         if msg.valid and not self.auth.problem(PASSAGE, msg):
             self.known[msg.passage_id] = msg
 
-    def now_s(self) -> float:
-        """The graph's time, s."""
-        return self.get_clock().now().nanoseconds * 1e-9
-
     def controller_listens(self) -> bool:
         """The controller subscribes /load/passage."""
         return any(i.node_name == 'controller' for i in self.get_subscriptions_info_by_topic(PASSAGE))
@@ -67,8 +62,7 @@ def overlapping(known: dict[int, LoadPassage], entry_s: float, end_s: float, set
     """A passage announced before that is on the beam (from its entry to its exit plus ``settle_s``) at some time
     of [entry_s, end_s], if any."""
     for msg in known.values():
-        on = Time.from_msg(msg.entry_stamp).nanoseconds * 1e-9
-        off = Time.from_msg(msg.exit_stamp).nanoseconds * 1e-9 + settle_s
+        on, off = seconds(msg.entry_stamp), seconds(msg.exit_stamp) + settle_s
         if on < end_s and off > entry_s:
             return msg
     return None
@@ -116,7 +110,7 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
         spin_until(executor, node.history_matched, deadline, f'the publishers of {PASSAGE}')
         for _ in range(_HISTORY_TURNS):         # their latched passages: delivered after the match, no signal
             executor.spin_once(timeout_sec=0.1)
-        now = node.now_s()
+        now = now_s(node)
         settle = cfg.controller.preview_settle_s
         entry = entry_at_s if entry_at_s is not None else now + (entry_in_s if entry_in_s is not None else lead)
         t_second = entry - lead
@@ -126,14 +120,14 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
 
         def refuse_overlap() -> None:
             if (busy := overlapping(node.known, entry, end, settle)) is not None:
-                off = Time.from_msg(busy.exit_stamp).nanoseconds * 1e-9 + settle
-                raise RunError(f'passage {busy.passage_id} is not over until {off - node.now_s():.2f} s from now '
+                off = seconds(busy.exit_stamp) + settle
+                raise RunError(f'passage {busy.passage_id} is not over until {off - now_s(node):.2f} s from now '
                                '(exit plus controller.preview_settle_s) and this one would be on the beam with it: '
                                'announce after it')
 
         refuse_overlap()
         event = replace(gate_event(cfg, speed_m_s, t_second), passage_id=int(time.time()) % 2**32)
-        spin_until(executor, lambda: node.now_s() >= t_second, deadline + (t_second - now),
+        spin_until(executor, lambda: now_s(node) >= t_second, deadline + (t_second - now),
                    'the time of the second gate')
         refuse_overlap()                        # one announced while this one waited
         msg = passage_msg(event, mass_kg)
@@ -141,7 +135,7 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
         say(f'passage {event.passage_id} announced: {mass_kg:g} kg at {event.speed_m_s:.3f} m/s, enters at '
             f'{event.entry_s:.3f} s, leaves at {event.entry_s + event.traverse_s:.3f} s')
         try:                                    # latched until the load is over (another announce sees it)
-            spin_until(executor, lambda: node.now_s() >= end, time.monotonic() + (end - node.now_s()) + timeout_s,
+            spin_until(executor, lambda: now_s(node) >= end, time.monotonic() + (end - now_s(node)) + timeout_s,
                        'the end of the passage')
         except KeyboardInterrupt:
             say('stopped before the passage was over: it stays announced to the nodes that have it')

@@ -93,6 +93,25 @@ class Laser(threading.Thread):
             time.sleep(0.002)
 
 
+def _answer(executor, client, request, timeout_s=30.0):
+    """A service's answer, the executor spun until it comes (None after ``timeout_s``)."""
+    future = client.call_async(request)
+    deadline = time.monotonic() + timeout_s
+    while not future.done() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    return future.result()
+
+
+def _stop(proc, lasers, executor, context):
+    """The driver process, the emulated lasers and the test's ROS context, stopped."""
+    proc.terminate()
+    proc.wait(timeout=10)
+    for las in lasers:
+        las.stop.set()
+    executor.shutdown()
+    rclpy.try_shutdown(context=context)
+
+
 @pytest.mark.integration
 def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
     rest, step = 8000, 8200
@@ -155,17 +174,9 @@ def test_sensor_driver_on_pseudo_terminals(ros_env, ros_domain, tmp_path):
             assert proc.poll() is None, proc.stderr.read().decode()
         client = node.create_client(Trigger, '/sensor_driver/tare')      # as `ros2 service call` asks
         assert client.wait_for_service(timeout_sec=20), 'no /sensor_driver/tare'
-        future = client.call_async(Trigger.Request())
-        while not future.done() and time.monotonic() - started < 60:
-            executor.spin_once(timeout_sec=0.05)
-        tare = future.result()
+        tare = _answer(executor, client, Trigger.Request())
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
-        for las in lasers:
-            las.stop.set()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        _stop(proc, lasers, executor, context)
 
     msgs = [m for _, m in got]
     assert msgs and all(list(m.sensor_position) == [0.15, 0.25, 0.35] for m in msgs)
@@ -221,11 +232,7 @@ def test_the_sensor_driver_is_a_managed_node_its_lifecycle_opens_publishes_and_s
     executor.add_node(node)
 
     def answer(client, request):
-        future = client.call_async(request)
-        deadline = time.monotonic() + 30
-        while not future.done() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        return future.result()
+        return _answer(executor, client, request)
 
     def state():
         return answer(get, GetState.Request()).current_state.label
@@ -253,9 +260,4 @@ def test_the_sensor_driver_is_a_managed_node_its_lifecycle_opens_publishes_and_s
             executor.spin_once(timeout_sec=0.05)
         assert got[-1].tick == stopped_at and proc.poll() is None
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
-        for las in lasers:
-            las.stop.set()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        _stop(proc, lasers, executor, context)

@@ -11,7 +11,7 @@ import pytest
 from movingmass_interfaces.msg import LoadPassage
 
 from movingmass_ros import params
-from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, to_time
+from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, seconds, to_time
 from movingmass_ros.run.graph import run_graph
 from movingmass_ros.run.launcher import RunKey
 from movingmass_ros.scenario import scenario_from_dict
@@ -48,8 +48,7 @@ def _announced_run(cfg, control, ros_env, ros_domain, tmp_path, forge=False):
         observers[:] = [observer]
         if not procs and observer.deflection:
             k = min(observer.deflection)
-            t0 = observer.deflection[k].header.stamp.sec + 1e-9 * observer.deflection[k].header.stamp.nanosec \
-                - k * cfg.controller.period_s
+            t0 = seconds(observer.deflection[k].header.stamp) - k * cfg.controller.period_s
             procs.append(announce('--entry-at', f'{t0 + ENTRY:.6f}'))
             procs.append(announce('--entry-at', f'{t0 + ENTRY + 0.5:.6f}'))   # would share the beam with it
             if forge:              # hand-typed: right timing, a mass ten times the ball's, no tag
@@ -57,7 +56,7 @@ def _announced_run(cfg, control, ros_env, ros_domain, tmp_path, forge=False):
                 msg = LoadPassage(passage_id=7, valid=True, speed=SPEED, mass=10 * MASS,
                                   traverse_time=cfg.beam.length_m / SPEED)
                 msg.header.stamp = msg.gate_second_stamp = observer.get_clock().now().to_msg()
-                now = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                now = seconds(msg.header.stamp)
                 msg.gate_first_stamp = to_time(now - cfg.light_gates.spacing_m / SPEED)
                 msg.entry_stamp = to_time(now + lead)
                 msg.exit_stamp = to_time(now + lead + cfg.beam.length_m / SPEED)
