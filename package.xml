@@ -25,12 +25,12 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-serial</exec_depend>
-  <!-- rosbags, mcap and mcap-ros2-support have no rosdep key: setup.py declares them
+  <!-- rosbags, mcap, mcap-ros2-support and foxglove-sdk have no rosdep key: setup.py declares them
        (install_requires) and requirements/python.txt pins them; on a rig: pip install -r requirements/python.txt -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
-  <!-- python-control (test only, no rosdep key): setup.py extras_require["test"], requirements/test.txt -->
+  <!-- python-control and websockets (test only, no rosdep key): setup.py extras_require["test"], requirements/test.txt -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -205,3 +205,9 @@ recorder:
                                         # starts from rest, forgets its history to ~1e-11 V by the announcement
                                         # (movingmass_ros/run/series.py PRE_TRIGGER_S; 0.5 s left 2e-8 V)
     settle_s: 1.0                       # after the load's exit: the free vibration has decayed below the noise
+
+# The live view (launch argument live:=true, `movingmass sim-run --live`): the rig's topics to Foxglove.
+live_view:
+  ros__parameters:
+    host: 127.0.0.1                     # loopback: a viewer on this machine; 0.0.0.0 opens it to the lab network
+    port: 8765                          # Foxglove's default for a WebSocket connection

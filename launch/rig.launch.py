@@ -9,7 +9,15 @@ the launch, exit 1: no half rig keeps running. `--show-args` describes every arg
 from launch.substitutions import LaunchConfiguration
 
 from movingmass_ros.graph import RIG
-from movingmass_ros.launching import argument, default_params_file, description, flag, required_nodes
+from movingmass_ros.launching import (
+    LIVE_ARGUMENT,
+    argument,
+    default_params_file,
+    description,
+    flag,
+    live_view,
+    required_nodes,
+)
 from movingmass_ros.params import CONTROLS, NODE_SPECS
 
 
@@ -32,6 +40,7 @@ ARGUMENTS = [
     argument('autostart', 'true', 'the drivers (managed nodes: sensor_driver, light_gate, shaker_driver) configure and '
              'activate themselves; false: they wait for `ros2 lifecycle set /NODE configure` and `activate`',
              ('true', 'false')),
+    argument(*LIVE_ARGUMENT),
 ]
 
 
@@ -47,7 +56,8 @@ def nodes(context):
         'recorder': {'root': value['runs_root']},
     }
     return required_nodes(RIG, {n.name: [value['params_file'], {'controller.mode': value['control']},
-                                         own.get(n.name, {})] for n in RIG})
+                                         own.get(n.name, {})] for n in RIG}) \
+        + live_view(context, [value['params_file']])
 
 
 def generate_launch_description():

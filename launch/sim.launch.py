@@ -12,10 +12,12 @@ from launch.substitutions import LaunchConfiguration
 from movingmass_ros.graph import SIM
 from movingmass_ros.launching import (
     CLOCK_CHOICES,
+    LIVE_ARGUMENT,
     argument,
     default_params_file,
     description,
     flag,
+    live_view,
     positive_or_nan,
     required_nodes,
 )
@@ -37,6 +39,7 @@ ARGUMENTS = [
     argument('autostart', 'true', 'the drivers (managed nodes: light_gate, shaker_driver) configure and activate '
              'themselves; false: they wait for `ros2 lifecycle set /NODE configure` and `activate` (the plant waits '
              'for them)', ('true', 'false')),
+    argument(*LIVE_ARGUMENT),
 ]
 
 
@@ -57,7 +60,8 @@ def nodes(context):
                      'split': 'session'},    # one bag a run, as sim-run (rig.yaml's recorder splits per passage)
     }
     return required_nodes(SIM, {n.name: [value['params_file'], common, {'use_sim_time': lockstep and n.sim_time},
-                                         own.get(n.name, {})] for n in SIM})
+                                         own.get(n.name, {})] for n in SIM}) \
+        + live_view(context, [value['params_file']])
 
 
 def generate_launch_description():

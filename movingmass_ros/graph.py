@@ -45,7 +45,11 @@ RIG = (GraphNode('sensor_driver', False), GraphNode('estimator', False), GraphNo
        GraphNode('controller', False), GraphNode('shaker_driver', False), GraphNode('recorder', False))
 """The rig: lasers on RS422, gates and amplifier on NI-DAQmx (set the nidaqmx backends in the params)."""
 
-NODES = sorted({n.name for n in SIM + RIG})
+LIVE_VIEW = GraphNode('live_view', False)
+"""The live view (optional, in simulation and on the rig): the rig's topics to Foxglove. It takes the wall
+clock in lockstep too: a viewer shows the run as it arrives."""
+
+NODES = sorted({n.name for n in SIM + RIG + (LIVE_VIEW,)})
 
 CONTROL_PATH = ('estimator', 'controller', 'shaker_driver')
 """The nodes between a sample and the shaker voltage: what a container runs by default (in

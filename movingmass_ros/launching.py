@@ -7,6 +7,8 @@
   cleanly; any other code (a node refusing to start: one log line names the bad value) ends it as a
   failure, so ``ros2 launch`` exits 1 and no half graph keeps running or recording.
 - A node's parameters: the parameter file, then the launch's overrides.
+- The live view (``live:=true``) is the one node that is not required: a viewer's server that fails or
+  exits is logged and the rig runs on (it is never on the control path).
 """
 
 from __future__ import annotations
@@ -108,6 +110,18 @@ def required_nodes(graph: Sequence[GraphNode], parameters: Mapping[str, list[Any
         actions += [action, RegisterEventHandler(OnProcessExit(target_action=action,
                                                                on_exit=_end_launch_on_exit(node.name)))]
     return actions
+
+
+LIVE_ARGUMENT = ('live', 'false', 'true: the live view for Foxglove (live_view: ws://live_view.host:live_view.port '
+                 'of the parameter file, default ws://127.0.0.1:8765; layout config/movingmass.layout.json)',
+                 ('true', 'false'))
+
+
+def live_view(context: LaunchContext, parameters: list[Any]) -> list[Any]:
+    """The live view's Node action when ``live:=true`` (not required: its exit does not end the launch)."""
+    if not flag(context, 'live'):
+        return []
+    return [Node(package=PACKAGE, executable='live_view', name='live_view', output='screen', parameters=parameters)]
 
 
 def description(arguments: Sequence[DeclareLaunchArgument],

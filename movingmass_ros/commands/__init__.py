@@ -29,6 +29,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
                              'its gates)'),
     'check-sensors': ('check_sensors', "each laser's rest position, noise, valid fraction and rate on the running "
                                        'graph'),
+    'layout': ('layout', 'the Foxglove layout of the rig (deflection, beam shape, voltage, law, passages, '
+                         'diagnostics) for the live view and for bags'),
     'commission': ('commission', "the rig's first day: excite, identify, check the model against a passage, "
                                  'design preview on it (--sim: on the simulated rig, with a controlled passage)'),
 }

@@ -94,6 +94,30 @@ def add_joining_arguments(parser: argparse.ArgumentParser, awaited: str) -> None
                         help=f'how long to wait for {awaited} (default 30 s)')
 
 
+def add_live_argument(parser: argparse.ArgumentParser) -> None:
+    """--live [PORT]: the live view beside the simulated graph (movingmass_ros/nodes/live_view.py)."""
+    port = params.NODE_SPECS['live_view']
+    default = next(spec.default for spec in port if spec.name == 'port')
+    parser.add_argument('--live', type=_port, nargs='?', const=default, metavar='PORT',
+                        help=f'the live view for Foxglove on ws://127.0.0.1:PORT while it runs (default port '
+                             f'{default}; open it with config/movingmass.layout.json)')
+
+
+def live_settings(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """The live view's node settings of --live (empty without it)."""
+    return {'live_view': {'port': args.live}} if args.live is not None else {}
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a port number') from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f'{value} is not a port (0..65535; 0: a free one)')
+    return value
+
+
 def add_truth_arguments(parser: argparse.ArgumentParser) -> None:
     """--truth FILE and --truth-set NAME=VALUE (repeatable): the simulated rig's truth apart from the model."""
     parser.add_argument('--truth', metavar='FILE',

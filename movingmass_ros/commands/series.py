@@ -9,7 +9,9 @@ from pathlib import Path
 from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import (
     add_config_arguments,
+    add_live_argument,
     add_truth_arguments,
+    live_settings,
     load_config,
     positive,
     to_json,
@@ -52,6 +54,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='--sim: the bags go to DIR/<series id>/, the report to DIR/<series id>/report/ '
                         '(default: runs/)')
     p.add_argument('--schedule-cache', metavar='DIR', help='--sim: the controller\'s gain-schedule cache')
+    add_live_argument(p)
     add_config_arguments(p)
     add_truth_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
@@ -83,6 +86,9 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args).updated(overrides) if overrides else load_config(args)
     if (args.truth or args.truth_set) and not args.sim:
         raise ConfigError('--truth/--truth-set: the simulated rig only (--sim); a rig is what it is')
+    if args.live is not None and not args.sim:
+        raise ConfigError('--live: --sim only; at the rig the live view runs with the graph '
+                          '(ros2 launch movingmass_ros rig.launch.py live:=true)')
     if not args.sim:
         from movingmass_ros.run.rig_series import run_rig_series
         result = run_rig_series(cfg, plan, Path(args.runs_root) / plan.series_id / 'report',
@@ -93,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                                 schedule_cache=args.schedule_cache or '',
                                 progress=None if args.json else Progress('series'),
                                 report_progress=None if args.json else Progress('report'),
-                                truth=truth_of(args, cfg))
+                                truth=truth_of(args, cfg), live=live_settings(args))
     if args.json:
         print(to_json(result))
     else:

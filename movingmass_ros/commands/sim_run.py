@@ -10,11 +10,13 @@ from movingmass_ros.commands.common import (
     add_config_arguments,
     add_controller_arguments,
     add_gain_mass_argument,
+    add_live_argument,
     add_load_arguments,
     add_truth_arguments,
     controller_info,
     effective_params,
     excitation_scenario,
+    live_settings,
     load_config,
     positive,
     scenario_of,
@@ -65,6 +67,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--mass-source', choices=('announced', 'identified'),
                    help='controller.mass_source: the announced mass, or the prior until the controller has '
                         'identified it from the deflection (default: the parameter file\'s)')
+    add_live_argument(p)
     add_config_arguments(p)
     add_truth_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
@@ -82,13 +85,14 @@ def run(args: argparse.Namespace) -> int:
     scenario = excitation_scenario(args, cfg) if args.control == 'excite' else scenario_of(args, cfg)
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')
-    settings = {'controller': {'schedule_cache': args.schedule_cache}} if args.schedule_cache else None
+    settings = {**({'controller': {'schedule_cache': args.schedule_cache}} if args.schedule_cache else {}),
+                **live_settings(args)}
     result = run_graph(cfg, scenario, lockstep=args.clock == 'lockstep', single_process=args.single_process,
                        run_dir=Path(args.run_dir) if args.run_dir else None, domain=args.domain,
                        timeout_s=args.timeout, progress=None if args.json else Progress('sim-run'),
                        trace=args.trace, record_root=None if args.no_record else Path(args.runs_root),
                        split=args.split, compose=args.compose or (),
-                       settings=settings, truth=truth)
+                       settings=settings, truth=truth, live=args.live is not None)
     result.update(control=args.control, params=effective_params(cfg), controller=controller_info(cfg, 'schedule'),
                   scenario=scenario_to_dict(scenario, cfg))
     if args.json:

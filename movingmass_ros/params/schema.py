@@ -310,6 +310,14 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
         ParamSpec('expect_series', bool, '', 'report ready (/graph/ready) only once a series plan came (movingmass '
                   'series sets it in simulation)', default=False),
     ),
+    'live_view': (
+        ParamSpec('host', str, '', 'address the live view listens on (127.0.0.1: this machine only; 0.0.0.0: every '
+                  'interface, for a viewer on another machine of the lab network)', default='127.0.0.1'),
+        ParamSpec('port', int, '', 'TCP port of the live view (Foxglove\'s default 8765; 0: a free one, logged)',
+                  default=8765, bounds=(0, 65535)),
+        ParamSpec('backlog', int, 'messages', 'messages queued per viewer before the oldest is dropped (a viewer '
+                  'that does not read loses data, never slows the graph)', default=1024, bounds=(16, 1_000_000)),
+    ),
     'shaker_driver': (
         ParamSpec('autostart', bool, '', 'configure and activate at start (a managed node: false leaves it '
                   'unconfigured until `ros2 lifecycle set /shaker_driver configure`, then activate)', default=True),

@@ -21,7 +21,7 @@ from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.dds import use_profile
-from movingmass_ros.graph import SIM
+from movingmass_ros.graph import LIVE_VIEW, SIM
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
@@ -56,7 +56,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               hook: Callable[[Observer, Processes | None], None] | None = None,
               settings: Mapping[str, Mapping[str, Any]] | None = None,
               compose: Sequence[str] = (), series: SeriesPlan | None = None, streams: bool = True,
-              key: RunKey | None = None, truth: Mapping[str, Any] | None = None) -> dict[str, Any]:
+              key: RunKey | None = None, truth: Mapping[str, Any] | None = None,
+              live: bool = False) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
@@ -71,7 +72,9 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     is made for it and held in memory only; with ``key`` (the caller's, which it keeps and closes) another
     process it starts can join the run authenticated (it inherits ``key.fd``). ``truth``: the plant's values
     apart from the model (``movingmass_ros.truth``; default: ``simulation.truth_file``), written to the run
-    directory for the plant and the recorder; the result's 'truth' is the overlay the plant used.
+    directory for the plant and the recorder; the result's 'truth' is the overlay the plant used. ``live``:
+    the live view (movingmass_ros.nodes.live_view) runs beside the graph, at its default address
+    (ws://127.0.0.1:8765) unless ``settings['live_view']`` says otherwise; the run waits for it too.
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -95,7 +98,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
             cfg = cfg.updated({'scheduling.fifo_priority': 0})
         n_ticks = SampledPlant.tick_count(cfg, scenario)
         recording = record_root is not None
-        graph = SIM if recording else tuple(n for n in SIM if n.name != 'recorder')
+        graph = (SIM if recording else tuple(n for n in SIM if n.name != 'recorder')) + (
+            (LIVE_VIEW,) if live else ())
         extra = 1 if recording else 0
         # In lockstep every sim-time node's clock and the recorder (which records /clock) must have tick 0.
         clock_readers = sum(node.sim_time for node in graph) + extra
@@ -189,8 +193,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                 'bags': sorted(str(d) for d in _bags_in(record_root) - before),
                 'recorder_error': recorder_error,
                 'clock': 'lockstep' if lockstep else 'realtime', 'single_process': single_process,
-                'compose': [] if single_process else [n.name for n in graph if n.name in compose]}
-
+                'compose': [] if single_process else [n.name for n in graph if n.name in compose],
+                'live': live}
 
 
 def _bags_in(root: Path | None) -> set[Path]:

@@ -101,3 +101,12 @@ def test_announce_refuses_a_speed_the_gates_reject_and_an_entry_too_soon_before_
     assert '--speed 3: the light gates would reject it: speed 3 m/s outside 0.15-1.5 m/s' in line, line
     line = _fails(capsys, tmp_path, 'announce', '--mass', '0.371', '--speed', '0.5', '--entry-in', '0.01')
     assert '--entry-in 0.01: at 0.5 m/s the load passes the second gate 0.100 s before it enters' in line, line
+
+
+def test_live_is_refused_at_the_rig_and_a_port_out_of_range_before_any_graph(capsys, tmp_path):
+    line = _fails(capsys, tmp_path, 'series', *ONE_LOAD, '--control', 'tv', '--live')
+    assert '--live: --sim only; at the rig the live view runs with the graph' in line, line
+    with pytest.raises(SystemExit) as exited:      # argparse's own refusal: usage, then the reason
+        main(['sim-run', *ONE_LOAD, '--live', '70000'])
+    err = capsys.readouterr().err
+    assert exited.value.code == 2 and 'argument --live: 70000 is not a port (0..65535; 0: a free one)' in err, err

@@ -31,7 +31,7 @@ def test_help_lists_every_subcommand_and_each_has_help(capsys):
     out = _cli('--help').stdout
     assert set(sub.choices) == {'simulate', 'table', 'gains', 'stability', 'sim-run', 'replay', 'report', 'play',
                                 'bag', 'faults', 'params', 'sweep', 'export', 'series', 'identify', 'announce',
-                                'check-sensors', 'commission'}
+                                'check-sensors', 'commission', 'layout'}
     assert _cli('sim-run', '--help').stdout.startswith('usage: movingmass sim-run')
     for cmd in sub.choices:
         assert cmd in out
