@@ -8,7 +8,7 @@ the launch, exit 1: no half rig keeps running. `--show-args` describes every arg
 
 from launch.substitutions import LaunchConfiguration
 
-from movingmass_ros.graph import RIG
+from movingmass_ros.graph import RIG, rig_settings
 from movingmass_ros.launching import (
     LIVE_ARGUMENT,
     argument,
@@ -47,14 +47,8 @@ ARGUMENTS = [
 def nodes(context):
     value = {name: LaunchConfiguration(name).perform(context) for name in
              ('laser_ports', 'gate_counter', 'gate_terminals', 'shaker_channel', 'control', 'runs_root', 'params_file')}
-    autostart = flag(context, 'autostart')
-    own = {
-        'sensor_driver': {'ports': value['laser_ports'].split(','), 'autostart': autostart},
-        'light_gate': {'backend': 'nidaqmx', 'nidaqmx_counter': value['gate_counter'],
-                       'nidaqmx_terminals': value['gate_terminals'].split(','), 'autostart': autostart},
-        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': value['shaker_channel'], 'autostart': autostart},
-        'recorder': {'root': value['runs_root']},
-    }
+    own = rig_settings(value['laser_ports'].split(','), value['gate_counter'], value['gate_terminals'].split(','),
+                       value['shaker_channel'], value['runs_root'], flag(context, 'autostart'))
     return required_nodes(RIG, {n.name: [value['params_file'], {'controller.mode': value['control']},
                                          own.get(n.name, {})] for n in RIG}) \
         + live_view(context, [value['params_file']])

@@ -9,6 +9,7 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from rclpy.node import Node
 
@@ -48,6 +49,22 @@ RIG = (GraphNode('sensor_driver', False), GraphNode('estimator', False), GraphNo
 LIVE_VIEW = GraphNode('live_view', False)
 """The live view (optional, in simulation and on the rig): the rig's topics to Foxglove. It takes the wall
 clock in lockstep too: a viewer shows the run as it arrives."""
+
+
+
+def rig_settings(laser_ports: list[str], gate_counter: str, gate_terminals: list[str], shaker_channel: str,
+                 runs_root: str, autostart: bool = True) -> dict[str, dict[str, Any]]:
+    """What launch/rig.launch.py sets on top of the parameter file, node by node: the devices (laser ports, the
+    DAQ's counter, terminals and analog output, the drivers' nidaqmx backends), where the bags go, autostart.
+    Every other setting the rig needs (the recorder's split per passage and pre-trigger) is the file's."""
+    return {
+        'sensor_driver': {'ports': list(laser_ports), 'autostart': autostart},
+        'light_gate': {'backend': 'nidaqmx', 'nidaqmx_counter': gate_counter,
+                       'nidaqmx_terminals': list(gate_terminals), 'autostart': autostart},
+        'shaker_driver': {'backend': 'nidaqmx', 'nidaqmx_channel': shaker_channel, 'autostart': autostart},
+        'recorder': {'root': runs_root},
+    }
+
 
 NODES = sorted({n.name for n in SIM + RIG + (LIVE_VIEW,)})
 

@@ -9,6 +9,7 @@ import importlib.util
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import time
 from contextlib import contextmanager
@@ -158,7 +159,8 @@ def test_a_node_that_refuses_to_start_ends_the_launch_with_an_error(ros_env, tmp
 
 def test_launch_arguments_describe_themselves_and_are_checked(ros_env, tmp_path):
     shown = _ros2(ros_env, 'launch', 'movingmass_ros', 'sim.launch.py', '--show-args').stdout
-    for name in ('mass', 'speed', 'scenario', 'control', 'clock_mode', 'runs_root', 'params_file', 'stay_up'):
+    for name in ('mass', 'speed', 'scenario', 'control', 'clock_mode', 'runs_root', 'params_file', 'stay_up',
+                 'autostart', 'live'):
         assert f"'{name}':" in shown
     assert 'no description given' not in shown
     bad = _ros2(ros_env, 'launch', 'movingmass_ros', 'sim.launch.py', 'clock_mode:=fast')
@@ -171,3 +173,69 @@ def test_ros2_run_help_names_the_installed_parameter_file(ros_env):
     out = _ros2(ros_env, 'run', 'movingmass_ros', 'controller', '--help').stdout
     installed = Path(get_package_share_directory('movingmass_ros')) / 'config' / 'rig.yaml'
     assert f'--params-file {installed}' in out
+
+
+FAULT_INACTIVE = 32
+THREE_LOADS = 'loads:\n' + ''.join(f'  - {{mass_kg: 0.371, speed_m_s: 0.2, entry_s: {1.0 + 4.0 * k}}}\n'
+                                   for k in range(3))
+
+
+@pytest.mark.realtime      # a real-time launch, make test's second phase
+def test_ros2_lifecycle_stops_the_shaker_driver_mid_run_and_starts_it_again(ros_env, tmp_path):
+    """`ros2 lifecycle get/set` on a running launch, as an operator types them: deactivate gives 0 V with
+    FAULT_INACTIVE and the controller says why; activate applies the law's commands again."""
+    scenario = tmp_path / 'three.yaml'
+    scenario.write_text(THREE_LOADS)
+    with _launch(ros_env, tmp_path, f'scenario:={scenario}', 'control:=tv', 'clock_mode:=realtime',
+                 'stay_up:=true', f'runs_root:={tmp_path / "runs"}') as (proc, log):
+        _wait_for(log, 'passage 1:', proc)
+        before = _ros2(ros_env, 'lifecycle', 'get', '/shaker_driver')
+        stop = _ros2(ros_env, 'lifecycle', 'set', '/shaker_driver', 'deactivate')
+        _wait_for(log, 'the shaker driver is not active (lifecycle)', proc)
+        stopped = _ros2(ros_env, 'lifecycle', 'get', '/shaker_driver')
+        start = _ros2(ros_env, 'lifecycle', 'set', '/shaker_driver', 'activate')
+        _wait_for(log, 'the shaker driver is active again', proc)
+        after = _ros2(ros_env, 'lifecycle', 'get', '/shaker_driver')
+        _wait_for(log, 'passage 3:', proc)
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=30) == 0, log.read_text()[-3000:]
+    print(f'get: {before.stdout.strip()!r} -> set deactivate: {stop.stdout.strip()!r} -> get: '
+          f'{stopped.stdout.strip()!r} -> set activate: {start.stdout.strip()!r} -> get: {after.stdout.strip()!r}')
+    assert before.stdout.startswith('active [3]') and after.stdout.startswith('active [3]'), (before, after)
+    assert stopped.stdout.startswith('inactive [2]'), stopped
+    assert 'Transitioning successful' in stop.stdout and 'Transitioning successful' in start.stdout, (stop, start)
+    statuses = [m.msg for m in read_bag(_bag(tmp_path / 'runs'), ['/shaker/status'])]
+    inactive = [s for s in statuses if s.faults & FAULT_INACTIVE]
+    resumed = [s for s in statuses if s.tick > inactive[-1].tick and s.voltage != 0.0]
+    print(f'{len(inactive)} statuses FAULT_INACTIVE (voltages {sorted({s.voltage for s in inactive})}); '
+          f'{len(resumed)} with a voltage applied after it was active again')
+    assert inactive and all(s.voltage == 0.0 for s in inactive)
+    assert resumed
+
+
+@pytest.mark.realtime
+def test_live_true_adds_the_live_view_to_the_launch(ros_env, tmp_path):
+    from ament_index_python.packages import get_package_share_directory
+    from foxglove_client import FoxgloveClient
+
+    with socket.socket() as probe:
+        probe.bind(('127.0.0.1', 0))
+        port = probe.getsockname()[1]
+    installed = Path(get_package_share_directory('movingmass_ros')) / 'config' / 'rig.yaml'
+    params = tmp_path / 'rig.yaml'                       # the rig's file with the live view on a free port
+    params.write_text(installed.read_text().replace('    port: 8765', f'    port: {port}'))
+    with _launch(ros_env, tmp_path, 'mass:=0.371', 'speed:=0.3', 'clock_mode:=realtime', 'stay_up:=true', 'live:=true',
+                 f'params_file:={params}', f'runs_root:={tmp_path / "runs"}') as (proc, log):
+        _wait_for(log, f'live view on ws://127.0.0.1:{port}', proc)
+        client = FoxgloveClient(f'ws://127.0.0.1:{port}')
+        try:
+            client.wait_for_channels({'/beam/deflection'})
+            client.subscribe(['/beam/deflection'])
+            frames = client.frames(10.0, count=60)
+        finally:
+            client.close()
+        os.killpg(proc.pid, signal.SIGINT)
+        assert proc.wait(timeout=30) == 0, log.read_text()[-3000:]
+    print(f'{len(frames)} deflection samples through the launch\'s live view in '
+          f'{frames[-1].received_s - frames[0].received_s:.2f} s')
+    assert len(frames) == 60

@@ -1,16 +1,14 @@
 """ILD1700 protocol, and the sensor_driver node against emulated lasers on pseudo-terminals."""
 
-import os
 import subprocess
 import sys
-import threading
 import time
-import tty
 
 import numpy as np
 import pytest
 import rclpy
 import yaml
+from ild1700_emulator import Laser, Timeline  # test/conftest.py puts test/support on the path
 from movingmass_interfaces.msg import BeamDeflection, BeamDeflectionRaw
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -54,43 +52,6 @@ def test_tick_average_error_codes_and_range():
     assert raw[0] == pytest.approx(-(distance_m(8100, 0.02) - distance_m(8000, 0.02))) and np.isnan(raw[1])
     assert raw[2] == 0.0
     assert all(np.isnan(TickAverager(0.02, 1.0, 0.008).samples([8100, 8200])))   # not tared yet
-
-
-class Timeline:
-    """The scripts' time: 0 until the driver is up (its first sample came), then seconds since then, so
-    the driver's tare always sees the rest values however long its process takes to start."""
-
-    start: float | None = None
-
-    @classmethod
-    def now(cls) -> float:
-        return 0.0 if cls.start is None else time.monotonic() - cls.start
-
-
-class Laser(threading.Thread):
-    """An ILD1700 on a pseudo-terminal: values at about 2.5 kHz, scripted by a function of time."""
-
-    def __init__(self, script):
-        super().__init__(daemon=True)
-        self.master, slave = os.openpty()
-        tty.setraw(slave)
-        self.path = os.ttyname(slave)
-        self.slave = slave
-        self.script = script
-        self.stop = threading.Event()
-
-    def run(self):
-        start = time.monotonic()
-        sent = 0
-        while not self.stop.is_set():
-            due = int((time.monotonic() - start) * 2500)
-            chunk = b''
-            while sent < due:
-                chunk += self.script(Timeline.now(), sent)
-                sent += 1
-            if chunk:
-                os.write(self.master, chunk)
-            time.sleep(0.002)
 
 
 def _answer(executor, client, request, timeout_s=30.0):
