@@ -6,7 +6,10 @@
   is done, e.g. the simulated plant after its scenario, or one stopped by the launch) ends it
   cleanly; any other code (a node refusing to start: one log line names the bad value) ends it as a
   failure, so ``ros2 launch`` exits 1 and no half graph keeps running or recording.
-- A node's parameters: the parameter file, then the launch's overrides.
+- A node's parameters: the parameter file, then the launch's overrides. The node's namespace is given ('/'),
+  so launch_ros writes the overrides under the node's own name: with the wildcard ``/**`` it would use
+  otherwise, a section of the node in the file (config/rig.yaml's ``recorder:``) would beat them (rcl applies
+  a node's wildcard entries before its own).
 - The live view (``live:=true``) is the one node that is not required: a viewer's server that fails or
   exits is logged and the rig runs on (it is never on the control path).
 """
@@ -105,7 +108,7 @@ def required_nodes(graph: Sequence[GraphNode], parameters: Mapping[str, list[Any
     the launch when that node's process exits."""
     actions: list[Any] = []
     for node in graph:
-        action = Node(package=PACKAGE, executable=node.name, name=node.name, output='screen',
+        action = Node(package=PACKAGE, executable=node.name, name=node.name, namespace='/', output='screen',
                       parameters=parameters[node.name])
         actions += [action, RegisterEventHandler(OnProcessExit(target_action=action,
                                                                on_exit=_end_launch_on_exit(node.name)))]
@@ -121,7 +124,8 @@ def live_view(context: LaunchContext, parameters: list[Any]) -> list[Any]:
     """The live view's Node action when ``live:=true`` (not required: its exit does not end the launch)."""
     if not flag(context, 'live'):
         return []
-    return [Node(package=PACKAGE, executable='live_view', name='live_view', output='screen', parameters=parameters)]
+    return [Node(package=PACKAGE, executable='live_view', name='live_view', namespace='/', output='screen',
+                 parameters=parameters)]
 
 
 def description(arguments: Sequence[DeclareLaunchArgument],
