@@ -55,6 +55,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         '(default: runs/)')
     p.add_argument('--schedule-cache', metavar='DIR', help='--sim: the controller\'s gain-schedule cache')
     add_live_argument(p)
+    p.add_argument('--announce', type=positive, nargs='?', const=3.0, metavar='S',
+                   help='at the rig, without the light gates: the command announces each passage itself (as '
+                        '`movingmass announce`), the ball to enter the beam S s after it says so (default 3 s)')
     add_config_arguments(p)
     add_truth_arguments(p)
     p.add_argument('--json', action='store_true', help='print one JSON object')
@@ -86,13 +89,22 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args).updated(overrides) if overrides else load_config(args)
     if (args.truth or args.truth_set) and not args.sim:
         raise ConfigError('--truth/--truth-set: the simulated rig only (--sim); a rig is what it is')
+    if args.announce is not None and args.sim:
+        raise ConfigError('--announce: the rig only; the simulated rig announces its passages by its light gates')
+    if args.announce is not None:
+        slowest = min(step.speed_m_s for step in plan.steps)
+        lead = cfg.light_gates.distance_to_beam_m / slowest
+        if args.announce < lead:
+            raise ConfigError(f'--announce {args.announce:g}: at {slowest:g} m/s the load passes the second gate '
+                              f'{lead:.3f} s before it enters; give at least --announce {lead:.3f}')
     if args.live is not None and not args.sim:
         raise ConfigError('--live: --sim only; at the rig the live view runs with the graph '
                           '(ros2 launch movingmass_ros rig.launch.py live:=true)')
     if not args.sim:
         from movingmass_ros.run.rig_series import run_rig_series
         result = run_rig_series(cfg, plan, Path(args.runs_root) / plan.series_id / 'report',
-                                say=None if args.json else print, sim_time=args.clock == 'lockstep')
+                                say=None if args.json else print, sim_time=args.clock == 'lockstep',
+                                announce_in_s=args.announce)
     else:
         from movingmass_ros.run.series import run_sim_series
         result, _report = run_sim_series(cfg, plan, Path(args.runs_root), lockstep=args.clock != 'realtime',

@@ -51,6 +51,8 @@ RECORDER_STATUS = '/recorder/status'
 RUN_INFO = '/run_info'
 START = '/sim/start'
 SERIES = '/series/plan'
+PASSAGE_SOURCES = ('light_gate', 'announce', 'series')
+"""The nodes that publish passages: the light gate, and without it `movingmass announce` and `series --announce`."""
 
 # Periodic data: reliable, a deep queue so a slow subscriber loses nothing in lockstep, and transient
 # local: a subscriber that matches late (discovery can take seconds) still gets the last 200 samples.

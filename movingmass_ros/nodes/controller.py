@@ -44,6 +44,7 @@ from movingmass_ros.nodes.common import (
     MASS,
     MODAL_STATE,
     PASSAGE,
+    PASSAGE_SOURCES,
     RECORDER_STATUS,
     SERIES,
     STATUS,
@@ -88,7 +89,7 @@ class ControllerNode(RigNode):
         self.started_s = now_s(self)
         self.n_sensors = len(cfg.sensors.positions_m)
         self.state_intake = Intake(self, MODAL_STATE, self.auth, ('estimator',), TickSequence(ctl.period_s))
-        self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
+        self.passage_intake = Intake(self, PASSAGE, self.auth, PASSAGE_SOURCES)
         self.sample_intake = Intake(self, DEFLECTION, self.auth, SAMPLE_SOURCES, TickSequence(ctl.period_s),
                                     sample_bound(self.n_sensors))
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))

@@ -40,6 +40,7 @@ from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
     PASSAGE,
+    PASSAGE_SOURCES,
     RAW,
     STREAM_QOS,
     now_s,
@@ -77,7 +78,7 @@ class SensorDriverNode(ManagedRigNode):
         self.rate_hz = settings['sensor_rate_hz']
         self.rest = RestWindow(n, max(1, round(settings['tare_s'] * self.rate_hz)))   # distances, m
         self.loads: list[tuple[str, float, float]] = []     # passages announced: (name, from, until), s
-        self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate', 'announce'))
+        self.passage_intake = Intake(self, PASSAGE, self.auth, PASSAGE_SOURCES)
         self.create_subscription(LoadPassage, PASSAGE, self.failures.wrap(self.on_passage), EVENT_QOS)
         self.create_service(Trigger, '~/tare', self.on_tare)
         self.pub = self.create_publisher(BeamDeflection, DEFLECTION, STREAM_QOS)

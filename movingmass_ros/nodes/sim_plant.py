@@ -59,6 +59,7 @@ from movingmass_ros.nodes.common import (
     GATE_PULSE,
     MASS,
     PASSAGE,
+    PASSAGE_SOURCES,
     RAW,
     START,
     STATUS,
@@ -128,7 +129,7 @@ class SimPlantNode(RigNode):
         self.status_intake = Intake(self, STATUS, self.auth, ('shaker_driver',))
         self.status_tick = 0             # the tick of the last status integrated: older ones are refused
         self.status_sub = self.create_subscription(ShakerStatus, STATUS, self.on_status, STREAM_QOS)
-        self.passage_intake = Intake(self, PASSAGE, self.auth, ('light_gate',))
+        self.passage_intake = Intake(self, PASSAGE, self.auth, PASSAGE_SOURCES)
         self.passage_sub = (self.create_subscription(LoadPassage, PASSAGE, self.on_passage, EVENT_QOS)
                             if self.lockstep else None)
         self.start_signal = not settings['wait_for_start']

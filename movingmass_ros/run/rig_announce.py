@@ -25,7 +25,7 @@ from rclpy.parameter import Parameter
 
 from movingmass_ros.core.gates import FIRST, SECOND, GateEvent, PassageDetector
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, authenticator, now_s, seconds
+from movingmass_ros.nodes.common import EVENT_QOS, PASSAGE, authenticator, now_s, seconds, to_time
 from movingmass_ros.nodes.light_gate import passage_msg
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.launcher import RunError
@@ -84,6 +84,26 @@ def gate_event(cfg: RigConfig, speed_m_s: float, t_second_s: float) -> GateEvent
     return event
 
 
+def announced_passage(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_s: float) -> tuple[LoadPassage, float]:
+    """The passage the gates would announce of a load of ``mass_kg`` at ``speed_m_s`` entering at ``entry_s`` (graph
+    time), unsigned, and the time its second pulse would come (when to publish it: stamp it then with
+    :func:`decided_now`). Its id is the wall clock's second (the gates count from 1: the two never meet).
+
+    Raises:
+        ConfigError: the gates would reject that speed (named).
+    """
+    t_second = entry_s - cfg.light_gates.distance_to_beam_m / speed_m_s
+    event = replace(gate_event(cfg, speed_m_s, t_second), passage_id=int(time.time()) % 2**32)
+    return passage_msg(event, mass_kg), t_second
+
+
+def decided_now(msg: LoadPassage, node: Node) -> LoadPassage:
+    """``msg`` stamped as decided now, on ``node``'s clock (a passage that arrives more than 0.1 s after its
+    decision is refused; a wait for the second gate's time overshoots by up to a spin's 0.1 s)."""
+    msg.header.stamp = to_time(now_s(node))
+    return msg
+
+
 def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: float | None = None,
                  entry_at_s: float | None = None, sim_time: bool = False, say: Callable[[str], None] = print,
                  timeout_s: float = 30.0) -> dict[str, Any]:
@@ -126,18 +146,18 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
                                'announce after it')
 
         refuse_overlap()
-        event = replace(gate_event(cfg, speed_m_s, t_second), passage_id=int(time.time()) % 2**32)
+        msg, _ = announced_passage(cfg, mass_kg, speed_m_s, entry)
         spin_until(executor, lambda: now_s(node) >= t_second, deadline + (t_second - now),
                    'the time of the second gate')
         refuse_overlap()                        # one announced while this one waited
-        msg = passage_msg(event, mass_kg)
-        node.pub.publish(node.auth.sign(PASSAGE, msg))
-        say(f'passage {event.passage_id} announced: {mass_kg:g} kg at {event.speed_m_s:.3f} m/s, enters at '
-            f'{event.entry_s:.3f} s, leaves at {event.entry_s + event.traverse_s:.3f} s')
+        node.pub.publish(node.auth.sign(PASSAGE, decided_now(msg, node)))
+        say(f'passage {msg.passage_id} announced: {mass_kg:g} kg at {msg.speed:.3f} m/s, enters at '
+            f'{seconds(msg.entry_stamp):.3f} s, leaves at {seconds(msg.exit_stamp):.3f} s')
         try:                                    # latched until the load is over (another announce sees it)
             spin_until(executor, lambda: now_s(node) >= end, time.monotonic() + (end - now_s(node)) + timeout_s,
                        'the end of the passage')
         except KeyboardInterrupt:
             say('stopped before the passage was over: it stays announced to the nodes that have it')
-    return {'passage_id': event.passage_id, 'mass_kg': mass_kg, 'speed_m_s': event.speed_m_s,
-            'entry_s': event.entry_s, 'exit_s': event.entry_s + event.traverse_s, 'decided_s': event.decided_s}
+    return {'passage_id': msg.passage_id, 'mass_kg': mass_kg, 'speed_m_s': msg.speed,
+            'entry_s': seconds(msg.entry_stamp), 'exit_s': seconds(msg.exit_stamp),
+            'decided_s': seconds(msg.header.stamp)}

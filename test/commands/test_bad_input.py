@@ -110,3 +110,10 @@ def test_live_is_refused_at_the_rig_and_a_port_out_of_range_before_any_graph(cap
         main(['sim-run', *ONE_LOAD, '--live', '70000'])
     err = capsys.readouterr().err
     assert exited.value.code == 2 and 'argument --live: 70000 is not a port (0..65535; 0: a free one)' in err, err
+
+
+def test_series_announce_is_refused_in_simulation_and_below_the_gate_to_beam_time(capsys, tmp_path):
+    line = _fails(capsys, tmp_path, 'series', '--sim', *ONE_LOAD, '--control', 'tv', '--announce')
+    assert '--announce: the rig only; the simulated rig announces its passages by its light gates' in line, line
+    line = _fails(capsys, tmp_path, 'series', '--mass', '0.4', '--speed', '0.2', '--control', 'tv', '--announce', '0.1')
+    assert '--announce 0.1: at 0.2 m/s the load passes the second gate 0.250 s before it enters' in line, line

@@ -93,8 +93,10 @@ def _params(cfg, key: RunKey, ports: list[str], bags: Path) -> dict:
     return doc
 
 
-@pytest.mark.timeout(300)
-def test_a_two_passage_series_on_the_rig_graph_of_the_rig_file(tmp_path, ros_env):
+def _series_on_the_rig(tmp_path, ros_env, options, on_line):
+    """The rig's graph on emulated hardware and `movingmass series` on it (``options`` added), ``on_line(line,
+    ball, separations)`` called on every line it says; (what it said, its exit code and stderr, the nodes'
+    exit codes, the ball, the DAQ's log)."""
     cfg = params.load()
     ball = Ball(cfg)
     range_m = next(s.default for s in params.NODE_SPECS['sensor_driver'] if s.name == 'measuring_range_m')
@@ -113,27 +115,28 @@ def test_a_two_passage_series_on_the_rig_graph_of_the_rig_file(tmp_path, ros_env
         err = (tmp_path / 'series.err').open('w')     # a file, not a pipe nobody reads: its logs never block it
         series = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.cli', 'series', '--mass', str(MASS),
                                    '--speed', str(SPEED), '--control', 'none', 'tv', '--series-id', 'rig_emulated',
-                                   '--runs-root', str(tmp_path / 'out'), '--set', f'security.key_file={key.path}'],
-                                  env=ros_env, stdout=subprocess.PIPE, stderr=err, text=True, pass_fds=(key.fd,))
+                                   '--runs-root', str(tmp_path / 'out'), '--set', f'security.key_file={key.path}',
+                                   *options], env=ros_env, stdout=subprocess.PIPE, stderr=err, text=True,
+                                  pass_fds=(key.fd,))
         lines: queue.Queue[str | None] = queue.Queue()
         threading.Thread(target=lambda: [*map(lines.put, series.stdout), lines.put(None)], daemon=True).start()
         while (line := _next_line(lines, series, files)) is not None:      # what the operator reads
             said.append(line.rstrip())
-            if ' roll the ' in line or 'roll it again' in line:
-                processes.check()
-                time.sleep(OPERATOR_S)    # the operator fetches the ball: the beam is at rest by then
-                ball.roll(separations)
+            processes.check()
+            on_line(line, ball, separations)
         code = series.wait(timeout=60)
         err.close()
-        errors = (tmp_path / 'series.err').read_text()
     finally:
         exits = processes.stop()
         for las in lasers:
             las.stop.set()
         key.close()
     print('\n'.join(said))
-    assert code == 0, errors[-3000:] + '\n'.join(said)
-    assert exits == {n.name: 0 for n in RIG}, exits
+    return said, code, (tmp_path / 'series.err').read_text(), exits, ball, daq_log
+
+
+def _check_passages(said, ball, tmp_path, cfg):
+    """Both passages recorded as the rig file splits them, each replayed to its commands; the peak voltage."""
     assert '[1/2] roll the 0.371 kg ball at 0.5 m/s (none, repeat 1)' in said
     assert '[2/2] roll the 0.371 kg ball at 0.5 m/s (tv, repeat 1)' in said
     assert 'replay reproduces 2 of 2 passages; report: ' in said[-1]
@@ -153,8 +156,40 @@ def test_a_two_passage_series_on_the_rig_graph_of_the_rig_file(tmp_path, ros_env
         assert recorded >= doc['pre_trigger_s'] + cfg.beam.length_m / SPEED + doc['settle_s'] - 0.1
         assert peak == pytest.approx(peak_emulated, rel=0.02)
         commanded = max(commanded, float(np.nanmax(np.abs(run.u_command))))
+    return commanded
+
+
+@pytest.mark.timeout(300)
+def test_a_two_passage_series_on_the_rig_graph_of_the_rig_file(tmp_path, ros_env):
+    def operator(line, ball, separations):
+        if ' roll the ' in line or 'roll it again' in line:
+            time.sleep(OPERATOR_S)    # the operator fetches the ball: the beam is at rest by then
+            ball.roll(separations)
+
+    said, code, errors, exits, ball, daq_log = _series_on_the_rig(tmp_path, ros_env, [], operator)
+    assert code == 0, errors[-3000:] + '\n'.join(said)
+    assert exits == {n.name: 0 for n in RIG}, exits
+    commanded = _check_passages(said, ball, tmp_path, params.load())
     writes = [json.loads(line)['data'] for line in daq_log.read_text().splitlines() if '"write"' in line]
     print(f'the shaker driver wrote {len(writes)} voltages to the analog output, peak {max(map(abs, writes)):.4f} V '
           f'(the controller\'s commands in the bags: {commanded:.4f} V), the last {writes[-1]} V')
     assert commanded > 0.01 and max(map(abs, writes)) == pytest.approx(commanded, abs=1e-12)
     assert writes[-1] == 0.0
+
+
+@pytest.mark.timeout(300)
+def test_without_the_gates_the_series_announces_each_passage_and_says_when_the_ball_must_enter(tmp_path, ros_env):
+    """`series --announce 2.5`: the counter never fires; the command announces each passage itself and says when
+    the ball must enter the beam; the operator lets it enter then (the emulated ball, on the graph's clock)."""
+    def operator(line, ball, _separations):
+        if 'no gates: let it enter the beam in ' in line:
+            entry = float(line.rsplit(' at ', 1)[1].removesuffix(' s\n').removesuffix(' s'))
+            ball.entry_s = time.monotonic() + (entry - time.time())
+
+    said, code, errors, exits, ball, _ = _series_on_the_rig(tmp_path, ros_env, ['--announce', '2.5'], operator)
+    assert code == 0, errors[-3000:] + '\n'.join(said)
+    assert exits == {n.name: 0 for n in RIG}, exits
+    assert sum('no gates: let it enter the beam in 2.5 s' in line for line in said) == 2
+    commanded = _check_passages(said, ball, tmp_path, params.load())
+    print(f'tv on the announced passage: peak {commanded:.4f} V')
+    assert commanded > 0.01
