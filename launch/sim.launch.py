@@ -36,9 +36,9 @@ ARGUMENTS = [
              'movingmass_ros/truth.py); empty: simulation.truth_file of the parameter file'),
     argument('stay_up', 'false', 'true: the graph stays up after the scenario (stop it with Ctrl-C)',
              ('true', 'false')),
-    argument('autostart', 'true', 'the drivers (managed nodes: light_gate, shaker_driver) configure and activate '
-             'themselves; false: they wait for `ros2 lifecycle set /NODE configure` and `activate` (the plant waits '
-             'for them)', ('true', 'false')),
+    argument('autostart', 'true', 'the managed nodes (sim_plant, light_gate, shaker_driver) configure and activate '
+             'themselves; false: they wait for `ros2 lifecycle set /NODE configure` and `activate` (the plant starts '
+             'once it and they are active)', ('true', 'false')),
     argument(*LIVE_ARGUMENT),
 ]
 
@@ -53,7 +53,7 @@ def nodes(context):
         'sim_plant': {'clock_mode': value['clock_mode'], 'scenario_file': value['scenario'],
                       'mass_kg': positive_or_nan(context, 'mass'), 'speed_m_s': positive_or_nan(context, 'speed'),
                       'wait_for_nodes': ','.join(n.name for n in SIM if n.name != 'sim_plant'),
-                      'exit_when_done': not flag(context, 'stay_up')},
+                      'exit_when_done': not flag(context, 'stay_up'), 'autostart': flag(context, 'autostart')},
         'shaker_driver': {'autostart': flag(context, 'autostart')},
         'light_gate': {'autostart': flag(context, 'autostart')},
         'recorder': {'root': value['runs_root'], 'scenario_file': value['scenario'],

@@ -21,6 +21,11 @@ the light-gate pulses, as a misbehaving rig would.
 
 It starts once the subscribers in ``expected_subscribers`` are matched (no sleeps), so the first
 samples and gate pulses reach them, and, with ``wait_for_start``, once /sim/start arrives.
+
+A managed node, as the rig's drivers are (``nodes.base.ManagedRigNode``): it starts only once active;
+``deactivate`` stops its output (no sample, gate pulse, mass or /clock goes out; in real time the simulated
+rig goes on moving, as a rig whose lasers are switched off; in lockstep its clock holds), ``activate`` resumes
+it (lockstep: the tick held is sent again).
 """
 
 from __future__ import annotations
@@ -52,7 +57,7 @@ from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.core.sim_rig import RigEvents, load_windows, raw_deflection, raw_sample_times, subscriber_counts
 from movingmass_ros.core.tare import Tare
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.nodes.base import RigNode
+from movingmass_ros.nodes.base import ManagedRigNode
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
@@ -85,7 +90,7 @@ def _or(value: float, default: float) -> float:
     return default if math.isnan(value) else value
 
 
-class SimPlantNode(RigNode):
+class SimPlantNode(ManagedRigNode):
     """The ``sim_plant`` node (the module docstring says what it does)."""
 
     NODE_NAME = 'sim_plant'
@@ -156,6 +161,7 @@ class SimPlantNode(RigNode):
             f'{self.period * 1e3:g} ms, truth with {self.plant.model.n} modes'
             + (f', apart from the model in {self.truth}' if self.truth else '')
             + f' (maps in {time.monotonic() - started:.2f} s); waiting for {dict(self.expected)}')
+        self.autostart()
 
     # ---- start ----------------------------------------------------------------------------
 
@@ -175,6 +181,8 @@ class SimPlantNode(RigNode):
             missing.append(f'a message on {START}')
         if self.readiness is not None:
             missing += [f'node {name} ready' for name in self.readiness.not_ready(self.wait_for_nodes)]
+        if not self.active:
+            missing.append('its own activation (lifecycle)')
         return missing
 
     def on_start(self, msg: SimStart) -> None:
@@ -196,6 +204,8 @@ class SimPlantNode(RigNode):
                 self.get_logger().error(f'not started after {self.start_timeout:g} s: waiting for '
                                         + ', '.join(missing))
                 self.start_deadline = now + self.start_timeout
+            return
+        if not self.active:          # lockstep: the clock holds while the output is stopped
             return
         what = self.pace.watch(now)
         if what == 'missed':
@@ -326,9 +336,18 @@ class SimPlantNode(RigNode):
         return 'simulated rig'
 
     def send(self, out: list[tuple[Any, Any]]) -> None:
+        """Publish a tick's messages (nothing while not active: the output is stopped)."""
+        if not self.active:
+            return
         for pub, msg in out:
             pub.publish(msg)
         self.pace.resent(time.monotonic())
+
+    def start(self) -> None:
+        """Activated: in lockstep the tick held while inactive goes out again (its answers are still due)."""
+        self.active = True
+        if self.lockstep and self.pace.phase is Phase.RUNNING:
+            self.send(self.outbox)
 
 
 def main(args: list[str] | None = None) -> int:

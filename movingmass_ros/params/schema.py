@@ -228,6 +228,9 @@ SPEC_BY_NAME: dict[str, ParamSpec] = {s.name: s for s in SPECS}
 # choices, not physics: each has a default.
 NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
     'sim_plant': (
+        ParamSpec('autostart', bool, '', 'configure and activate at start (a managed node, as the rig\'s drivers; '
+                  'false: it waits for `ros2 lifecycle set /sim_plant configure`, then activate, before tick 0)',
+                  default=True),
         ParamSpec('clock_mode', str, '', 'lockstep: publish /clock and advance one tick per shaker status (and '
                   'light-gate answer to a gate-2 pulse); realtime: a wall-clock timer at the control period',
                   default='lockstep',

@@ -4,15 +4,18 @@ commanding 0 V and saying why) and activate it again (the law's commands applied
 law resumes too, unless its deflection guard opened the loop while the beam went uncontrolled (then 0 V
 until the next load: the guard's rule)."""
 
+import itertools
+import time
+
 import pytest
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
-from movingmass_interfaces.msg import ShakerStatus
+from movingmass_interfaces.msg import BeamDeflection, ShakerStatus
 
 from movingmass_ros import params
 from movingmass_ros.core.control_loop import DRIVER_INACTIVE
-from movingmass_ros.core.plant import Scenario
-from movingmass_ros.nodes.common import STATUS, STREAM_QOS
+from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.nodes.common import DEFLECTION, STATUS, STREAM_QOS
 from movingmass_ros.run.graph import run_graph
 
 pytestmark = pytest.mark.integration
@@ -63,3 +66,43 @@ def test_deactivating_the_shaker_driver_mid_passage_gives_0_v_at_once_and_activa
     assert any(abs(v) > 1e-3 for v in before) and any(abs(v) > 1e-3 for v in after), (before, after)
     assert not any(commands[k].reason.startswith(DRIVER_INACTIVE) for k in range(on_at + 3, on_at + 30))
     assert not any(statuses[k].faults & ShakerStatus.FAULT_INACTIVE for k in range(on_at + 3, on_at + 30))
+
+
+@pytest.mark.realtime        # a stopped output in real time: the wall clock goes on
+def test_the_simulated_plant_is_managed_deactivate_stops_its_output_and_activate_resumes_it(ros_domain, tmp_path):
+    """The plant in real time, deactivated mid-run through /sim_plant/change_state: no sample is published while
+    it is inactive (the simulated beam goes on: the ticks of that time never come), then they resume."""
+    cfg = params.load().updated({'controller.mode': 'tv'})
+    T = cfg.controller.period_s
+    scenario = Scenario.single(cfg, 0.371, 0.5)
+    samples: dict[int, float] = {}
+    state: dict = {'calls': []}
+
+    def hook(observer, _processes):
+        if 'change' not in state:
+            state['change'] = observer.create_client(ChangeState, '/sim_plant/change_state')
+            state['get'] = observer.create_client(GetState, '/sim_plant/get_state')
+            observer.create_subscription(BeamDeflection, DEFLECTION,
+                                         lambda m: samples.setdefault(m.tick, time.monotonic()), STREAM_QOS)
+            return
+        calls, tick = state['calls'], max(samples, default=0)
+        if not calls and tick > 60 and state['change'].service_is_ready():
+            calls.append((tick, state['change'].call_async(
+                ChangeState.Request(transition=Transition(id=Transition.TRANSITION_DEACTIVATE)))))
+        elif len(calls) == 1 and calls[0][1].done() and 'state' not in state:
+            state['state'] = state['get'].call_async(GetState.Request())
+            state['off_s'] = time.monotonic()
+        elif len(calls) == 1 and 'off_s' in state and time.monotonic() > state['off_s'] + OFF_TICKS * T:
+            calls.append((tick, state['change'].call_async(
+                ChangeState.Request(transition=Transition(id=Transition.TRANSITION_ACTIVATE)))))
+
+    run_graph(cfg, scenario, lockstep=False, domain=ros_domain, run_dir=tmp_path / 'run', hook=hook)
+    (off_at, off), (on_at, on) = state['calls']
+    assert off.result().success and on.result().success
+    assert state['state'].result().current_state.label == 'inactive'
+    ticks = sorted(samples)
+    gaps = [(a, b) for a, b in itertools.pairwise(ticks) if b > a + 1]
+    print(f'deactivated at tick {off_at}, activated at tick {on_at}: the samples skip {gaps} '
+          f'({sum(b - a - 1 for a, b in gaps)} ticks not published while inactive)')
+    assert len(gaps) == 1 and gaps[0][0] >= off_at and gaps[0][1] - gaps[0][0] - 1 >= OFF_TICKS - 2
+    assert ticks[-1] == SampledPlant.tick_count(cfg, scenario) - 1     # then to the end of the scenario
