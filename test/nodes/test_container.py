@@ -20,8 +20,8 @@ def test_help_names_the_usage_and_every_composed_nodes_settings():
 def test_a_node_it_does_not_know_is_refused_with_the_known_ones():
     res = _container('estimator', 'controlller')
     assert res.returncode == 2 and res.stderr.strip().splitlines() == [
-        'container: controlller: the nodes are controller, estimator, light_gate, recorder, sensor_driver, '
-        'shaker_driver, sim_plant']
+        'container: controlller: the nodes are controller, estimator, light_gate, live_view, recorder, '
+        'sensor_driver, shaker_driver, sim_plant']
 
 
 def test_every_node_has_help(ros_env):
