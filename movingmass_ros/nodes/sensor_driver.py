@@ -85,7 +85,9 @@ class SensorDriverNode(ManagedRigNode):
         self.pub_raw = self.create_publisher(BeamDeflectionRaw, RAW, STREAM_QOS)
         self.ticker = self.create_timer(cfg.controller.period_s, self.on_tick, autostart=False)
         self.get_logger().info(f'lasers on {list(settings["ports"])} at {settings["baud"]} baud, MR '
-                               f'{self.range_m * 1e3:g} mm; taring for {settings["tare_s"]:g} s once active')
+                               f'{self.range_m * 1e3:g} mm; taring for {settings["tare_s"]:g} s once active. This '
+                               f'driver only reads the lasers: set their output rate to sensor_rate_hz '
+                               f'({settings["sensor_rate_hz"]:g} Hz) and their averaging on the lasers themselves')
         self.autostart()
 
     def open(self) -> str:
