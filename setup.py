@@ -30,7 +30,8 @@ setup(
     # rclpy, the messages, numpy, scipy, yaml, matplotlib and pyserial come from rosdep (package.xml)
     # on a rig and from requirements/*.txt here. These have no rosdep key, so they are declared here.
     install_requires=['setuptools', 'rosbags', 'mcap', 'mcap-ros2-support', 'foxglove-sdk'],
-    extras_require={'test': ['pytest', 'pytest-timeout', 'control', 'websockets']},
+    extras_require={'test': ['pytest', 'pytest-timeout', 'control', 'websockets'],
+                    'cluster': ['dask[distributed]']},     # movingmass sweep --scheduler
     zip_safe=True,
     maintainer='movingmass_ros developers',
     maintainer_email='movingmass@example.com',

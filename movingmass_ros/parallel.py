@@ -1,4 +1,5 @@
-"""Independent pieces of work spread over forked worker processes, the results in input order."""
+"""Independent pieces of work spread over forked worker processes, or over a Dask cluster's workers, the
+results in input order."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from typing import Any, TypeVar
+
+from movingmass_ros.errors import ConfigError
 
 T = TypeVar('T')
 R = TypeVar('R')
@@ -45,3 +48,28 @@ def parallel_map(fn: Callable[[T], R], items: Iterable[T], jobs: int) -> Iterato
             yield from pool.map(_call, [(fn, i) for i in range(len(work))])
     finally:
         _ITEMS = ()
+
+
+def cluster_map(fn: Callable[[T], R], items: Iterable[T], scheduler: str) -> Iterator[R]:
+    """``fn`` of every item on the workers of the Dask cluster whose scheduler is at ``scheduler``
+    (``tcp://host:port``), yielded in the items' order as each becomes available. Each item is a task; a worker
+    that is lost has its tasks run again on the others (the scheduler's rule, up to its ``allowed-failures``).
+    ``fn`` must be importable on the workers (the package installed there) and the items and results must
+    pickle.
+
+    Raises:
+        ConfigError: dask.distributed is not installed, or no scheduler answers at ``scheduler`` (named).
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError(f'--scheduler {scheduler}: dask.distributed is not installed '
+                          '(pip install "dask[distributed]")') from None
+    try:
+        client = Client(scheduler, timeout='30s', set_as_default=False)
+    except (OSError, TimeoutError) as err:
+        raise ConfigError(f'--scheduler {scheduler}: no Dask scheduler answers there ({err})') from None
+    with client:
+        futures = client.map(fn, list(items), pure=False)
+        for future in futures:
+            yield future.result()

@@ -33,7 +33,7 @@ from movingmass_ros.core.preview import PreviewDesign
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for, simulate
 from movingmass_ros.errors import ConfigError
-from movingmass_ros.parallel import parallel_map
+from movingmass_ros.parallel import cluster_map, parallel_map
 from movingmass_ros.params import RigConfig
 from movingmass_ros.truth import truth_config
 
@@ -191,8 +191,9 @@ def _run_one(args: tuple[RigConfig, Group]) -> tuple[list[dict[str, Any]], float
 
 
 def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
-          progress: Callable[[int, int, str], None] | None = None) -> SweepResult:
-    """Run every passage of the grid on ``jobs`` processes (1: here)."""
+          progress: Callable[[int, int, str], None] | None = None, scheduler: str | None = None) -> SweepResult:
+    """Run every passage of the grid on ``jobs`` processes (1: here), or with ``scheduler`` on the workers of
+    that Dask cluster (a task per group: one load's passages, its seeds, controllers and beliefs)."""
     for overrides in grid.overrides():        # every combination must validate before the first passage
         for truth in grid.truth_overlays():
             truth_config(cfg.updated(overrides), truth)
@@ -202,7 +203,8 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
     rows: list[dict[str, Any]] = []
     simulated = 0.0
     done = 0
-    results = parallel_map(_run_one, [(cfg, g) for g in work], jobs)
+    tasks = [(cfg, g) for g in work]
+    results = cluster_map(_run_one, tasks, scheduler) if scheduler else parallel_map(_run_one, tasks, jobs)
     for group, (group_rows, group_s) in zip(work, results, strict=True):
         rows += group_rows
         simulated += group_s
@@ -211,4 +213,5 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
             progress(done, total, f'passages ({group.mass_kg:g} kg, {group.speed_m_s:g} m/s)')
     positions = tuple(f'{x:g}' for x in cfg.sensors.positions_m)
     return SweepResult(rows, simulated, time.monotonic() - start, positions, tuple(n for n, _v in grid.sets),
-                       {'passages': total, 'jobs': jobs}, tuple(n for n, _v in grid.truths))
+                       {'passages': total, 'jobs': jobs, 'scheduler': scheduler or ''},
+                       tuple(n for n, _v in grid.truths))

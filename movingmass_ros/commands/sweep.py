@@ -46,6 +46,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--noise', type=float, metavar='M', help='sensor noise std, m (default: simulation.sensor_noise_m)')
     p.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
                    help='processes (default: the number of cores)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='run the passages on the workers of this Dask cluster (e.g. tcp://10.0.0.5:8786: `dask '
+                        'scheduler`, then `dask worker ADDRESS` on machines that have this package), instead of '
+                        '--jobs local processes; the same rows')
     p.add_argument('--out', required=True, metavar='DIR', help='directory of sweep.csv, sweep.json and the figures')
     p.add_argument('--no-figures', action='store_true', help='skip the figures (matplotlib)')
     p.add_argument('--params', metavar='FILE', help='ROS 2 parameter file (default: config/rig.yaml)')
@@ -107,7 +111,7 @@ def write(result: SweepResult, out: Path) -> dict[str, Path]:
         writer.writeheader()
         writer.writerows(rows)
     summary = {'passages': result.meta['passages'], 'simulated_s': result.simulated_s, 'wall_s': result.wall_s,
-               'rtf': result.rtf, 'jobs': result.meta['jobs'],
+               'rtf': result.rtf, 'jobs': result.meta['jobs'], 'scheduler': result.meta['scheduler'],
                'rows': [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
                         for r in rows]}
     (out / 'sweep.json').write_text(json.dumps(summary, indent=1) + '\n')
@@ -118,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the subcommand on the parsed ``args``; its exit code (bad input raises, naming it)."""
     cfg = params.load(args.params)
     grid = grid_of(args)
-    result = sweep(cfg, grid, args.jobs, Progress('sweep'))
+    result = sweep(cfg, grid, args.jobs, Progress('sweep'), scheduler=args.scheduler)
     out = Path(args.out)
     paths = write(result, out)
     if not args.no_figures:
@@ -126,8 +130,9 @@ def run(args: argparse.Namespace) -> int:
 
         paths.update(plot_sweep(result.rows, out))
     worst = max((r['peak_beam_pct'] for r in result.rows if r['control'] != 'none'), default=math.nan)
+    where = f'the cluster at {args.scheduler}' if args.scheduler else f'{result.meta["jobs"]} processes'
     print(f'{result.meta["passages"]} passages ({len(result.rows)} rows), {result.simulated_s:.1f} s simulated in '
-          f'{result.wall_s:.1f} s on {result.meta["jobs"]} processes (rtf {result.rtf:.0f}); worst controlled peak '
+          f'{result.wall_s:.1f} s on {where} (rtf {result.rtf:.0f}); worst controlled peak '
           f'over the beam {worst:.1f} % of no control')
     for name, path in paths.items():
         print(f'  {name}: {path}')
