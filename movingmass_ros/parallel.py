@@ -66,7 +66,7 @@ def cluster_map(fn: Callable[[T], R], items: Iterable[T], scheduler: str) -> Ite
         raise ConfigError(f'--scheduler {scheduler}: dask.distributed is not installed '
                           '(pip install "dask[distributed]")') from None
     try:
-        client = Client(scheduler, timeout='30s', set_as_default=False)
+        client = Client(scheduler, timeout='10s', set_as_default=False)     # a lab's network answers in far less
     except (OSError, TimeoutError) as err:
         raise ConfigError(f'--scheduler {scheduler}: no Dask scheduler answers there ({err})') from None
     with client:
