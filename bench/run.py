@@ -363,6 +363,28 @@ def lockstep_rtf(cfg: params.RigConfig, work: Path, domain: int, single_process:
     return float(result['realtime_factor']), (c1 - c0) / max(1, k1 - k0)
 
 
+def graph_start(cfg: params.RigConfig, work: Path, domain: int, runs: int = 3) -> dict[str, float]:
+    """Seconds from starting a graph's processes to every node ready (``run_graph``'s startup_s, the median of
+    ``runs``), side by side: each node spawned as a fresh interpreter; forked from this process's node server
+    once it is up (a second graph in a process: the tests, a series); and ``movingmass sim-run`` from its own
+    start, which starts its server too. The controllers read their schedules from a cache (as the tests do)."""
+    scenario = Scenario.single(cfg, 0.371, 1.0)
+    cache = work / 'schedules'
+    settings = {'controller': {'schedule_cache': str(cache)}}
+    run_graph(cfg, scenario, domain=domain, run_dir=work / 'start_warmup', settings=settings)   # cache, server up
+    out: dict[str, float] = {}
+    for name, forked in (('spawned', False), ('forked', True)):
+        out[name] = float(np.median([run_graph(cfg, scenario, domain=domain, run_dir=work / f'start_{name}_{i}',
+                                               settings=settings, node_server=forked)['startup_s']
+                                     for i in range(runs)]))
+    cli = [json.loads(subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', '--mass', '0.371',
+                                      '--speed', '1.0', '--no-record', '--domain', str(domain), '--schedule-cache',
+                                      str(cache), '--json'], check=True, capture_output=True, text=True).stdout)
+           for _ in range(runs)]
+    out['sim_run_cold'] = float(np.median([r['startup_s'] for r in cli]))
+    return out
+
+
 def offline_breakdown(cfg: params.RigConfig) -> dict[str, float]:
     """Where the offline simulator's time goes, per simulated second: the truth plant's maps, the loop."""
     c = cfg.updated({'controller.mode': 'tv'})
@@ -422,6 +444,11 @@ def performance_md(r: dict[str, Any]) -> str:
          f"one passage alone (tv): {r['offline_rtf']:.0f}x real time; the sweep's fixed work "
          f"{sum(sw['fixed_cpu_s'].values()):.2f} s of CPU: rtf <= {sw['rtf_bound']:.0f} with ticks at no cost",
          'rtf >= 1000', met(sw['rtf'] >= 1000)),
+        ('graph start: the processes started to every node ready (`graph_start_s`, median of 3, schedules cached)',
+         f"forked from the node server: {r['graph_start_s']['forked']:.2f} s; `movingmass sim-run` from its own start "
+         f"(its server included): {r['graph_start_s']['sim_run_cold']:.2f} s",
+         f"each node spawned as a fresh interpreter: {r['graph_start_s']['spawned']:.2f} s", '<= 0.7 s',
+         met(r['graph_start_s']['forked'] <= 0.7)),
         ('`movingmass simulate --json`, interpreter start included (median of 5)',
          f"{r['simulate_cli_s']:.2f} s", '-', '<= 1.0 s', met(r['simulate_cli_s'] <= 1.0)),
         ('full node graph in lockstep (a process per node, recorded)',
@@ -516,6 +543,7 @@ def main() -> None:
     lock_single, lock_single_cpu = lockstep_rtf(cfg, work, base[3], single_process=True)
     lock_composed, lock_composed_cpu = lockstep_rtf(cfg, work, base[5], compose=CONTROL_PATH)
     sweep_result = sweep_speed(cfg)
+    start = graph_start(cfg, work, base[2])
     cli_s, cli_import_s = wall_s(SIMULATE_CLI), wall_s(SIMULATE_IMPORTS)
     say('simulation speed')
     results = {
@@ -532,7 +560,7 @@ def main() -> None:
         'compute_per_tick_ms': {k: v for k, v in _stats_ms(compute).items() if k != 'max'},
         'synthesis': synth, 'stability_map': stab, 'lockstep_rtf': lock, 'offline_rtf': off,
         'lockstep_rtf_single_process': lock_single, 'lockstep_rtf_composed': lock_composed,
-        'offline_breakdown': breakdown,
+        'offline_breakdown': breakdown, 'graph_start_s': start,
         'lockstep_cpu_ms_per_tick': {'processes': lock_cpu * 1e3, 'single_process': lock_single_cpu * 1e3,
                                      'composed': lock_composed_cpu * 1e3},
     }

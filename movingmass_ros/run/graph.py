@@ -21,7 +21,7 @@ from movingmass_interfaces.msg import SeriesPlan as SeriesPlanMsg
 
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.dds import use_profile
-from movingmass_ros.graph import LIVE_VIEW, SIM
+from movingmass_ros.graph import LIVE_VIEW, NODES, SIM
 from movingmass_ros.nodes.common import (
     DEFLECTION,
     EVENT_QOS,
@@ -45,8 +45,13 @@ from movingmass_ros.run.launcher import (
     write_run_files,
 )
 from movingmass_ros.run.observer import Observer
+from movingmass_ros.runtime.node_server import shared_server
 from movingmass_ros.series import SeriesPlan
 from movingmass_ros.truth import truth_overlay
+
+PRELOADED = ('rclpy', 'rclpy.executors', 'numpy', 'scipy.linalg', 'movingmass_ros.nodes.container',
+             *(f'movingmass_ros.nodes.{name}' for name in NODES))
+"""What the node server imports once for every node process it forks (what each of them imports)."""
 
 
 def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_process: bool = False,
@@ -57,7 +62,7 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
               settings: Mapping[str, Mapping[str, Any]] | None = None,
               compose: Sequence[str] = (), series: SeriesPlan | None = None, streams: bool = True,
               key: RunKey | None = None, truth: Mapping[str, Any] | None = None,
-              live: bool = False) -> dict[str, Any]:
+              live: bool = False, node_server: bool = True) -> dict[str, Any]:
     """Start the simulated graph, pass the scenario, stop it; the metrics and the run's facts (and, with
     ``trace``, the per-tick record of what the nodes exchanged under the key 'trace'). With
     ``record_root``, the recorder writes the run's bag there ('bag' is its directory), or with ``split``
@@ -75,6 +80,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
     directory for the plant and the recorder; the result's 'truth' is the overlay the plant used. ``live``:
     the live view (movingmass_ros.nodes.live_view) runs beside the graph, at its default address
     (ws://127.0.0.1:8765) unless ``settings['live_view']`` says otherwise; the run waits for it too.
+    ``node_server``: the node processes are forked from this process's node server (runtime.node_server: their
+    imports done once); False: each spawned as a fresh interpreter, as ``ros2 run`` starts it.
 
     Raises:
         RunError: a node failed to start or died, or the run timed out.
@@ -142,7 +149,8 @@ def run_graph(cfg: Any, scenario: Scenario, *, lockstep: bool = True, single_pro
                     in_process.append(node.node_class()(context=context))
                     executor.add_node(in_process[-1])
             else:
-                processes = Processes(graph, files, env, compose, pass_fds=() if key is None else (key.fd,))
+                processes = Processes(graph, files, env, compose, pass_fds=() if key is None else (key.fd,),
+                                      server=shared_server(env, PRELOADED) if node_server else None)
             _wait_for_nodes(observer, executor, processes, [n.name for n in graph], started + 120.0,
                             recording=recording, bag_at_start=split == 'session' and series is None)
             observer.start()

@@ -30,6 +30,7 @@ from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
 from movingmass_ros.graph import GraphNode
 from movingmass_ros.params import RigConfig
+from movingmass_ros.runtime.node_server import ForkedNode, NodeServer
 from movingmass_ros.scenario import scenario_to_dict
 
 
@@ -121,8 +122,9 @@ class Processes:
     runs them all, and is named ``CONTAINER`` here (kill, restart, logs)."""
 
     def __init__(self, graph: Sequence[GraphNode], files: RunFiles, env: Mapping[str, str],
-                 compose: Sequence[str] = (), pass_fds: Sequence[int] = ()) -> None:
-        self.children: dict[str, subprocess.Popen[bytes]] = {}
+                 compose: Sequence[str] = (), pass_fds: Sequence[int] = (), server: NodeServer | None = None) -> None:
+        self.children: dict[str, subprocess.Popen[bytes] | ForkedNode] = {}
+        self.server = server                # forks the processes (runtime.node_server); None: spawned
         self.groups = {node.name: [node.module] for node in graph if node.name not in compose}
         composed = [node.name for node in graph if node.name in compose]
         if composed:
@@ -135,11 +137,16 @@ class Processes:
             self._spawn(name, 'wb')
 
     def _spawn(self, name: str, mode: str) -> None:
-        log = self.files.log(name).open(mode)
-        cmd = [sys.executable, '-m', *self.groups[name], '--ros-args', '--params-file', str(self.files.params_file)]
-        self.children[name] = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
-                                               preexec_fn=_die_with_parent, pass_fds=self.pass_fds)
-        log.close()
+        module, *args = self.groups[name]
+        ros_args = ['--ros-args', '--params-file', str(self.files.params_file)]
+        with self.files.log(name).open(mode) as log:
+            if self.server is not None:
+                self.children[name] = self.server.start(module, [module, *args, *ros_args], self.env, log.fileno(),
+                                                        self.pass_fds, name)
+            else:
+                self.children[name] = subprocess.Popen([sys.executable, '-m', module, *args, *ros_args], env=self.env,
+                                                       stdout=log, stderr=subprocess.STDOUT,
+                                                       preexec_fn=_die_with_parent, pass_fds=self.pass_fds)
 
     def pid(self, name: str) -> int:
         return self.children[name].pid

@@ -10,8 +10,11 @@ from movingmass_ros import params
 from movingmass_ros.core.design import Design
 from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import gains_for, simulate
+from movingmass_ros.graph import SIM
 from movingmass_ros.io.bag import read_bag
 from movingmass_ros.run.graph import run_graph
+
+NODE_NAMES = {n.name for n in SIM}
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -105,7 +108,8 @@ def test_time_stretched_gain_tracks_the_gain_for_the_exact_speed(speed, ros_doma
 
 
 def test_a_killed_sim_run_leaves_no_node_behind(ros_env, tmp_path):
-    """Each node gets SIGTERM when the process that launched it dies (PR_SET_PDEATHSIG), even by SIGKILL."""
+    """Each node gets SIGTERM when the process that launched it dies (PR_SET_PDEATHSIG), even by SIGKILL; so does
+    its node server."""
     import signal
     import subprocess
     import sys
@@ -116,21 +120,34 @@ def test_a_killed_sim_run_leaves_no_node_behind(ros_env, tmp_path):
                              '--clock', 'realtime', '--no-record', '--run-dir', str(run_dir)], env=ros_env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
+    def alive(pid: str) -> bool:
+        """A node process, running (not a zombie): named after its node (forked from the node server, its
+        command line is the server's)."""
+        try:
+            return (Path('/proc') / pid / 'comm').read_text().strip() in NODE_NAMES and \
+                (Path('/proc') / pid / 'stat').read_text().split(') ')[1][0] != 'Z'
+        except OSError:             # gone
+            return False
+
     def nodes() -> list[str]:
-        res = subprocess.run(['pgrep', '-f', '--', f'--params-file {run_dir}/'], capture_output=True, text=True,
-                             check=False)
-        return res.stdout.split()
+        """The run's node processes: the sim-run's children (it adopts them) that are nodes."""
+        try:
+            children = (Path('/proc') / str(proc.pid) / 'task' / str(proc.pid) / 'children').read_text().split()
+        except OSError:
+            return []
+        return [pid for pid in children if alive(pid)]
 
     deadline = time.monotonic() + 120
     while len(nodes()) < 5 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.1)          # polling the process table: nothing to wait on
-    assert len(nodes()) == 5, 'the five nodes did not start'
+    started = nodes()
+    assert len(started) == 5, 'the five nodes did not start'
     proc.send_signal(signal.SIGKILL)
     proc.wait(timeout=30)
     deadline = time.monotonic() + 30
-    while nodes() and time.monotonic() < deadline:
+    while any(map(alive, started)) and time.monotonic() < deadline:
         time.sleep(0.1)
-    assert nodes() == []
+    assert not [pid for pid in started if alive(pid)]
 
 
 def test_sim_run_with_one_gain_mass_applies_that_gain_as_the_offline_simulator_does(sim_run):
