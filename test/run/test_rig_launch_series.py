@@ -6,6 +6,7 @@ ports, the nidaqmx backends of the light gate and the shaker driver); ILD1700 la
 the test rolls it (the counter's gate separation, then the ball's static deflection under the lasers). The
 recorder's split per passage and pre-trigger are the rig file's own: the test sets neither."""
 
+import contextlib
 import json
 import os
 import queue
@@ -78,15 +79,26 @@ def _next_line(lines: queue.Queue, series: subprocess.Popen, files: RunFiles) ->
     try:
         return lines.get(timeout=SILENT_S)
     except queue.Empty:
+        threads = subprocess.run(['ps', '-eLo', 'pid,tid,cls,rtprio,pcpu,stat,wchan:20,comm', '--sort=-pcpu'],
+                                 capture_output=True, text=True, check=False).stdout.splitlines()[:15]
         series.send_signal(signal.SIGINT)
+        last = []
+        with contextlib.suppress(queue.Empty):
+            while (line := lines.get(timeout=10.0)) is not None:
+                last.append(line.rstrip())
         tails = {n.name: files.log(n.name).read_text(errors='replace').splitlines()[-5:] for n in RIG}
-        pytest.fail(f'the series said nothing for {SILENT_S:g} s; the nodes\' last lines: {tails}')
+        pytest.fail(f'the series said nothing for {SILENT_S:g} s; after Ctrl-C it said {last}; the nodes\' last '
+                    f'lines: {tails}; the busiest threads: {threads}')
 
 
 def _params(cfg, key: RunKey, ports: list[str], bags: Path) -> dict:
     """config/rig.yaml with the run's key, and what rig.launch.py sets on top of it."""
     doc = yaml.safe_load(default_config().read_text())
     doc['/**']['ros__parameters']['security']['key_file'] = key.path
+    # The emulated lasers are threads of this process at normal priority, which SCHED_FIFO nodes on two shared
+    # cores may starve (real lasers are not on the rig's CPU): two of ~15 runs under the full real-time tier
+    # hung after the first passage with the rig file's priority 50.
+    doc['/**']['ros__parameters']['scheduling']['fifo_priority'] = 0
     for node, values in rig_settings(ports, 'cDAQ1Mod1/ctr0', ['/cDAQ1Mod1/PFI0', '/cDAQ1Mod1/PFI1'],
                                      'cDAQ1Mod2/ao0', str(bags)).items():
         doc.setdefault(node, {'ros__parameters': {}})['ros__parameters'].update(values)
