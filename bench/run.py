@@ -378,8 +378,8 @@ def graph_start(cfg: params.RigConfig, work: Path, domain: int, runs: int = 3) -
                                                settings=settings, node_server=forked)['startup_s']
                                      for i in range(runs)]))
     cli = [json.loads(subprocess.run([sys.executable, '-m', 'movingmass_ros.cli', 'sim-run', '--mass', '0.371',
-                                      '--speed', '1.0', '--no-record', '--domain', str(domain), '--schedule-cache',
-                                      str(cache), '--json'], check=True, capture_output=True, text=True).stdout)
+                                      '--speed', '1.0', '--no-record', '--schedule-cache', str(cache), '--json'],
+                                     check=True, capture_output=True, text=True).stdout)
            for _ in range(runs)]
     out['sim_run_cold'] = float(np.median([r['startup_s'] for r in cli]))
     return out
