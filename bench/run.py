@@ -287,12 +287,17 @@ seeds = 48 preview passages, plus the 12 no-control passages they are measured a
 
 
 def sweep_speed(cfg: params.RigConfig) -> dict[str, Any]:
-    """The robustness sweep on every core: passages, simulated and wall time, their ratio; and the CPU
-    time of its fixed work (:func:`sweep_fixed_cpu`) with the rtf that work alone allows on these cores."""
-    result = sweep(cfg, SWEEP_GRID, jobs=os.cpu_count() or 1)
+    """The robustness sweep on every core: passages, simulated and wall time, their ratio (cold; and warm:
+    the truth maps from a cache the same sweep filled, as a study after the first runs); and the CPU time of
+    its fixed work (:func:`sweep_fixed_cpu`) with the rtf that work alone allows on these cores."""
+    jobs = os.cpu_count() or 1
+    result = sweep(cfg, SWEEP_GRID, jobs=jobs)
+    with tempfile.TemporaryDirectory(prefix='movingmass-maps-') as cache:
+        sweep(cfg, SWEEP_GRID, jobs=jobs, maps_cache=cache)
+        warm = sweep(cfg, SWEEP_GRID, jobs=jobs, maps_cache=cache)
     fixed = sweep_fixed_cpu(cfg)
     return {'passages': result.meta['passages'], 'simulated_s': result.simulated_s, 'wall_s': result.wall_s,
-            'rtf': result.rtf, 'fixed_cpu_s': fixed,
+            'rtf': result.rtf, 'wall_s_warm': warm.wall_s, 'rtf_warm': warm.rtf, 'fixed_cpu_s': fixed,
             'rtf_bound': result.simulated_s / (sum(fixed.values()) / (os.cpu_count() or 1))}
 
 
@@ -440,7 +445,8 @@ def performance_md(r: dict[str, Any]) -> str:
         ('robustness sweep (`movingmass sweep`, bench/run.py SWEEP_GRID: 48 preview + 12 no-control passages, '
          f"{r['machine']['cpus']} processes)",
          f"{sw['passages']} passages, {sw['simulated_s']:.0f} s simulated in {sw['wall_s']:.1f} s: "
-         f"rtf {sw['rtf']:.0f}",
+         f"rtf {sw['rtf']:.0f}; with the truth maps cached (`--maps-cache`, `sweep.rtf_warm`) "
+         f"{sw['wall_s_warm']:.1f} s: rtf {sw['rtf_warm']:.0f}",
          f"one passage alone (tv): {r['offline_rtf']:.0f}x real time; the sweep's fixed work "
          f"{sum(sw['fixed_cpu_s'].values()):.2f} s of CPU: rtf <= {sw['rtf_bound']:.0f} with ticks at no cost",
          'rtf >= 1000', met(sw['rtf'] >= 1000)),

@@ -35,6 +35,7 @@ from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for,
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.parallel import cluster_map, parallel_map
 from movingmass_ros.params import RigConfig
+from movingmass_ros.runtime.maps_cache import cached_plant
 from movingmass_ros.truth import truth_config
 
 STABLE_TAIL_S = 0.1
@@ -143,11 +144,13 @@ def _peaks(cfg: RigConfig, result: SimResult) -> tuple[list[float], float, bool]
     return per_sensor, float(metrics['peak_deflection_beam']), stable
 
 
-def run_group(cfg: RigConfig, group: Group) -> tuple[list[dict[str, Any]], float]:
-    """The rows of a group's passages, and their simulated time (s)."""
+def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[dict[str, Any]], float]:
+    """The rows of a group's passages, and their simulated time (s); the truth maps from ``maps_cache`` (a
+    directory, ``runtime.maps_cache``) when given."""
     cfg = cfg.updated(dict(group.overrides)) if group.overrides else cfg
     scenario = Scenario.single(cfg, group.mass_kg, group.speed_m_s)
-    plant = SampledPlant(truth_config(cfg, group.truth), scenario)     # the rig; the controller designs on cfg
+    truth = truth_config(cfg, group.truth)          # the rig; the controller designs on cfg
+    plant = cached_plant(truth, scenario, maps_cache) if maps_cache else SampledPlant(truth, scenario)
     preview = PreviewDesign(cfg) if 'preview' in group.controls else None
     schedules: dict[tuple[float, float], GainSchedule] = {}
 
@@ -186,14 +189,16 @@ def run_group(cfg: RigConfig, group: Group) -> tuple[list[dict[str, Any]], float
     return rows, simulated
 
 
-def _run_one(args: tuple[RigConfig, Group]) -> tuple[list[dict[str, Any]], float]:
+def _run_one(args: tuple[RigConfig, Group, str]) -> tuple[list[dict[str, Any]], float]:
     return run_group(*args)
 
 
 def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
-          progress: Callable[[int, int, str], None] | None = None, scheduler: str | None = None) -> SweepResult:
+          progress: Callable[[int, int, str], None] | None = None, scheduler: str | None = None,
+          maps_cache: str = '') -> SweepResult:
     """Run every passage of the grid on ``jobs`` processes (1: here), or with ``scheduler`` on the workers of
-    that Dask cluster (a task per group: one load's passages, its seeds, controllers and beliefs)."""
+    that Dask cluster (a task per group: one load's passages, its seeds, controllers and beliefs); the truth
+    maps from the directory ``maps_cache`` when given (computed and stored there the first time)."""
     for overrides in grid.overrides():        # every combination must validate before the first passage
         for truth in grid.truth_overlays():
             truth_config(cfg.updated(overrides), truth)
@@ -203,7 +208,7 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
     rows: list[dict[str, Any]] = []
     simulated = 0.0
     done = 0
-    tasks = [(cfg, g) for g in work]
+    tasks = [(cfg, g, maps_cache) for g in work]
     results = cluster_map(_run_one, tasks, scheduler) if scheduler else parallel_map(_run_one, tasks, jobs)
     for group, (group_rows, group_s) in zip(work, results, strict=True):
         rows += group_rows

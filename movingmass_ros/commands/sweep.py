@@ -46,6 +46,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--noise', type=float, metavar='M', help='sensor noise std, m (default: simulation.sensor_noise_m)')
     p.add_argument('--jobs', type=int, default=os.cpu_count() or 1, metavar='N',
                    help='processes (default: the number of cores)')
+    p.add_argument('--maps-cache', metavar='DIR',
+                   help='keep the truth maps of each load in DIR (keyed by the truth model, the ticks and the load): '
+                        'a study after the first skips their computation, the costliest fixed work of a passage')
     p.add_argument('--scheduler', metavar='ADDRESS',
                    help='run the passages on the workers of this Dask cluster (e.g. tcp://10.0.0.5:8786: `dask '
                         'scheduler`, then `dask worker ADDRESS` on machines that have this package), instead of '
@@ -122,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     """Run the subcommand on the parsed ``args``; its exit code (bad input raises, naming it)."""
     cfg = params.load(args.params)
     grid = grid_of(args)
-    result = sweep(cfg, grid, args.jobs, Progress('sweep'), scheduler=args.scheduler)
+    result = sweep(cfg, grid, args.jobs, Progress('sweep'), scheduler=args.scheduler, maps_cache=args.maps_cache or '')
     out = Path(args.out)
     paths = write(result, out)
     if not args.no_figures:

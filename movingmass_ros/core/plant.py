@@ -12,6 +12,8 @@ shaker at t_k + d) every tick is two intervals, [t_k, t_k + d] with the previous
 
 from __future__ import annotations
 
+import hashlib
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -86,7 +88,7 @@ class SampledPlant:
         scenario: loads and duration; ticks start at t_k = k T, k = 0 .. ceil(duration / T) - 1.
     """
 
-    def __init__(self, cfg: RigConfig, scenario: Scenario) -> None:
+    def __init__(self, cfg: RigConfig, scenario: Scenario, maps: SampledMaps | None = None) -> None:
         self.model = BeamModel.truth_model(cfg)
         self.scenario = scenario
         self.period = cfg.controller.period_s
@@ -97,8 +99,21 @@ class SampledPlant:
             t1 = np.stack([self.t + self.delay, self.t + self.period], axis=1).ravel()
         else:
             t0, t1 = self.t, self.t + self.period
-        self.maps = self._maps(t0, t1, cfg.simulation.max_step_s)
+        self.maps = maps if maps is not None else self._maps(t0, t1, cfg.simulation.max_step_s)
         self.C_sensors = self.model.output_matrix(cfg.sensors.positions_m)
+
+    @staticmethod
+    def maps_digest(cfg: RigConfig, scenario: Scenario) -> str:
+        """A short hash of what the maps depend on: the truth model (``beam``, ``shaker``, ``simulation.n_modes``),
+        the ticks (``controller.period_s``, ``controller.delay_s``, the scenario's duration), the integration
+        step (``simulation.max_step_s``) and the loads; not the controller, the sensors or the noise, so a
+        study that changes those keeps the maps (``runtime.maps_cache``)."""
+        flat = cfg.flat()
+        keys = [*sorted(k for k in flat if k.split('.')[0] in ('beam', 'shaker')),
+                'simulation.n_modes', 'simulation.max_step_s', 'controller.period_s', 'controller.delay_s']
+        text = json.dumps({'values': {k: flat[k] for k in keys}, 'ticks': SampledPlant.tick_count(cfg, scenario),
+                           'loads': [[ld.mass_kg, ld.speed_m_s, ld.entry_s] for ld in scenario.loads]}, default=repr)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @staticmethod
     def tick_count(cfg: RigConfig, scenario: Scenario) -> int:
