@@ -96,8 +96,7 @@ def add_joining_arguments(parser: argparse.ArgumentParser, awaited: str) -> None
 
 def add_live_argument(parser: argparse.ArgumentParser) -> None:
     """--live [PORT]: the live view beside the simulated graph (movingmass_ros/nodes/live_view.py)."""
-    port = params.NODE_SPECS['live_view']
-    default = next(spec.default for spec in port if spec.name == 'port')
+    default = params.node_settings('live_view', {})['port']
     parser.add_argument('--live', type=_port, nargs='?', const=default, metavar='PORT',
                         help=f'the live view for Foxglove on ws://127.0.0.1:PORT while it runs (default port '
                              f'{default}; open it with config/movingmass.layout.json)')

@@ -127,7 +127,7 @@ class ManagedRigNode(LifecycleNodeMixin, RigNode):
         return ''
 
     def start(self) -> None:
-        """Start the output."""
+        """Start the output (``active`` is already true)."""
 
     def stop(self) -> None:
         """Stop the output at rest (0 V), keep the device."""
@@ -144,8 +144,8 @@ class ManagedRigNode(LifecycleNodeMixin, RigNode):
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.start()
         self.active = True
+        self.start()
         self.get_logger().info('active')
         return super().on_activate(state)
 

@@ -345,7 +345,6 @@ class SimPlantNode(ManagedRigNode):
 
     def start(self) -> None:
         """Activated: in lockstep the tick held while inactive goes out again (its answers are still due)."""
-        self.active = True
         if self.lockstep and self.pace.phase is Phase.RUNNING:
             self.send(self.outbox)
 

@@ -8,8 +8,6 @@ and one log per node; the run's key is in memory only (RunKey).
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
 import os
 import secrets
 import signal
@@ -31,6 +29,7 @@ from movingmass_ros.errors import MovingMassError
 from movingmass_ros.graph import GraphNode
 from movingmass_ros.params import RigConfig
 from movingmass_ros.runtime.node_server import ForkedNode, NodeServer
+from movingmass_ros.runtime.prctl import PDEATHSIG, prctl
 from movingmass_ros.scenario import scenario_to_dict
 
 
@@ -102,13 +101,9 @@ class RunKey:
             self.fd = -1
 
 
-_PR_SET_PDEATHSIG = 1  # prctl option (linux/prctl.h): a signal for the child when its parent dies
-
-
 def _die_with_parent() -> None:
     """In the child, before exec: SIGTERM when the launching process dies (killed sim-run: no orphans)."""
-    libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)
-    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    prctl(PDEATHSIG, signal.SIGTERM)
 
 
 CONTAINER = 'container'

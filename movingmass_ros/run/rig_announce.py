@@ -133,7 +133,7 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
         now = now_s(node)
         settle = cfg.controller.preview_settle_s
         entry = entry_at_s if entry_at_s is not None else now + (entry_in_s if entry_in_s is not None else lead)
-        t_second = entry - lead
+        msg, t_second = announced_passage(cfg, mass_kg, speed_m_s, entry)
         if t_second < now - 0.05:
             raise ConfigError(f'--entry-at {entry:.3f}: the second gate would have fired {now - t_second:.3f} s ago')
         end = entry + cfg.beam.length_m / speed_m_s + settle
@@ -146,7 +146,6 @@ def run_announce(cfg: RigConfig, mass_kg: float, speed_m_s: float, entry_in_s: f
                                'announce after it')
 
         refuse_overlap()
-        msg, _ = announced_passage(cfg, mass_kg, speed_m_s, entry)
         spin_until(executor, lambda: now_s(node) >= t_second, deadline + (t_second - now),
                    'the time of the second gate')
         refuse_overlap()                        # one announced while this one waited

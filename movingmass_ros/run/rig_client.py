@@ -117,14 +117,10 @@ class RigClient(Node):
             self.closed.append(msg.closed_bag_path)
             self.ending.remove(msg.closed_bag_path)
 
-    def spin_until(self, executor: Executor, done: Callable[[], bool], deadline: float, what: str) -> None:
-        """:func:`spin_until` (the node's own executor)."""
-        spin_until(executor, done, deadline, what)
-
     def next_accepted(self, executor: Executor, say: Callable[[str], None], deadline: float) -> LoadPassage:
         """The next passage the gates accept (rejections are said: the same ball again)."""
         while True:
-            self.spin_until(executor, lambda: bool(self.passages), deadline, 'a passage')
+            spin_until(executor, lambda: bool(self.passages), deadline, 'a passage')
             passage = self.passages.pop(0)
             if passage.valid:
                 say(f'  passage {passage.passage_id}: {passage.speed:.3f} m/s, {passage.mass:g} kg')
@@ -133,5 +129,5 @@ class RigClient(Node):
 
     def bag_closed(self, executor: Executor, deadline: float) -> str:
         """The bag the recorder closes next."""
-        self.spin_until(executor, lambda: bool(self.closed), deadline, 'the recorder to close a bag')
+        spin_until(executor, lambda: bool(self.closed), deadline, 'the recorder to close a bag')
         return self.closed.pop(0)

@@ -30,7 +30,7 @@ from movingmass_ros.nodes.common import COMMAND, STREAM_QOS
 from movingmass_ros.params import RigConfig
 from movingmass_ros.run.commission import Commissioning, passage_of, rest_of
 from movingmass_ros.run.launcher import RunError
-from movingmass_ros.run.rig_client import RigClient, joined
+from movingmass_ros.run.rig_client import RigClient, joined, spin_until
 
 CONTROLLER, RECORDER = 'controller', 'recorder'
 EXCITE = params.MODES.index('excite')
@@ -55,7 +55,7 @@ class CommissionNode(RigClient):
     def parameter(self, executor: Any, name: str, deadline: float, node: str = CONTROLLER) -> Any:
         """The running ``node``'s parameter ``name``."""
         future = self.parameter_clients[node].get_parameters([name])
-        self.spin_until(executor, future.done, deadline, f'/{node} to answer get_parameters')
+        spin_until(executor, future.done, deadline, f'/{node} to answer get_parameters')
         return parameter_value_to_python(future.result().values[0])
 
     def set_mode(self, executor: Any, mode: str, deadline: float) -> None:
@@ -66,7 +66,7 @@ class CommissionNode(RigClient):
         """
         mode_parameter = Parameter('controller.mode', Parameter.Type.STRING, mode)
         future = self.parameter_clients[CONTROLLER].set_parameters([mode_parameter])
-        self.spin_until(executor, future.done, deadline, f'/{CONTROLLER} to answer set_parameters')
+        spin_until(executor, future.done, deadline, f'/{CONTROLLER} to answer set_parameters')
         result = future.result().results[0]
         if not result.successful:
             raise RunError(f'/{CONTROLLER} refused controller.mode {mode}: {result.reason}')
@@ -91,10 +91,10 @@ def run_rig_commission(cfg: RigConfig, out: Path, mass_kg: float, *, modes: int 
     deadline = started + timeout_s
     try:
         with joined(lambda context: CommissionNode(cfg, context, sim_time)) as (node, executor):
-            node.spin_until(executor, lambda: all(c.services_are_ready() for c in node.parameter_clients.values())
-                            and node.recorder_seen, min(deadline, time.monotonic() + 30.0),
-                            f'/{CONTROLLER}\'s and /{RECORDER}\'s parameter services and the recorder\'s status for '
-                            '30 s: is the graph up in this ROS_DOMAIN_ID (and is this the rig\'s key)?')
+            spin_until(executor, lambda: all(c.services_are_ready() for c in node.parameter_clients.values())
+                       and node.recorder_seen, min(deadline, time.monotonic() + 30.0),
+                       f'/{CONTROLLER}\'s and /{RECORDER}\'s parameter services and the recorder\'s status for '
+                       '30 s: is the graph up in this ROS_DOMAIN_ID (and is this the rig\'s key)?')
             split = node.parameter(executor, 'split', deadline, RECORDER)
             if split != 'passage':
                 raise RunError(f'/{RECORDER} splits by {split}: commissioning reads the excitation\'s and the '
@@ -106,7 +106,7 @@ def run_rig_commission(cfg: RigConfig, out: Path, mass_kg: float, *, modes: int 
             say(f'excitation of the empty beam for {duration:g} s: keep the beam empty')
             node.set_mode(executor, 'excite', deadline)
             ticks = round(duration / period) + SETTLE_TICKS
-            node.spin_until(executor, lambda: node.excite_commands >= ticks, deadline, f'{ticks} excitation commands')
+            spin_until(executor, lambda: node.excite_commands >= ticks, deadline, f'{ticks} excitation commands')
             node.set_mode(executor, 'none', deadline)
             excitation = Path(node.bag_closed(executor, deadline))
             say(f'  recorded {excitation}; identification')

@@ -80,9 +80,9 @@ def run_rig_series(cfg: RigConfig, plan: SeriesPlan, report_dir: Path, say: Call
     bags: list[str] = []
     try:
         with joined(lambda context: SeriesNode(cfg, plan, context, sim_time)) as (node, executor):
-            node.spin_until(executor, lambda: node.followers() >= 2, time.monotonic() + 30.0,   # the match, no sleep
-                            f'{SERIES}: 2 subscribers (controller, recorder) for 30 s: is the graph up in this '
-                            'ROS_DOMAIN_ID?')
+            spin_until(executor, lambda: node.followers() >= 2, time.monotonic() + 30.0,   # the match, no sleep
+                       f'{SERIES}: 2 subscribers (controller, recorder) for 30 s: is the graph up in this '
+                       'ROS_DOMAIN_ID?')
             node.publish_plan()
             say(f'series {plan.series_id}: {len(plan.steps)} passages')
             for index, step in enumerate(plan.steps):

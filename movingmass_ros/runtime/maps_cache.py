@@ -6,15 +6,14 @@ the beliefs or the noise computes them once (`movingmass sweep --maps-cache DIR`
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 
 import numpy as np
 
 from movingmass_ros.core.ltv import SampledMaps
 from movingmass_ros.core.plant import SampledPlant, Scenario
-from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
+from movingmass_ros.runtime.file_cache import cached
 
 _FIELDS = tuple(f.name for f in dataclasses.fields(SampledMaps))
 
@@ -37,17 +36,6 @@ def cached_plant(cfg: RigConfig, scenario: Scenario, cache_dir: Path | str) -> S
     Raises:
         ConfigError: the cache cannot be written.
     """
-    path = Path(cache_dir) / f'maps-{SampledPlant.maps_digest(cfg, scenario)}.npz'
-    try:
-        return SampledPlant(cfg, scenario, load(path))
-    except (OSError, KeyError, ValueError):
-        pass
-    plant = SampledPlant(cfg, scenario)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f'{path.stem}.{os.getpid()}.tmp.npz')     # workers writing at once
-        save(plant.maps, tmp)
-        tmp.replace(path)
-    except OSError as err:
-        raise ConfigError(f'cannot write the truth maps cache {path}: {err.strerror}') from None
-    return plant
+    maps = cached(Path(cache_dir) / f'maps-{SampledPlant.maps_digest(cfg, scenario)}.npz', load,
+                  lambda: SampledPlant(cfg, scenario).maps, save, 'truth maps cache')
+    return SampledPlant(cfg, scenario, maps)

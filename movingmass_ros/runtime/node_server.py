@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import ctypes
-import ctypes.util
 import importlib
 import json
 import os
@@ -36,18 +34,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-_PR_SET_PDEATHSIG = 1
-_PR_SET_NAME = 15
-_PR_SET_CHILD_SUBREAPER = 36
+from movingmass_ros.runtime.prctl import CHILD_SUBREAPER, NAME, PDEATHSIG, die_with, prctl
+
 _MAX_REQUEST = 1 << 20
 _MAX_FDS = 16
 _REPARENT_S = 5.0
-
-
-def _prctl(option: int, value: int | bytes) -> None:
-    libc = ctypes.CDLL(ctypes.util.find_library('c') or 'libc.so.6', use_errno=True)
-    if libc.prctl(option, value, 0, 0, 0) != 0:
-        raise OSError(ctypes.get_errno(), f'prctl({option}, {value!r})')
 
 
 def _keep_only(fds: Sequence[int]) -> None:
@@ -79,10 +70,9 @@ def _run_node(request: Mapping[str, Any], fds: Sequence[int]) -> None:
             if time.monotonic() > deadline:
                 raise RuntimeError(f'not adopted by {request["reaper"]} within {_REPARENT_S:g} s')
             time.sleep(0.001)
-        _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
-        if os.getppid() != request['reaper']:                # it died meanwhile
+        if not die_with(request['reaper'], signal.SIGTERM):     # it died meanwhile
             os._exit(1)
-        _prctl(_PR_SET_NAME, request['name'].encode()[:15])  # what ps and top show (its command line is the server's)
+        prctl(NAME, request['name'].encode()[:15])  # what ps and top show (its command line is the server's)
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         sys.argv = list(request['argv'])
@@ -126,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     """``python -m movingmass_ros.runtime.node_server SOCKET MODULE...``: import the modules, say 'ready' on
     stdout, serve until the asker closes our standard input or dies."""
     path, *modules = (argv if argv is not None else sys.argv)[1:]
-    _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    prctl(PDEATHSIG, signal.SIGTERM)
     for module in modules:
         importlib.import_module(module)
     server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -188,7 +178,7 @@ class NodeServer:
     """
 
     def __init__(self, env: Mapping[str, str], modules: Sequence[str]) -> None:
-        _prctl(_PR_SET_CHILD_SUBREAPER, 1)
+        prctl(CHILD_SUBREAPER, 1)
         self.directory = Path(tempfile.mkdtemp(prefix='movingmass-nodes-'))
         self.path = self.directory / 'socket'
         self.proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.runtime.node_server', str(self.path),

@@ -15,11 +15,9 @@ took a plan to the load's entry, 6 ticks). It ignores SIGINT and SIGTERM: its pa
 
 from __future__ import annotations
 
-import ctypes
 import multiprocessing
 import os
 import signal
-import sys
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -28,6 +26,7 @@ from movingmass_ros.core.beam import Load
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
 from movingmass_ros.core.preview_law import PlanRequest
 from movingmass_ros.params import RigConfig
+from movingmass_ros.runtime.prctl import die_with
 from movingmass_ros.runtime.realtime import set_fifo, set_normal
 
 _design: PreviewDesign | None = None    # the worker's design (its empty-beam law solved once)
@@ -49,10 +48,8 @@ def _schedule(priority: int) -> str:
 
 
 def _die_with(parent: int) -> None:
-    """Have the kernel kill this process when its parent dies (Linux); if it already has, exit."""
-    if sys.platform.startswith('linux'):
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)   # 1: PR_SET_PDEATHSIG
-    if os.getppid() != parent:
+    """Have the kernel kill this process when its parent dies; if it already has, exit."""
+    if not die_with(parent, signal.SIGKILL):
         os._exit(0)
 
 

@@ -4,15 +4,14 @@ its design (about 2 s)."""
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
 
 import numpy as np
 
 from movingmass_ros.core.schedule import GainSchedule, Progress
-from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
+from movingmass_ros.runtime.file_cache import cached as cached_file
 
 
 def save(schedule: GainSchedule, path: Path) -> None:
@@ -35,22 +34,14 @@ def cached(cfg: RigConfig, cache_dir: Path, progress: Progress | None = None) ->
     Raises:
         ConfigError: the cache cannot be written.
     """
-    path = Path(cache_dir) / f'schedule-{cfg.schedule_digest()}.npz'
-    try:
+    digest = cfg.schedule_digest()
+
+    def read(path: Path) -> GainSchedule | None:
         schedule = load(path)
-        if schedule.digest == cfg.schedule_digest():
-            return schedule
-    except (OSError, KeyError, ValueError):
-        pass
-    schedule = GainSchedule.build(cfg, progress=progress)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f'{path.stem}.{os.getpid()}.tmp.npz')    # controllers starting at once
-        save(schedule, tmp)
-        tmp.replace(path)
-    except OSError as err:
-        raise ConfigError(f'cannot write the gain schedule cache {path}: {err.strerror}') from None
-    return schedule
+        return schedule if schedule.digest == digest else None
+
+    return cached_file(Path(cache_dir) / f'schedule-{digest}.npz', read,
+                       lambda: GainSchedule.build(cfg, progress=progress), save, 'gain schedule cache')
 
 
 def controller_schedule(cfg: RigConfig, cache_dir: str) -> tuple[GainSchedule, str]:

@@ -111,7 +111,7 @@ def _series_on_the_rig(tmp_path, ros_env, options, on_line):
     exit codes, the ball, the DAQ's log)."""
     cfg = params.load()
     ball = Ball(cfg)
-    range_m = next(s.default for s in params.NODE_SPECS['sensor_driver'] if s.name == 'measuring_range_m')
+    range_m = params.node_settings('sensor_driver', {})['measuring_range_m']
     lasers = [_laser(ball, x, range_m) for x in cfg.sensors.positions_m]
     key = RunKey()
     files = RunFiles(tmp_path / 'run')
