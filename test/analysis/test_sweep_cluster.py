@@ -45,14 +45,15 @@ def cluster(tmp_path):
             client.wait_for_workers(2, timeout=120)      # registered: no sleep
             address = client.scheduler.address
         yield address, procs[1:]
-    finally:
-        for proc in procs:
-            proc.send_signal(signal.SIGTERM)
-        for proc in procs:
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+    finally:       # the workers first: a worker whose scheduler is gone waits 40 s on its connections to close
+        for group in (procs[1:], procs[:1]):
+            for proc in group:
+                proc.send_signal(signal.SIGTERM)
+            for proc in group:
+                try:
+                    proc.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
 
 
 def test_the_cluster_gives_the_rows_of_local_processes_byte_for_byte(cluster, tmp_path, ros_env):
