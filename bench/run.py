@@ -283,7 +283,8 @@ def offline_rtf(cfg: params.RigConfig) -> float:
 SWEEP_GRID = Grid(masses_kg=(0.261, 0.371, 0.509), speeds_m_s=(0.3, 0.55), controls=('preview',),
                   mass_errors=(-0.2, 0.2), speed_errors=(-0.05, 0.05), seeds=2, noise_m=1e-6)
 """The robustness sweep: 3 masses x 2 speeds x preview x mass error -20/+20 % x speed error -5/+5 % x 2 noise
-seeds = 48 preview passages, plus the 12 no-control passages they are measured against (60 simulated)."""
+seeds = 48 preview passages, plus the 12 no-control passages they are measured against (60; 54 simulated: a
+load's no-control passage is the same for both seeds, the noise never reaching the beam at 0 V)."""
 
 
 def sweep_speed(cfg: params.RigConfig) -> dict[str, Any]:

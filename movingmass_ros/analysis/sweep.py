@@ -6,8 +6,9 @@ override of the grid (``--set NAME=V1,V2``: model and plant alike), one truth of
 the model (``--truth-set NAME=V1,V2``: the plant alone, ``movingmass_ros.truth``) and one noise seed.
 Passages are grouped by (override, truth, load): a group builds its truth plant once (its tick maps
 depend on the load, not on the controller), its preview design and one gain schedule per belief, and
-runs its no-control passage per seed as the reference the others are measured against. Groups run on
-``jobs`` processes.
+runs its no-control passage as the reference the others are measured against (once: at 0 V the sensors' noise
+never reaches the beam, so every seed has the same one). The passages of a group that differ only in their seed
+share their preview plans. Groups run on ``jobs`` processes.
 
 Every peak is the truth between samples (every integration piece, ``SimResult.w_fine``) while the
 load is on the beam; ``peak_beam`` is over the whole beam (61 points). ``stable``: every value is
@@ -29,7 +30,8 @@ import numpy as np
 
 from movingmass_ros.core.beam import Load
 from movingmass_ros.core.plant import SampledPlant, Scenario
-from movingmass_ros.core.preview import PreviewDesign
+from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
+from movingmass_ros.core.preview_law import PlanRequest
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for, simulate
 from movingmass_ros.errors import ConfigError
@@ -145,8 +147,8 @@ def _peaks(cfg: RigConfig, result: SimResult) -> tuple[list[float], float, bool]
 
 
 def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[dict[str, Any]], float]:
-    """The rows of a group's passages, and their simulated time (s); the truth maps from ``maps_cache`` (a
-    directory, ``runtime.maps_cache``) when given."""
+    """The rows of a group's passages, and the time simulated for them (s: the reference once); the truth maps
+    from ``maps_cache`` (a directory, ``runtime.maps_cache``) when given."""
     cfg = cfg.updated(dict(group.overrides)) if group.overrides else cfg
     scenario = Scenario.single(cfg, group.mass_kg, group.speed_m_s)
     truth = truth_config(cfg, group.truth)          # the rig; the controller designs on cfg
@@ -160,17 +162,24 @@ def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[
             schedules[key] = gains_for(cfg, [Load(group.mass_kg * key[0], group.speed_m_s * key[1])], 'exact')
         return schedules[key]
 
+    plans: dict[PlanRequest, PreviewPlan] = {}      # a belief's plan is the same for every seed
+    uncontrolled: SimResult | None = None            # at 0 V the noise never reaches the beam: one for every seed
     rows, simulated = [], 0.0
     for seed in group.seeds:
         runs = [('none', (0.0, 0.0))] + [(c, b) for c in group.controls if c != 'none' for b in group.beliefs]
         reference: tuple[list[float], float] | None = None
         for control, (mass_error, speed_error) in runs:
             belief = Belief(1.0 + mass_error, 1.0 + speed_error)
-            result = simulate(cfg, scenario, control, schedule=schedule(belief) if control in ('ti', 'tv') else None,
-                              plant=plant, noise_m=group.noise_m, seed=seed, belief=belief, preview=preview)
+            if control == 'none' and uncontrolled is not None:
+                result = uncontrolled
+            else:
+                result = simulate(cfg, scenario, control, plant=plant, noise_m=group.noise_m, seed=seed,
+                                  schedule=schedule(belief) if control in ('ti', 'tv') else None, belief=belief,
+                                  preview=preview, plans=plans)
+                simulated += result.t.size * cfg.controller.period_s
+                uncontrolled = result if control == 'none' else uncontrolled
             per_sensor, beam, stable = _peaks(cfg, result)
             reference = reference or (per_sensor, beam)
-            simulated += result.t.size * cfg.controller.period_s
             if control == 'none' and 'none' not in group.controls:
                 continue                                           # the reference only
             metrics = result.metrics()

@@ -280,7 +280,7 @@ class ControlLaw:
         u_raw = -float(gain[used] @ x[used]) if mode != 'none' else 0.0
         if not np.isfinite(u_raw):
             mode, reason, gain, u_raw, state_ok = 'none', 'non-finite control value', self._zero, 0.0, False
-        u = float(np.clip(u_raw, -self.u_max, self.u_max))
+        u = max(-self.u_max, min(self.u_max, float(u_raw)))
         self.z = self._z_decay * self.z + self._z_gain * u
         p = passage
         return Command(

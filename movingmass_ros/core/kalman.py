@@ -50,6 +50,7 @@ class LoadKalmanFilter:
         self._F = np.eye(self.N + n)                # the transition; predict sets its model blocks each tick
         self._I = np.eye(self.N + n)
         self._R_eye = [self.R * np.eye(m) for m in range(self.C.shape[0] + 1)]   # by the number of sensors used
+        self._all = tuple(range(self.C.shape[0]))
         self.reset()
 
     def reset(self) -> None:
@@ -93,12 +94,13 @@ class LoadKalmanFilter:
         w = np.asarray(w, dtype=float)
         with np.errstate(invalid='ignore'):
             ok = np.asarray(valid, dtype=bool) & np.isfinite(w) & (np.abs(w) <= self.max_deflection)
-        used = tuple(int(i) for i in np.nonzero(ok)[0])
+        every = bool(ok.all())
+        used = self._all if every else tuple(int(i) for i in np.nonzero(ok)[0])
         if used:
-            C = self.C[ok]
-            S = C @ self.P @ C.T + self._R_eye[len(used)]
-            gain = np.linalg.solve(S, C @ self.P).T
-            self.chi = self.chi + gain @ (w[ok] - C @ self.chi)
+            C, y = (self.C, w) if every else (self.C[ok], w[ok])
+            CP = C @ self.P
+            gain = np.linalg.solve(CP @ C.T + self._R_eye[len(used)], CP).T
+            self.chi = self.chi + gain @ (y - C @ self.chi)
             IKC = self._I - gain @ C
             self.P = IKC @ self.P @ IKC.T + self.R * gain @ gain.T      # Joseph form: stays symmetric PSD
             self.blind = 0
@@ -107,7 +109,7 @@ class LoadKalmanFilter:
             self.blind += 1
         n = self.n
         valid_state = self.started and self.blind <= self.max_blind
-        status = '' if len(used) == ok.size else (
+        status = '' if every else (
             f'sensors {[i for i in range(ok.size) if not ok[i]]} invalid: filtered on {len(used)}')
         if not valid_state:
             status = 'no valid sensor: the filter has no measurement'

@@ -19,6 +19,7 @@ until the new one is there.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -73,14 +74,25 @@ class Planner(Protocol):
 
 
 class InlinePlanner:
-    """Designs each plan when it is submitted (offline and replay: the plan is there at once)."""
+    """Designs each plan when it is submitted (offline and replay: the plan is there at once).
 
-    def __init__(self, design: PreviewDesign) -> None:
+    Args:
+        design: the preview design.
+        shared: plans designed before, by request, to take instead of designing them again, and to which
+            this planner adds its own (a sweep's passages that differ only in their noise share one dict:
+            the plan depends on the believed loads and the first tick alone).
+    """
+
+    def __init__(self, design: PreviewDesign, shared: dict[PlanRequest, PreviewPlan] | None = None) -> None:
         self.design = design
+        self.shared = shared if shared is not None else {}
         self.done: list[tuple[PlanRequest, PreviewPlan | None, str]] = []
 
     def submit(self, request: PlanRequest) -> None:
-        self.done.append((request, self.design.plan(request.loads, request.t0_s), ''))
+        plan = self.shared.get(request)
+        if plan is None:
+            plan = self.shared[request] = self.design.plan(request.loads, request.t0_s)
+        self.done.append((request, plan, ''))
 
     def collect(self, wait_for: PlanRequest | None = None) -> list[tuple[PlanRequest, PreviewPlan | None, str]]:
         done, self.done = self.done, []
@@ -188,7 +200,7 @@ class PreviewLaw:
         reproduce the same tick. The plan covers every load still on the beam or settling at t_s. A
         passage whose values changed since it was planned (its mass identified) is planned again."""
         passages = [p for decided, p in announced if decided <= t_s - self.period + 1e-9]
-        if all(self.planned.get(p.passage_id) == p for p in passages):
+        if all(self.planned.get(p.passage_id) is p or self.planned.get(p.passage_id) == p for p in passages):
             return
         self.planned.update({p.passage_id: p for p in passages})
         live = [p for p in passages if p.exit_s + self.design.settle > t_s]
@@ -238,10 +250,13 @@ class PreviewLaw:
         got wrong (the shaker's gain above all), the beam is then on its way to worse than no control, and
         no control is what opening the loop leaves (the voltage ramps to 0 V from the last one applied: a
         step to the plan's feedforward kicked the beam harder)."""
-        ok = np.asarray(valid, dtype=bool) & np.isfinite(np.asarray(w, dtype=float))
-        if not ok.any() or self.guard.tripped or not np.isfinite(plan.none_peak_m):
+        if self.guard.tripped or not math.isfinite(plan.none_peak_m):
             return
-        seen = float(np.max(np.abs(np.asarray(w, dtype=float)[ok])))
+        w = np.asarray(w, dtype=float)
+        ok = np.asarray(valid, dtype=bool) & np.isfinite(w)
+        if not ok.any():
+            return
+        seen = float(np.max(np.abs(w[ok])))
         if seen > self.deflection_limit * plan.none_peak_m:
             self.guard.trip(f'deflection guard: {seen * 1e3:.3f} mm at a sensor, '
                             f'{100 * seen / plan.none_peak_m:.0f} % of the no-control peak the model predicts',
@@ -285,7 +300,7 @@ class PreviewLaw:
         else:
             u_raw, why = self.guard.command(u_raw)
             mode, reason = ('none', why) if why else (mode, reason)
-        u = float(np.clip(u_raw, -self.u_max, self.u_max))
+        u = max(-self.u_max, min(self.u_max, float(u_raw)))
         self.u_prev2, self.u_prev, self.t_last = self.u_prev, u, t_s
         on = [(pid, ld) for pid, ld in zip(self.plan_ids, self.plan.loads, strict=True)
               if 0.0 <= ld.position(t_s) <= self.length] if j is not None and self.plan is not None else []

@@ -37,8 +37,8 @@ from movingmass_ros.core.excitation import ExcitationLaw
 from movingmass_ros.core.guard import StabilityGuard
 from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier, MassRefusal, disagreement
 from movingmass_ros.core.plant import SampledPlant, Scenario
-from movingmass_ros.core.preview import PreviewDesign
-from movingmass_ros.core.preview_law import PreviewLaw
+from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
+from movingmass_ros.core.preview_law import InlinePlanner, PlanRequest, PreviewLaw
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.params import CONTROLS, MODES, RigConfig  # noqa: F401 (CONTROLS: the passage controls, for the commands)
@@ -149,7 +149,8 @@ MASS_SOURCES = ('announced', 'identified')
 def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: GainSchedule | None = None,
              plant: SampledPlant | None = None, noise_m: float | None = None, seed: int | None = None,
              belief: Belief = Belief(), preview: PreviewDesign | None = None,
-             mass_source: str = 'announced', identify: bool = False, truth: RigConfig | None = None) -> SimResult:
+             mass_source: str = 'announced', identify: bool = False, truth: RigConfig | None = None,
+             plans: dict[PlanRequest, PreviewPlan] | None = None) -> SimResult:
     """Run one scenario closed loop.
 
     Args:
@@ -171,6 +172,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
             by more than ``controller.mass_id_disagreement`` is named in the reasons).
         truth: the configuration the plant integrates when the rig is not the model (``truth.truth_config``;
             default ``cfg``); the controller, estimator and filter design on ``cfg`` alone.
+        plans: preview plans designed by earlier runs of ``preview``, by request, to reuse and add to
+            (``InlinePlanner``: runs that differ in their noise alone share their plans).
     """
     if control not in MODES:
         raise ValueError(f'control {control!r}: expected one of {", ".join(MODES)}')
@@ -184,8 +187,8 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     prior = cfg.controller.mass_id_prior_kg
     announced = [(t, replace(p, mass_kg=prior)) for t, p in believed] if identifying else believed
     plant = plant if plant is not None else SampledPlant(truth if truth is not None else cfg, scenario)
-    if control == 'preview':
-        law: ControlLaw | PreviewLaw | ExcitationLaw = PreviewLaw(cfg, preview)
+    if control == 'preview' and preview is not None:
+        law: ControlLaw | PreviewLaw | ExcitationLaw = PreviewLaw(cfg, preview, InlinePlanner(preview, plans))
     elif control == 'excite':              # the test signal (refused while a load is announced or on the beam)
         law = ExcitationLaw(cfg)
     elif control == 'none':                # 0 V throughout: no gains to design, no loads to check

@@ -10,8 +10,9 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.simulate import Belief, simulate
 from movingmass_ros.errors import ConfigError
 
-GRID = Grid(masses_kg=(0.371,), speeds_m_s=(0.55,), controls=('tv', 'preview'), mass_errors=(0.0, 0.2),
-            speed_errors=(-0.05,), sets=(('controller.preview_r_weight', (0.2, 0.4)),), seeds=1, noise_m=1e-6)
+# Two seeds: their passages share the group's preview plans and its one no-control reference
+GRID = Grid(masses_kg=(0.371,), speeds_m_s=(0.55,), controls=('none', 'tv', 'preview'), mass_errors=(0.0, 0.2),
+            speed_errors=(-0.05,), sets=(('controller.preview_r_weight', (0.2, 0.4)),), seeds=2, noise_m=1e-6)
 
 
 @pytest.fixture(scope='module')
@@ -25,7 +26,7 @@ def result(cfg):
 
 
 def test_every_row_is_the_passage_simulated_alone(cfg, result):
-    assert result.meta['passages'] == 2 * (1 + 2 * 2) and len(result.rows) == 2 * 2 * 2
+    assert result.meta['passages'] == 2 * 2 * (1 + 2 * 2) == len(result.rows)
     for row in result.rows:
         run_cfg = cfg.updated({'controller.preview_r_weight': row['controller.preview_r_weight']})
         scenario = Scenario.single(run_cfg, row['mass_kg'], row['speed_m_s'])
@@ -49,7 +50,10 @@ def test_the_totals_add_up(cfg, result):
     for r in result.rows:
         ticks[r['mass_kg'], r['speed_m_s']] = Scenario.single(cfg, r['mass_kg'], r['speed_m_s'])
     per_passage = math.ceil(ticks[0.371, 0.55].duration_s / 0.015 - 1e-9) * 0.015
-    assert result.simulated_s == pytest.approx(result.meta['passages'] * per_passage)
+    groups = 2                          # the two --set values: each simulates its no-control passage once
+    simulated = result.meta['passages'] - groups * (GRID.seeds - 1)
+    print(f'{simulated} of {result.meta["passages"]} passages simulated, {result.simulated_s:.2f} s')
+    assert result.simulated_s == pytest.approx(simulated * per_passage)
     assert result.rtf == pytest.approx(result.simulated_s / result.wall_s)
 
 
