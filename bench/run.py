@@ -36,6 +36,7 @@ import movingmass_ros  # noqa: F401
 # isort: split
 import numpy as np
 from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.py`
+from ivp_plant import IvpPlant
 
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run, replay
@@ -297,9 +298,51 @@ def sweep_speed(cfg: params.RigConfig) -> dict[str, Any]:
         sweep(cfg, SWEEP_GRID, jobs=jobs, maps_cache=cache)
         warm = sweep(cfg, SWEEP_GRID, jobs=jobs, maps_cache=cache)
     fixed = sweep_fixed_cpu(cfg)
+    ivp = solve_ivp_passage(cfg)
+    per_core = ivp['rtf'] * jobs                     # the passages are independent: every core runs its own
     return {'passages': result.meta['passages'], 'simulated_s': result.simulated_s, 'wall_s': result.wall_s,
             'rtf': result.rtf, 'wall_s_warm': warm.wall_s, 'rtf_warm': warm.rtf, 'fixed_cpu_s': fixed,
-            'rtf_bound': result.simulated_s / (sum(fixed.values()) / (os.cpu_count() or 1))}
+            'rtf_bound': result.simulated_s / (sum(fixed.values()) / (os.cpu_count() or 1)),
+            'solve_ivp': ivp, 'vs_solve_ivp': result.rtf / per_core, 'vs_solve_ivp_warm': warm.rtf / per_core}
+
+
+ACCURACY = 3.5e-4
+"""The truth's error the sweep's maps are held to (docs/model.md: 1 ms pieces), as a fraction of the peak."""
+IVP_TOLERANCES = ((1e-2, 1e-5), (1e-2, 1e-6), (1e-3, 1e-7))
+"""(rtol, atol in the state's units) tried for LSODA, loosest first."""
+
+
+def solve_ivp_passage(cfg: params.RigConfig) -> dict[str, Any]:
+    """A preview passage of the sweep (0.371 kg at 0.3 m/s, believed 20 % heavy and 5 % slow) closed loop on the
+    truth integrated by solve_ivp (LSODA, ``bench/ivp_plant.py``) at each of IVP_TOLERANCES, against LSODA at rtol
+    1e-7 (the reference): the error of the deflection at the sensors over the run (every 1 ms, as a fraction of
+    the peak) and the rtf of the fastest setting within ACCURACY, beside the error of the sweep's own maps."""
+    scenario = Scenario.single(cfg, 0.371, 0.3)
+    design = PreviewDesign(cfg)
+
+    def run(plant: Any) -> tuple[Any, float]:
+        t0 = time.process_time()
+        result = simulate(cfg, scenario, 'preview', plant=plant, preview=design, noise_m=1e-6,
+                          seed=cfg.simulation.seed, belief=Belief(1.2, 0.95))
+        return result, time.process_time() - t0
+
+    reference, _ = run(IvpPlant(cfg, scenario, rtol=1e-7))
+    peak = float(np.abs(reference.w_fine).max())
+
+    def error(result: Any) -> float:
+        at_ref = np.stack([np.interp(reference.t_fine, result.t_fine, w) for w in result.w_fine.T], axis=1)
+        return float(np.abs(at_ref - reference.w_fine).max() / peak)
+
+    maps_result, _ = run(SampledPlant(cfg, scenario))
+    tried = []
+    for rtol, atol in IVP_TOLERANCES:
+        result, cpu = run(IvpPlant(cfg, scenario, rtol=rtol, atol=atol))
+        tried.append({'rtol': rtol, 'atol': atol, 'error': error(result), 'cpu_s': cpu})
+    ok = [t for t in tried if t['error'] <= ACCURACY]
+    best = min(ok, key=lambda t: t['cpu_s']) if ok else min(tried, key=lambda t: t['error'])
+    simulated = reference.t.size * cfg.controller.period_s
+    return {'maps_error': error(maps_result), 'tried': tried, 'rtol': best['rtol'], 'atol': best['atol'],
+            'error': best['error'], 'rtf': simulated / best['cpu_s'], 'within_accuracy': bool(ok)}
 
 
 def sweep_fixed_cpu(cfg: params.RigConfig) -> dict[str, float]:
@@ -417,6 +460,7 @@ def performance_md(r: dict[str, Any]) -> str:
         return 'yes' if ok else '**no**'
 
     ov, sw = r['pipeline_overhead_ms'], r['sweep']
+    iv = sw['solve_ivp']
     rows = [
         ('tick latency: sample stamp -> command applied by the shaker driver, a process per node (p50 / p99 / '
          'max)',
@@ -451,6 +495,12 @@ def performance_md(r: dict[str, Any]) -> str:
          f"one passage alone (tv): {r['offline_rtf']:.0f}x real time; the sweep's fixed work "
          f"{sum(sw['fixed_cpu_s'].values()):.2f} s of CPU: rtf <= {sw['rtf_bound']:.0f} with ticks at no cost",
          'rtf >= 1000', met(sw['rtf'] >= 1000)),
+        ('the sweep against solve_ivp per passage (LSODA, the Jacobian given; `sweep.vs_solve_ivp`)',
+         f"sweep rtf {sw['rtf']:.0f} cold, {sw['rtf_warm']:.0f} warm: {sw['vs_solve_ivp']:.0f}x, "
+         f"{sw['vs_solve_ivp_warm']:.0f}x; the truth's error of the sweep's maps {iv['maps_error']:.1e} of the peak",
+         f"one preview passage closed loop on LSODA at rtol {iv['rtol']:g}, atol {iv['atol']:g} (the fastest of "
+         f"{len(iv['tried'])} within {ACCURACY:g} of the peak: {iv['error']:.1e}): rtf {iv['rtf']:.1f} per core",
+         '>= 100x', met(sw['vs_solve_ivp'] >= 100 and iv['within_accuracy'])),
         ('graph start: the processes started to every node ready (`graph_start_s`, median of 3, schedules cached)',
          f"forked from the node server: {r['graph_start_s']['forked']:.2f} s; `movingmass sim-run` from its own start "
          f"(its server included): {r['graph_start_s']['sim_run_cold']:.2f} s",
