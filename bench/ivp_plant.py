@@ -6,10 +6,14 @@
 delay has passed, then the tick's own), with the Jacobian A(t) given to the solver, the states kept at the
 same 1 ms points as the maps' pieces (``simulation.max_step_s``), so that the peaks between samples are
 measured alike. `bench/run.py` compares the two on the sweep's passages at equal accuracy
-(``sweep.vs_solve_ivp``).
+(``sweep.vs_solve_ivp``); `python bench/ivp_plant.py [--rtol R] [--atol A]` runs one preview passage on both
+and prints the difference of their deflections and the CPU time of each.
 """
 
 from __future__ import annotations
+
+import argparse
+import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -17,6 +21,7 @@ from scipy.integrate import solve_ivp
 from movingmass_ros import params
 from movingmass_ros.core.beam import BeamModel
 from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.simulate import simulate
 
 
 class IvpPlant:
@@ -75,3 +80,28 @@ class IvpPlant:
         first tick's start."""
         return (np.concatenate([[self.t[0]], *self.fine_t]),
                 np.concatenate([x[:1], *self.fine_x]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--mass', type=float, default=0.371, help='the load, kg (default 0.371)')
+    parser.add_argument('--speed', type=float, default=0.3, help='its speed, m/s (default 0.3)')
+    parser.add_argument('--rtol', type=float, default=1e-2, help="solve_ivp's rtol (default 1e-2)")
+    parser.add_argument('--atol', type=float, default=1e-6, help="solve_ivp's atol, state units (default 1e-6)")
+    args = parser.parse_args()
+    cfg = params.load()
+    scenario = Scenario.single(cfg, args.mass, args.speed)
+    runs = {}
+    for name, make in (('maps', lambda: SampledPlant(cfg, scenario)),
+                       ('LSODA', lambda: IvpPlant(cfg, scenario, rtol=args.rtol, atol=args.atol))):
+        t0 = time.process_time()
+        runs[name] = simulate(cfg, scenario, 'preview', plant=make(), noise_m=0.0)
+        print(f'{name}: {time.process_time() - t0:.2f} s of CPU for {scenario.duration_s:.2f} s simulated')
+    maps, ivp = runs['maps'], runs['LSODA']
+    at = np.stack([np.interp(maps.t_fine, ivp.t_fine, w) for w in ivp.w_fine.T], axis=1)
+    print(f'largest difference at the sensors {np.abs(at - maps.w_fine).max() / np.abs(maps.w_fine).max():.1e} '
+          'of the peak')
+
+
+if __name__ == '__main__':
+    main()
