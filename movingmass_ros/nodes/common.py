@@ -31,7 +31,7 @@ from movingmass_ros import params
 from movingmass_ros.auth import Authenticator, load_key
 from movingmass_ros.dds import use_profile
 from movingmass_ros.errors import MovingMassError
-from movingmass_ros.nodes.signals import StopRequest
+from movingmass_ros.nodes.signals import StopRequest, print_stacks_on_signal
 from movingmass_ros.params import RigConfig
 from movingmass_ros.paths import default_config
 from movingmass_ros.runtime.realtime import freeze_heap, use_fifo
@@ -267,14 +267,15 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: Sequence[str] | Non
               program: str = '') -> int:
     """main() of a node process (one node, or several on one executor): init, build (a bad
     configuration is one line and exit 2), spin until SIGINT/SIGTERM (any number of them) or a node
-    sets its ``finished``, close every node, shut down; ``-h``/``--help`` prints ``doc``, the usage of
-    ``program`` and the nodes' settings."""
+    sets its ``finished``, close every node, shut down; SIGUSR1 prints every thread's stack to standard error
+    (``nodes.signals``); ``-h``/``--help`` prints ``doc``, the usage of ``program`` and the nodes' settings."""
     argv = list(args if args is not None else sys.argv)
     if {'-h', '--help'} & set(rclpy.utilities.remove_ros_args(argv)):
         print(usage(program, [getattr(f, 'NODE_NAME', 'node') for f in factories], doc))  # noqa: T201 (--help)
         return 0
     use_profile(os.environ)
     stop = StopRequest().install()
+    print_stacks_on_signal()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[Node] = []
     building: Callable[[], Node] | None = None

@@ -11,14 +11,25 @@ close (0 V, the bag) while the context is still up, and only then is it shut dow
 From the start of that stop on, the signals are ignored: Python resets every handler it installed to
 the default at interpreter exit, so a SIGINT during the teardown of the middleware (a launch that
 signals its nodes once more, an operator's third Ctrl-C) would otherwise kill the process (exit -2).
+
+SIGUSR1 prints the Python stack of every thread of the process to its standard error (the node's log) and
+changes nothing else: for a node that does not stop or does not answer, ``kill -USR1 PID`` shows where it is.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import signal
 from types import FrameType
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STACKS_SIGNAL = signal.SIGUSR1
+"""The signal on which a node process prints every thread's stack (faulthandler: safe from any state)."""
+
+
+def print_stacks_on_signal() -> None:
+    """From now on, STACKS_SIGNAL prints every thread's stack to standard error; the process runs on."""
+    faulthandler.register(STACKS_SIGNAL, all_threads=True, chain=False)
 
 
 class StopRequest:

@@ -65,6 +65,37 @@ def _wait_until_all_ready(domain, procs, key_file, timeout_s=120.0):
         rclpy.try_shutdown(context=context)
 
 
+def _stacks(proc, log: Path, timeout_s: float = 10.0) -> str:
+    """The stacks a hung node prints on SIGUSR1 (nodes.signals), from its log."""
+    before = log.stat().st_size
+    proc.send_signal(signal.SIGUSR1)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and 'most recent call first' not in log.read_text(errors='replace')[before:]:
+        time.sleep(0.05)                  # a file being written: nothing to wait on but its content
+    return log.read_text(errors='replace')[before:][-6000:]
+
+
+@pytest.mark.integration
+def test_sigusr1_prints_every_threads_stack_and_the_node_runs_on(tmp_path, ros_env):
+    """The stacks of a running node on SIGUSR1 (as an operator would ask a hung one), then it stops on SIGINT."""
+    log = tmp_path / 'light_gate.log'
+    with log.open('w') as out:
+        proc = subprocess.Popen([sys.executable, '-m', 'movingmass_ros.nodes.light_gate', '--ros-args',
+                                 '--params-file', str(RIG)], env=ros_env, stdout=out, stderr=subprocess.STDOUT)
+    try:
+        while 'light_gate' not in log.read_text(errors='replace') and proc.poll() is None:
+            time.sleep(0.05)              # its first log line: the node is built and spinning
+        stacks = _stacks(proc, log)
+        print(stacks[-800:])
+        assert 'Current thread' in stacks and 'in run_nodes' in stacks, stacks       # the main thread's frames
+        assert proc.poll() is None, 'SIGUSR1 stopped the node'
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
 @pytest.mark.integration
 @pytest.mark.parametrize('signals', [(signal.SIGINT,), (signal.SIGINT, signal.SIGINT), (signal.SIGTERM,)],
                          ids=['sigint', 'sigint-twice', 'sigterm'])
@@ -79,7 +110,11 @@ def test_every_node_exits_cleanly_on_the_signals_the_shaker_at_0_v(signals, tmp_
             time.sleep(0.01)                       # the second Ctrl-C of an operator, 10 ms later
         took = {}
         for name, proc in procs.items():
-            proc.wait(timeout=30)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                pytest.fail(f'{name} still running 30 s after {[s.name for s in signals]}; where it is:\n'
+                            f'{_stacks(proc, tmp_path / f"{name}.log")}')
             took[name] = time.monotonic() - sent
     finally:
         for proc in procs.values():
