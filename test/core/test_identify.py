@@ -48,3 +48,21 @@ def test_too_short_an_excitation_is_refused_with_the_count_of_periods(cfg):
     short = cfg.updated({'controller.excitation_duration_s': 25.0})
     with pytest.raises(ConfigError, match=r'1 whole multisine period\(s\) of 10.005 s after the first 1'):
         _measured(short, short, 1)
+
+
+@pytest.mark.parametrize('uniform', [True, False], ids=['one grid', 'blocks stamped late, a sample lost'])
+def test_the_coefficients_are_the_direct_sum_over_the_samples_times(cfg, uniform):
+    """spectra's sums by chunks on a grid (core.identify.fourier_sums) against e^{-i 2 pi f t} summed over every
+    sample's own time, on a 1 kHz stream of 15-sample blocks: on one grid, and with each block's stamp up to
+    50 us late and one sample missing."""
+    rng = np.random.default_rng(3)
+    f = np.sort(rng.uniform(0.1, 500.0, 800))
+    stamps = 0.015 * np.arange(300) + (0.0 if uniform else rng.uniform(0.0, 5e-5, 300))
+    t = np.concatenate([s + np.arange(15) * 1e-3 for s in stamps])
+    t = t if uniform else np.delete(t, 1000)
+    w = rng.normal(size=(t.size, 3))
+    direct = np.exp(-2j * np.pi * np.outer(f, t)) @ w
+    chunked = idf.fourier_sums(f, t, w, 1e-3)
+    error = float(np.abs(chunked - direct).max() / np.abs(direct).max())
+    print(f'{t.size} samples, {f.size} lines: largest difference {error:.1e} of the largest coefficient')
+    assert error < 1e-10
