@@ -13,7 +13,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt
 import numpy as np
 
-from movingmass_ros.core.arrays import Array, Eigenvalues
+from movingmass_ros.core.arrays import Array, Complex, Eigenvalues
 
 _STYLE: dict[str, tuple[str, str | None, str]] = {
     'none': ('no control', 'tab:gray', '-'), 'ti': ('time-invariant', 'tab:blue', '--'),
@@ -164,7 +164,7 @@ def plot_sampled_rho(t: Array, rho: Array, path: str | Path, title: str = '') ->
     return _save(fig, path)
 
 
-def plot_frf(f_hz: Array, measured: Array, fitted: Array, positions_m: Sequence[float], path: str | Path,
+def plot_frf(f_hz: Array, measured: Array, fitted: Complex, positions_m: Sequence[float], path: str | Path,
              title: str = '') -> Path:
     """Frequency response of the empty beam with the shaker, sensor deflection per volt (m/V, drawn in um/V):
     magnitude (log) and phase per sensor, the measurement at the excitation's lines as dots, the fitted

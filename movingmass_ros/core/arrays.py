@@ -21,6 +21,9 @@ Mask = NDArray[np.bool_]
 Index = NDArray[np.integer[Any]]
 """An array of integers, e.g. indices or the owner of each integration piece."""
 
+Complex = NDArray[np.complexfloating[Any]]
+"""A complex array, e.g. a frequency response."""
+
 Eigenvalues = NDArray[np.inexact[Any]]
 """Eigenvalues (complex in general; numpy returns a real array when all are real)."""
 

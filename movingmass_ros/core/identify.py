@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from movingmass_ros.core.arrays import Array
+from movingmass_ros.core.arrays import Array, Complex
 from movingmass_ros.core.beam import BeamModel
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.params import RigConfig
@@ -121,13 +121,15 @@ def analysis_lines(lines_hz: Array, period_s: float, raw_rate_hz: float) -> Arra
     return f[(f > 0) & (f < 0.5 * raw_rate_hz)]
 
 
-def frequency_response(cfg: RigConfig, f_hz: Array, modes: int) -> Array:
+def frequency_response(cfg: RigConfig, f_hz: Array, modes: int) -> Complex:
     """H (F, S) of the empty beam with the shaker: sensor deflection per volt at the shaker, m/V."""
     model = BeamModel(cfg.beam, cfg.shaker, modes)
     A, B = model.unloaded_A(), model.B
     C = model.output_matrix(cfg.sensors.positions_m)
-    eye = np.eye(A.shape[0])
-    return np.array([C @ np.linalg.solve(2j * np.pi * fk * eye - A, B) for fk in f_hz])
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    x = np.linalg.solve(s[:, None, None] * np.eye(A.shape[0]) - A, np.broadcast_to(B[:, None], (s.size, B.size, 1)))
+    result: Complex = x[:, :, 0] @ C.T                     # every line's (i 2 pi f I - A)^-1 B at once
+    return result
 
 
 def poles(cfg: RigConfig, modes: int, count: int = 3) -> tuple[Array, Array]:
