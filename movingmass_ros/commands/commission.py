@@ -34,7 +34,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    'and the shaker from the bag (movingmass identify), take the sensors at rest and a '
                                    'no-control passage, check the identified model against it (the model guard, '
                                    'controller.preview_model_nrmse). With --sim, on the simulated rig: each step is a '
-                                   'run of the real graph in lockstep (35-50 s in all on a 2-core machine), the plant '
+                                   'run of the real graph in lockstep (25-40 s in all on a 2-core machine), the plant '
                                    'may have a truth apart from the model (--truth, --truth-set), and preview is '
                                    'designed on the identified model and run on a controlled passage. Without --sim, '
                                    'at the rig: the command joins the running graph (rig.launch.py with the '
