@@ -1,6 +1,6 @@
 """Identification on simulated rigs whose truth is drawn at random apart from the model: the table of truth,
 identified and error, and preview designed on the identified model run on that truth (docs/results/identify.md).
-`python bench/identify.py --out docs/results/identify.md` (about 30 s a truth).
+`python bench/identify.py --out docs/results/identify.md` (about 3 s a truth).
 
 Each truth draws EI x0.9-1.1, zeta x0.5-2, the shaker's force constant x0.4-3, its pole alpha x0.7-1.3 and
 k_a x0.8-1.2 from config/rig.yaml's values (seeded); the excitation is the configured one (a 40 s multisine
