@@ -22,6 +22,8 @@ from movingmass_ros.series import SeriesPlan, default_series_id
 
 SCHEDULE_CACHE = 'build/schedule_cache'
 """Gain schedules keyed by the configuration's hash: the first demo designs it, the next ones read it."""
+MAPS_CACHE = 'build/maps_cache'
+"""The simulated plant's truth maps of the loads, likewise (runtime/maps_cache.py)."""
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     plan = SeriesPlan.grid(cfg.loads.masses_kg, cfg.loads.speeds_m_s, CONTROLS, 1,
                            default_series_id().replace('series_', 'demo_'), note='make demo')
     result, report = run_sim_series(cfg, plan, Path(args.runs_root), schedule_cache=SCHEDULE_CACHE,
-                                    report_dir=Path(args.report), progress=Progress('demo'),
+                                    maps_cache=MAPS_CACHE, report_dir=Path(args.report), progress=Progress('demo'),
                                     report_progress=Progress('report'))
     print(f'\nThe simulated rig as a ROS 2 graph (6 nodes, lockstep, {cfg.controller.design} design): '
           f'{len(result["passages"])} passages in one start of the graph, recorded in {result["runs_root"]}/ '

@@ -54,6 +54,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help='--sim: the bags go to DIR/<series id>/, the report to DIR/<series id>/report/ '
                         '(default: runs/)')
     p.add_argument('--schedule-cache', metavar='DIR', help='--sim: the controller\'s gain-schedule cache')
+    p.add_argument('--maps-cache', metavar='DIR', help='--sim: the simulated plant\'s truth maps\' cache')
     add_live_argument(p)
     p.add_argument('--announce', type=positive, nargs='?', const=3.0, metavar='S',
                    help='at the rig, without the light gates: the command announces each passage itself (as '
@@ -108,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         from movingmass_ros.run.series import run_sim_series
         result, _report = run_sim_series(cfg, plan, Path(args.runs_root), lockstep=args.clock != 'realtime',
-                                schedule_cache=args.schedule_cache or '',
+                                schedule_cache=args.schedule_cache or '', maps_cache=args.maps_cache or '',
                                 progress=None if args.json else Progress('series'),
                                 report_progress=None if args.json else Progress('report'),
                                 truth=truth_of(args, cfg), live=live_settings(args))

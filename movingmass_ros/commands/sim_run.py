@@ -62,6 +62,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument('--schedule-cache', metavar='DIR',
                    help='the controller reads its gain schedule from DIR (keyed by the configuration\'s hash) '
                         'and stores it there when missing: runs after the first skip the 2 s design')
+    p.add_argument('--maps-cache', metavar='DIR',
+                   help='the simulated plant reads the truth maps of its loads from DIR (keyed by the truth model, '
+                        'the ticks and the loads) and stores them there when missing')
     add_controller_arguments(p)
     add_gain_mass_argument(p)
     p.add_argument('--mass-source', choices=('announced', 'identified'),
@@ -86,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise ConfigError(f'--domain {args.domain}: expected 0..232')
     settings = {**({'controller': {'schedule_cache': args.schedule_cache}} if args.schedule_cache else {}),
+                **({'sim_plant': {'maps_cache': args.maps_cache}} if args.maps_cache else {}),
                 **live_settings(args)}
     result = run_graph(cfg, scenario, lockstep=args.clock == 'lockstep', single_process=args.single_process,
                        run_dir=Path(args.run_dir) if args.run_dir else None, domain=args.domain,

@@ -78,6 +78,7 @@ from movingmass_ros.nodes.common import (
 from movingmass_ros.nodes.intake import Intake
 from movingmass_ros.nodes.plant_messages import raw_msg, sample_msg
 from movingmass_ros.nodes.readiness import ReadinessBoard
+from movingmass_ros.runtime.maps_cache import cached_plant
 from movingmass_ros.scenario import load_scenario
 from movingmass_ros.truth import truth_config, truth_overlay
 
@@ -106,7 +107,9 @@ class SimPlantNode(ManagedRigNode):
                                     _or(settings['speed_m_s'], cfg.loads.speeds_m_s[0])))
         started = time.monotonic()
         self.truth = truth_overlay(cfg)          # the rig's truth apart from the model (simulation.truth_file)
-        self.plant = SampledPlant(truth_config(cfg, self.truth), scenario)
+        truth = truth_config(cfg, self.truth)
+        self.plant = (cached_plant(truth, scenario, settings['maps_cache']) if settings['maps_cache'] else
+                      SampledPlant(truth, scenario))
         self.sensors = SimulatedSensors.from_config(cfg)
         self.raw_times = raw_sample_times(cfg)              # within a tick, s
         self.raw_sensors = SimulatedSensors.from_config(cfg, seed=cfg.simulation.seed + 1)  # own: the ticks' as before

@@ -256,6 +256,8 @@ NODE_SPECS: dict[str, tuple[ParamSpec, ...]] = {
         ParamSpec('exit_when_done', bool, '', 'exit (code 0) once the scenario is done and every sample is '
                   'delivered: a launch then ends by itself', default=False),
         _pos('tare_s', 's', 'readings averaged by a tare on demand (~/tare) for the rest position', default=0.5),
+        ParamSpec('maps_cache', str, '', 'directory of the truth maps\' cache (runtime/maps_cache.py, keyed by the '
+                  'truth model, the ticks and the loads; empty: computed at every start)', default=''),
     ),
     'sensor_driver': (
         ParamSpec('autostart', bool, '', 'configure (open the ports) and activate (publish) at start; false: wait '

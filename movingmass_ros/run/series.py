@@ -49,14 +49,16 @@ def series_bags(bags: list[str], plan: SeriesPlan) -> list[Path]:
 
 
 def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockstep: bool = True,
-                   schedule_cache: str = '', report_dir: Path | None = None, progress: Progress | None = None,
+                   schedule_cache: str = '', maps_cache: str = '', report_dir: Path | None = None,
+                   progress: Progress | None = None,
                    report_progress: Progress | None = None, truth: Mapping[str, Any] | None = None,
                    live: Mapping[str, Mapping[str, Any]] | None = None) -> tuple[dict[str, Any], Report]:
     """Every passage of ``plan`` in one start of the simulated graph, each its own bag under
     ``runs_root``/<series id>/, and the report (in ``report_dir``, default its report/): the keys of
     `movingmass series --json`, and the report. ``truth``: the simulated rig apart from the model
-    (``movingmass_ros.truth``; default ``simulation.truth_file``). ``live``: the live view's settings
-    (``{'live_view': {'port': 8765}}``; it runs when given).
+    (``movingmass_ros.truth``; default ``simulation.truth_file``). ``schedule_cache``, ``maps_cache``: the
+    directories of the controller's gain schedules and of the plant's truth maps (empty: none). ``live``: the
+    live view's settings (``{'live_view': {'port': 8765}}``; it runs when given).
 
     Raises:
         RunError: the graph failed, or a passage has no bag.
@@ -69,6 +71,8 @@ def run_sim_series(cfg: RigConfig, plan: SeriesPlan, runs_root: Path, *, lockste
     settings: dict[str, dict[str, Any]] = {'recorder': {'pre_trigger_s': PRE_TRIGGER_S}}
     if schedule_cache:
         settings['controller'] = {'schedule_cache': schedule_cache}
+    if maps_cache:
+        settings['sim_plant'] = {'maps_cache': maps_cache}
     settings.update({node: dict(values) for node, values in (live or {}).items()})
     run = run_graph(cfg.updated({'controller.mode': 'none'}), scenario, lockstep=lockstep, record_root=root,
                     series=plan, settings=settings, progress=progress,

@@ -19,17 +19,24 @@ NODE_NAMES = {n.name for n in SIM}
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
 
-def test_lockstep_graph_matches_the_offline_simulator(sim_run):
-    """0.509 kg at 0.3 m/s: peak at 0.25 m within 1 % of the no-control peak of the offline run, same ranking."""
+def test_lockstep_graph_matches_the_offline_simulator(sim_run, tmp_path):
+    """0.509 kg at 0.3 m/s: peak at 0.25 m within 1 % of the no-control peak of the offline run, same ranking.
+    The simulated plant's truth maps from a cache (--maps-cache): computed and stored by the first run, read by
+    the other three (the file is not written again), while the offline runs compute their own."""
     cfg = params.load()
     scenario = Scenario.single(cfg, 0.509, 0.3)
     schedule = gains_for(cfg, scenario.loads, 'schedule')
-    offline, graph = {}, {}
+    maps = tmp_path / 'maps'
+    offline, graph, written = {}, {}, 0
     for control in ('none', 'ti', 'tv', 'preview'):
         offline[control] = simulate(cfg, scenario, control, schedule=schedule).metrics()
-        graph[control] = sim_run('--mass', '0.509', '--speed', '0.3', '--control', control)
+        graph[control] = sim_run('--mass', '0.509', '--speed', '0.3', '--control', control, '--maps-cache', maps)
         assert graph[control]['missed_ticks'] == 0 and graph[control]['ticks'] == offline[control]['ticks']
         assert set(graph[control]['peak_deflection']) == {'0.15', '0.25', '0.35'}
+        files = sorted(maps.glob('maps-*.npz'))
+        assert len(files) == 1, files
+        written = written if control != 'none' else files[0].stat().st_mtime_ns
+        assert files[0].stat().st_mtime_ns == written, 'the cached maps were written again'
     reference = offline['none']['peak_deflection']['0.25']
     for control in offline:
         diff = abs(graph[control]['peak_deflection']['0.25'] - offline[control]['peak_deflection']['0.25'])
