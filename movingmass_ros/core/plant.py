@@ -12,8 +12,6 @@ shaker at t_k + d) every tick is two intervals, [t_k, t_k + d] with the previous
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -23,7 +21,7 @@ from movingmass_ros.core.arrays import Array
 from movingmass_ros.core.beam import BeamModel, Load, event_times
 from movingmass_ros.core.faults import Faults
 from movingmass_ros.core.ltv import SampledMaps, sampled_maps
-from movingmass_ros.params import RigConfig
+from movingmass_ros.params import RigConfig, short_hash
 
 
 @dataclass(frozen=True)
@@ -111,9 +109,8 @@ class SampledPlant:
         flat = cfg.flat()
         keys = [*sorted(k for k in flat if k.split('.')[0] in ('beam', 'shaker')),
                 'simulation.n_modes', 'simulation.max_step_s', 'controller.period_s', 'controller.delay_s']
-        text = json.dumps({'values': {k: flat[k] for k in keys}, 'ticks': SampledPlant.tick_count(cfg, scenario),
-                           'loads': [[ld.mass_kg, ld.speed_m_s, ld.entry_s] for ld in scenario.loads]}, default=repr)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return short_hash({'values': {k: flat[k] for k in keys}, 'ticks': SampledPlant.tick_count(cfg, scenario),
+                           'loads': [[ld.mass_kg, ld.speed_m_s, ld.entry_s] for ld in scenario.loads]})
 
     @staticmethod
     def tick_count(cfg: RigConfig, scenario: Scenario) -> int:

@@ -22,6 +22,7 @@ from movingmass_ros.params.config import (
     SensorParams,
     ShakerParams,
     SimulationParams,
+    short_hash,
 )
 from movingmass_ros.params.docs import markdown_tables
 from movingmass_ros.params.files import (
@@ -50,6 +51,6 @@ __all__ = [
     'SPECS', 'SPEC_BY_NAME', 'STATE_NAMES_HELP', 'BeamParams', 'ConfigError', 'ControllerParams', 'EstimatorParams',
     'LightGateParams', 'LoadParams', 'ParamSpec', 'RigConfig', 'SchedulingParams', 'SecurityParams', 'SensorParams',
     'ShakerParams', 'SimulationParams', 'check_value', 'flatten', 'load', 'markdown_tables', 'node_settings',
-    'parameter_file', 'parse_override', 'parse_state_names', 'read_parameter_file', 'state_names', 'upgrade',
-    'validate',
+    'parameter_file', 'parse_override', 'parse_state_names', 'read_parameter_file', 'short_hash', 'state_names',
+    'upgrade', 'validate',
 ]

@@ -185,8 +185,7 @@ class RigConfig:
 
     def digest(self) -> str:
         """A short hash of every value: keys caches and names the config in bags."""
-        text = json.dumps(self.flat(), sort_keys=True, default=repr)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return short_hash(dict(sorted(self.flat().items())))
 
     def schedule_digest(self) -> str:
         """A short hash of the values the gain schedule depends on (model, weights, grid, design).
@@ -197,8 +196,7 @@ class RigConfig:
         """
         flat = self.flat()
         keys = sorted(k for k in flat if k.split('.')[0] in _SCHEDULE_GROUPS and k not in _RUNTIME_KEYS)
-        text = json.dumps({k: flat[k] for k in keys}, default=repr)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return short_hash({k: flat[k] for k in keys})
 
     def updated(self, overrides: Mapping[str, Any]) -> RigConfig:
         """A copy with some values replaced (``{'controller.design': 'continuous'}``), re-validated.
@@ -209,6 +207,12 @@ class RigConfig:
         from movingmass_ros.params.checks import validate  # (which builds this type)
 
         return validate({**self.flat(), **overrides}, source=self.source)
+
+
+def short_hash(value: Any) -> str:
+    """16 hex digits of the SHA-256 of ``value`` as JSON (in its own key order; what JSON cannot hold, by repr):
+    the digests that key the caches and name a configuration."""
+    return hashlib.sha256(json.dumps(value, default=repr).encode()).hexdigest()[:16]
 
 
 _SCHEDULE_GROUPS = ('beam', 'shaker', 'controller')
