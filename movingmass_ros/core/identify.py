@@ -82,22 +82,21 @@ def spectra(cfg: RigConfig, t_raw: Array, w_raw: Array, t_ticks: Array, u_ticks:
 
 
 CHUNK = 64
-"""Samples summed with one phase factor (:func:`_fourier`): F x 64 phases computed once, then one per chunk."""
+"""Samples summed with one phase factor (:func:`fourier_sums`): F x 64 phases computed once, then one per chunk."""
 _ON_GRID_S = 1e-10
 """A sample within this of its chunk's uniform grid is taken as on it: at 500 Hz a phase of 3e-7 rad."""
 
 
-def fourier_sums(f: Array, t: Array, w: Array, dt: float, within: Array | None = None) -> Array:
+def fourier_sums(f: Array, t: Array, w: Array, dt: float, within: Complex | None = None) -> Complex:
     """sum_j w_j e^{-i 2 pi f t_j} (F, S) of samples at t (J,) s, w (J, S), by chunks of up to CHUNK samples on a
     grid dt apart: e^{-i 2 pi f t_c} sum_i w_{c+i} e^{-i 2 pi f i dt} (``within``: those phases, F x CHUNK, when
-    computed already). A
-    sample off the grid of the one before (a tick's block stamped late, a lost sample) starts a chunk, so the sum
-    is the direct one for any times; the raw stream's blocks of a tick are on their grid."""
+    computed already). A sample off the grid of the one before (a tick's block stamped late, a lost sample)
+    starts a chunk, so the sum is the direct one for any times; the raw stream's blocks of a tick are on their
+    grid."""
     if t.size == 0:
         return np.zeros((f.size, w.shape[1]), dtype=complex)
     within = within if within is not None else np.exp(-2j * np.pi * np.outer(f, dt * np.arange(CHUNK)))
-    steps = np.round(np.diff(t) / dt)
-    breaks = np.flatnonzero((steps != 1.0) | (np.abs(np.diff(t) - dt) > _ON_GRID_S)) + 1
+    breaks = np.flatnonzero(np.abs(np.diff(t) - dt) > _ON_GRID_S) + 1
     first = [np.arange(a, b, CHUNK) for a, b in zip(np.r_[0, breaks], np.r_[breaks, t.size], strict=True)]
     starts = np.concatenate(first)
     length = np.diff(np.r_[starts, t.size])
@@ -107,7 +106,7 @@ def fourier_sums(f: Array, t: Array, w: Array, dt: float, within: Array | None =
     padded[chunk, offset] = w
     inner = within @ padded                                   # (chunks, F, S)
     outer = np.exp(-2j * np.pi * np.outer(f, t[starts]))      # (F, chunks)
-    result: Array = np.einsum('fc,cfs->fs', outer, inner)
+    result: Complex = np.einsum('fc,cfs->fs', outer, inner)
     return result
 
 

@@ -200,7 +200,7 @@ class PreviewLaw:
         reproduce the same tick. The plan covers every load still on the beam or settling at t_s. A
         passage whose values changed since it was planned (its mass identified) is planned again."""
         passages = [p for decided, p in announced if decided <= t_s - self.period + 1e-9]
-        if all(self.planned.get(p.passage_id) is p or self.planned.get(p.passage_id) == p for p in passages):
+        if all((q := self.planned.get(p.passage_id)) is p or q == p for p in passages):    # identity: cheap
             return
         self.planned.update({p.passage_id: p for p in passages})
         live = [p for p in passages if p.exit_s + self.design.settle > t_s]
