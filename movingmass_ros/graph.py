@@ -51,7 +51,6 @@ LIVE_VIEW = GraphNode('live_view', False)
 clock in lockstep too: a viewer shows the run as it arrives."""
 
 
-
 def rig_settings(laser_ports: list[str], gate_counter: str, gate_terminals: list[str], shaker_channel: str,
                  runs_root: str, autostart: bool = True) -> dict[str, dict[str, Any]]:
     """What launch/rig.launch.py sets on top of the parameter file, node by node: the devices (laser ports, the

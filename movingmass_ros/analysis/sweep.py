@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from movingmass_ros.core.beam import Load
-from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
 from movingmass_ros.core.preview_law import PlanRequest
 from movingmass_ros.core.schedule import GainSchedule
@@ -152,7 +152,7 @@ def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[
     cfg = cfg.updated(dict(group.overrides)) if group.overrides else cfg
     scenario = Scenario.single(cfg, group.mass_kg, group.speed_m_s)
     truth = truth_config(cfg, group.truth)          # the rig; the controller designs on cfg
-    plant = cached_plant(truth, scenario, maps_cache) if maps_cache else SampledPlant(truth, scenario)
+    plant = cached_plant(truth, scenario, maps_cache)
     preview = PreviewDesign(cfg) if 'preview' in group.controls else None
     schedules: dict[tuple[float, float], GainSchedule] = {}
 

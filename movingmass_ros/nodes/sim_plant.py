@@ -52,7 +52,7 @@ from std_srvs.srv import Trigger
 from movingmass_ros.core.arrays import Array
 from movingmass_ros.core.health import OK, WARN, Health
 from movingmass_ros.core.pacing import Pace, Phase
-from movingmass_ros.core.plant import SampledPlant, Scenario
+from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.core.sim_rig import RigEvents, load_windows, raw_deflection, raw_sample_times, subscriber_counts
 from movingmass_ros.core.tare import Tare
@@ -107,9 +107,7 @@ class SimPlantNode(ManagedRigNode):
                                     _or(settings['speed_m_s'], cfg.loads.speeds_m_s[0])))
         started = time.monotonic()
         self.truth = truth_overlay(cfg)          # the rig's truth apart from the model (simulation.truth_file)
-        truth = truth_config(cfg, self.truth)
-        self.plant = (cached_plant(truth, scenario, settings['maps_cache']) if settings['maps_cache'] else
-                      SampledPlant(truth, scenario))
+        self.plant = cached_plant(truth_config(cfg, self.truth), scenario, settings['maps_cache'])
         self.sensors = SimulatedSensors.from_config(cfg)
         self.raw_times = raw_sample_times(cfg)              # within a tick, s
         self.raw_sensors = SimulatedSensors.from_config(cfg, seed=cfg.simulation.seed + 1)  # own: the ticks' as before

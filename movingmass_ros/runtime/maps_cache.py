@@ -31,11 +31,13 @@ def load(path: Path) -> SampledMaps:
 
 def cached_plant(cfg: RigConfig, scenario: Scenario, cache_dir: Path | str) -> SampledPlant:
     """The truth plant of ``cfg`` over ``scenario`` with its maps from ``cache_dir``, computed and stored there
-    when missing or unreadable.
+    when missing or unreadable; computed alone when ``cache_dir`` is empty (no cache).
 
     Raises:
         ConfigError: the cache cannot be written.
     """
+    if not cache_dir:
+        return SampledPlant(cfg, scenario)
     maps = cached(Path(cache_dir) / f'maps-{SampledPlant.maps_digest(cfg, scenario)}.npz', load,
                   lambda: SampledPlant(cfg, scenario).maps, save, 'truth maps cache')
     return SampledPlant(cfg, scenario, maps)

@@ -221,10 +221,6 @@ class NodeServer:
             self.directory.rmdir()
 
 
-if __name__ == '__main__':
-    raise SystemExit(main())
-
-
 _SHARED: list[NodeServer] = []
 
 
@@ -235,3 +231,7 @@ def shared_server(env: Mapping[str, str], modules: Sequence[str]) -> NodeServer:
         _SHARED[:] = [NodeServer(env, modules)]
         atexit.register(_SHARED[0].close)
     return _SHARED[0]
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
