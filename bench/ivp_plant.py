@@ -21,7 +21,7 @@ from scipy.integrate import solve_ivp
 from movingmass_ros import params
 from movingmass_ros.core.beam import BeamModel
 from movingmass_ros.core.plant import SampledPlant, Scenario
-from movingmass_ros.core.simulate import simulate
+from movingmass_ros.core.simulate import SimResult, simulate
 
 
 class IvpPlant:
@@ -82,6 +82,13 @@ class IvpPlant:
                 np.concatenate([x[:1], *self.fine_x]))
 
 
+def difference(result: SimResult, reference: SimResult) -> float:
+    """The largest difference of ``result``'s deflection at the sensors from ``reference``'s, at the reference's
+    points between samples (``result``'s interpolated to them), as a fraction of the reference's peak."""
+    at = np.stack([np.interp(reference.t_fine, result.t_fine, w) for w in result.w_fine.T], axis=1)
+    return float(np.abs(at - reference.w_fine).max() / np.abs(reference.w_fine).max())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--mass', type=float, default=0.371, help='the load, kg (default 0.371)')
@@ -97,10 +104,7 @@ def main() -> None:
         t0 = time.process_time()
         runs[name] = simulate(cfg, scenario, 'preview', plant=make(), noise_m=0.0)
         print(f'{name}: {time.process_time() - t0:.2f} s of CPU for {scenario.duration_s:.2f} s simulated')
-    maps, ivp = runs['maps'], runs['LSODA']
-    at = np.stack([np.interp(maps.t_fine, ivp.t_fine, w) for w in ivp.w_fine.T], axis=1)
-    print(f'largest difference at the sensors {np.abs(at - maps.w_fine).max() / np.abs(maps.w_fine).max():.1e} '
-          'of the peak')
+    print(f'largest difference at the sensors {difference(runs["LSODA"], runs["maps"]):.1e} of the peak')
 
 
 if __name__ == '__main__':

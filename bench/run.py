@@ -36,7 +36,7 @@ import movingmass_ros  # noqa: F401
 # isort: split
 import numpy as np
 from accuracy import riccati_ivp  # bench/ is on the path of `python bench/run.py`
-from ivp_plant import IvpPlant
+from ivp_plant import IvpPlant, difference
 
 from movingmass_ros import params
 from movingmass_ros.analysis.replay import load_run, replay
@@ -327,22 +327,16 @@ def solve_ivp_passage(cfg: params.RigConfig) -> dict[str, Any]:
         return result, time.process_time() - t0
 
     reference, _ = run(IvpPlant(cfg, scenario, rtol=1e-7))
-    peak = float(np.abs(reference.w_fine).max())
-
-    def error(result: Any) -> float:
-        at_ref = np.stack([np.interp(reference.t_fine, result.t_fine, w) for w in result.w_fine.T], axis=1)
-        return float(np.abs(at_ref - reference.w_fine).max() / peak)
-
     maps_result, _ = run(SampledPlant(cfg, scenario))
     tried = []
     for rtol, atol in IVP_TOLERANCES:
         result, cpu = run(IvpPlant(cfg, scenario, rtol=rtol, atol=atol))
-        tried.append({'rtol': rtol, 'atol': atol, 'error': error(result), 'cpu_s': cpu})
+        tried.append({'rtol': rtol, 'atol': atol, 'error': difference(result, reference), 'cpu_s': cpu})
     ok = [t for t in tried if t['error'] <= ACCURACY]
     best = min(ok, key=lambda t: t['cpu_s']) if ok else min(tried, key=lambda t: t['error'])
     simulated = reference.t.size * cfg.controller.period_s
-    return {'maps_error': error(maps_result), 'tried': tried, 'rtol': best['rtol'], 'atol': best['atol'],
-            'error': best['error'], 'rtf': simulated / best['cpu_s'], 'within_accuracy': bool(ok)}
+    return {'maps_error': difference(maps_result, reference), 'tried': tried, 'rtol': best['rtol'],
+            'atol': best['atol'], 'error': best['error'], 'rtf': simulated / best['cpu_s'], 'within_accuracy': bool(ok)}
 
 
 def sweep_fixed_cpu(cfg: params.RigConfig) -> dict[str, float]:
