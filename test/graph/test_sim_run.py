@@ -27,7 +27,7 @@ def test_lockstep_graph_matches_the_offline_simulator(sim_run, tmp_path):
     scenario = Scenario.single(cfg, 0.509, 0.3)
     schedule = gains_for(cfg, scenario.loads, 'schedule')
     maps = tmp_path / 'maps'
-    offline, graph, written = {}, {}, 0
+    offline, graph, written = {}, {}, []
     for control in ('none', 'ti', 'tv', 'preview'):
         offline[control] = simulate(cfg, scenario, control, schedule=schedule).metrics()
         graph[control] = sim_run('--mass', '0.509', '--speed', '0.3', '--control', control, '--maps-cache', maps)
@@ -35,8 +35,8 @@ def test_lockstep_graph_matches_the_offline_simulator(sim_run, tmp_path):
         assert set(graph[control]['peak_deflection']) == {'0.15', '0.25', '0.35'}
         files = sorted(maps.glob('maps-*.npz'))
         assert len(files) == 1, files
-        written = written if control != 'none' else files[0].stat().st_mtime_ns
-        assert files[0].stat().st_mtime_ns == written, 'the cached maps were written again'
+        written.append(files[0].stat().st_mtime_ns)
+    assert len(set(written)) == 1, 'the cached maps were written again'
     reference = offline['none']['peak_deflection']['0.25']
     for control in offline:
         diff = abs(graph[control]['peak_deflection']['0.25'] - offline[control]['peak_deflection']['0.25'])
