@@ -7,8 +7,9 @@ the model (``--truth-set NAME=V1,V2``: the plant alone, ``movingmass_ros.truth``
 Passages are grouped by (override, truth, load): a group builds its truth plant once (its tick maps
 depend on the load, not on the controller), its preview design and one gain schedule per belief, and
 runs its no-control passage as the reference the others are measured against (once: at 0 V the sensors' noise
-never reaches the beam, so every seed has the same one). The passages of a group that differ only in their seed
-share their preview plans. Groups run on ``jobs`` processes.
+never reaches the beam, so every seed has the same one). A group's preview passages are stepped together
+(``core.simulate.simulate_previews``), those that differ only in their seed with one plan. Groups run on ``jobs``
+processes.
 
 Every peak is the truth between samples (every integration piece, ``SimResult.w_fine``) while the
 load is on the beam; ``peak_beam`` is over the whole beam (61 points). ``stable``: every value is
@@ -33,7 +34,7 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
 from movingmass_ros.core.preview_law import PlanRequest
 from movingmass_ros.core.schedule import GainSchedule
-from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for, simulate
+from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for, simulate, simulate_previews
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.parallel import cluster_map, parallel_map
 from movingmass_ros.params import RigConfig
@@ -163,19 +164,26 @@ def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[
         return schedules[key]
 
     plans: dict[PlanRequest, PreviewPlan] = {}      # a belief's plan is the same for every seed
+    done: dict[tuple[str, int, tuple[float, float]], SimResult] = {}
+    if preview is not None:                          # every preview passage of the group stepped together
+        keys = [('preview', seed, errors) for seed in group.seeds for errors in group.beliefs]
+        done.update(zip(keys, simulate_previews(cfg, scenario, [(_belief(errors), seed) for _c, seed, errors in keys],
+                                                plant=plant, preview=preview, noise_m=group.noise_m, plans=plans),
+                        strict=True))
     uncontrolled: SimResult | None = None            # at 0 V the noise never reaches the beam: one for every seed
     rows, simulated = [], 0.0
     for seed in group.seeds:
         runs = [('none', (0.0, 0.0))] + [(c, b) for c in group.controls if c != 'none' for b in group.beliefs]
         reference: tuple[list[float], float] | None = None
         for control, (mass_error, speed_error) in runs:
-            belief = Belief(1.0 + mass_error, 1.0 + speed_error)
+            belief = _belief((mass_error, speed_error))
+            key = (control, seed, (mass_error, speed_error))
             if control == 'none' and uncontrolled is not None:
                 result = uncontrolled
             else:
-                result = simulate(cfg, scenario, control, plant=plant, noise_m=group.noise_m, seed=seed,
-                                  schedule=schedule(belief) if control in ('ti', 'tv') else None, belief=belief,
-                                  preview=preview, plans=plans)
+                result = done[key] if key in done else simulate(
+                    cfg, scenario, control, plant=plant, noise_m=group.noise_m, seed=seed,
+                    schedule=schedule(belief) if control in ('ti', 'tv') else None, belief=belief)
                 simulated += result.t.size * cfg.controller.period_s
                 uncontrolled = result if control == 'none' else uncontrolled
             per_sensor, beam, stable = _peaks(cfg, result)
@@ -196,6 +204,11 @@ def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[
                 'saturation_time_s': metrics['saturation_time'], 'stable': stable,
             })
     return rows, simulated
+
+
+def _belief(errors: tuple[float, float]) -> Belief:
+    """The belief of a (mass error, speed error) of the grid."""
+    return Belief(1.0 + errors[0], 1.0 + errors[1])
 
 
 def _run_one(args: tuple[RigConfig, Group, str]) -> tuple[list[dict[str, Any]], float]:

@@ -14,6 +14,7 @@ loads' entry and exit and into steps of at most ``max_step_s``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -38,6 +39,20 @@ class DelayedMaps:
     G1: Array
     E: Array
     g: Array
+
+    @functools.cached_property
+    def with_forces(self) -> tuple[Array, Array]:
+        """The maps of chi = [x; delta] (the Kalman filter's state, ``core.kalman``; delta held): the transition
+        (K, N + n, N + n) and the input matrix (K, N + n, 3) of [u_{k-1}, u_k, 1]; computed once."""
+        K, N = self.Phi.shape[:2]
+        n = self.E.shape[2]
+        F = np.zeros((K, N + n, N + n))
+        F[:, :N, :N] = self.Phi
+        F[:, :N, N:] = self.E
+        F[:, N:, N:] = np.eye(n)
+        inputs = np.zeros((K, N + n, 3))
+        inputs[:, :N, 0], inputs[:, :N, 1], inputs[:, :N, 2] = self.G0, self.G1, self.g
+        return F, inputs
 
     def tick(self, j: int) -> DelayedMaps:
         """The maps of tick j alone (a one-tick DelayedMaps)."""

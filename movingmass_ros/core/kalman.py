@@ -14,6 +14,10 @@ per sample (the lasers' noise plus modes 4-8, which alias through Psi), ``estima
 per tick on each modal force, ``estimator.kalman_velocity_noise_m_s`` per tick on each modal velocity
 (unmodelled dynamics). A sample with no valid sensor is a prediction only; more than
 ``max_blind_ticks`` of those in a row make the estimate invalid.
+
+The arithmetic is on stacks of filters (:func:`predict_rows`, :func:`update_rows`): a filter keeps its state in
+one row of arrays that several filters may share (:meth:`LoadKalmanFilter.bind`), so that the passages of a
+sweep are filtered together (``core.preview_stack``) by the same operations a single filter uses.
 """
 
 from __future__ import annotations
@@ -47,19 +51,36 @@ class LoadKalmanFilter:
         self.Qn[self.N:, self.N:] = est.kalman_force_noise_n**2 * np.eye(n)
         self.max_blind = est.max_bridged_ticks if max_blind_ticks is None else max_blind_ticks
         self.max_deflection = est.max_deflection_m
-        self._F = np.eye(self.N + n)                # the transition; predict sets its model blocks each tick
-        self._I = np.eye(self.N + n)
-        self._R_eye = [self.R * np.eye(m) for m in range(self.C.shape[0] + 1)]   # by the number of sensors used
         self._all = tuple(range(self.C.shape[0]))
+        self._chi: Array = np.zeros((1, self.N + n))          # the state, a row of (a stack of) estimates
+        self._P: Array = np.zeros((1, self.N + n, self.N + n))
         self.reset()
+
+    def bind(self, chi: Array, P: Array) -> None:
+        """Keep the state in ``chi`` (1, N + n) and ``P`` (1, N + n, N + n), views of a row of arrays that other
+        filters share (``core.preview_stack`` steps them together); the state so far is copied there."""
+        chi[...], P[...] = self._chi, self._P
+        self._chi, self._P = chi, P
 
     def reset(self) -> None:
         """At rest, with the initial uncertainty of a beam that may be moving a little."""
-        self.chi = np.zeros(self.N + self.n)
-        self.P = np.diag(np.concatenate([np.full(self.n, 1e-6), np.full(self.n, 1e-4), [1e-6],
-                                         np.full(self.n, 1.0)]))
+        self._chi[...] = 0.0
+        self._P[0] = np.diag(np.concatenate([np.full(self.n, 1e-6), np.full(self.n, 1e-4), [1e-6],
+                                             np.full(self.n, 1.0)]))
         self.blind = 0
         self.started = False
+
+    @property
+    def chi(self) -> Array:
+        """The state estimate [q, qdot, z, delta] (a view: it changes as the filter runs)."""
+        chi: Array = self._chi[0]
+        return chi
+
+    @property
+    def P(self) -> Array:
+        """The covariance of :attr:`chi` (a view)."""
+        P: Array = self._P[0]
+        return P
 
     @property
     def x(self) -> Array:
@@ -80,14 +101,16 @@ class LoadKalmanFilter:
             held = float(force @ self.delta) / norm          # delta along the force, in units of the force
             self.chi[self.N:] -= force * min(max(held, 0.0), 1.0)
 
-    def predict(self, maps: DelayedMaps, u_prev: float, u: float) -> None:
-        """Over one tick (the one-tick ``maps``), the shaker getting u_prev then u (V, as applied)."""
-        N, F = self.N, self._F
-        F[:N, :N] = maps.Phi[0]
-        F[:N, N:] = maps.E[0]
-        self.chi = F @ self.chi
-        self.chi[:N] += maps.G0[0] * u_prev + maps.G1[0] * u + maps.g[0]
-        self.P = F @ self.P @ F.T + self.Qn
+    def predict(self, maps: DelayedMaps, u_prev: float, u: float, tick: int = 0) -> None:
+        """Over tick ``tick`` of ``maps`` (the first by default), the shaker getting u_prev then u (V, as applied)."""
+        F, inputs = maps.with_forces
+        predict_rows(self._chi, self._P, F[tick:tick + 1], inputs[tick:tick + 1] @ np.array([u_prev, u, 1.0]),
+                     self.Qn)
+
+    def measured(self) -> None:
+        """The state was updated with a sample (here, or in a stack with :func:`update_rows`)."""
+        self.blind = 0
+        self.started = True
 
     def update(self, w: Array, valid: Flags) -> ModalEstimate:
         """The sample of this tick: deflections (m) and their validity -> the estimate."""
@@ -98,13 +121,8 @@ class LoadKalmanFilter:
         used = self._all if every else tuple(int(i) for i in np.nonzero(ok)[0])
         if used:
             C, y = (self.C, w) if every else (self.C[ok], w[ok])
-            CP = C @ self.P
-            gain = np.linalg.solve(CP @ C.T + self._R_eye[len(used)], CP).T
-            self.chi = self.chi + gain @ (y - C @ self.chi)
-            IKC = self._I - gain @ C
-            self.P = IKC @ self.P @ IKC.T + self.R * gain @ gain.T      # Joseph form: stays symmetric PSD
-            self.blind = 0
-            self.started = True
+            update_rows(self._chi, self._P, C, y[None], self.R)
+            self.measured()
         else:
             self.blind += 1
         n = self.n
@@ -114,3 +132,21 @@ class LoadKalmanFilter:
         if not valid_state:
             status = 'no valid sensor: the filter has no measurement'
         return ModalEstimate(self.chi[:n].copy(), self.chi[n:2 * n].copy(), valid_state, used, status)
+
+
+
+def predict_rows(chi: Array, P: Array, F: Array, drive: Array, Qn: Array) -> None:
+    """One tick of B filters, in place: chi (B, D) and P (B, D, D) through the transitions F (B, D, D), the known
+    inputs' effect ``drive`` (B, D) added, the process noise Qn (D, D)."""
+    chi[...] = np.matmul(F, chi[:, :, None])[:, :, 0] + drive
+    P[...] = F @ P @ F.transpose(0, 2, 1) + Qn
+
+
+def update_rows(chi: Array, P: Array, C: Array, y: Array, r: float) -> None:
+    """The samples y (B, S) of B filters that see them through the same output matrix C (S, D), each sample's
+    noise variance r (m^2), in place (the Joseph form: P stays symmetric positive semi-definite)."""
+    CP = C @ P
+    gain = np.linalg.solve(CP @ C.T + r * np.eye(C.shape[0]), CP).transpose(0, 2, 1)
+    chi += np.matmul(gain, (y - chi @ C.T)[:, :, None])[:, :, 0]
+    IKC = np.eye(C.shape[1]) - gain @ C
+    P[...] = IKC @ P @ IKC.transpose(0, 2, 1) + r * gain @ gain.transpose(0, 2, 1)

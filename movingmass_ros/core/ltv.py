@@ -87,12 +87,14 @@ class SampledMaps:
     piece_of: Index
 
     def piece_states(self, x0: Array, u: Array) -> Array:
-        """The state at every piece end (P, N), from each interval's start state x0 (K, N) and input u (K,)."""
-        aug = np.concatenate([x0, u[:, None], np.ones((u.size, 1))], axis=1)
-        out = np.empty((self.piece_of.size, x0.shape[1]))
-        for lo in range(0, out.shape[0], _CHUNK):
+        """The state at every piece end (P, N), from each interval's start state x0 (K, N) and input u (K,); or of
+        B runs at once, (B, P, N) from (B, K, N) and (B, K)."""
+        aug = np.concatenate([x0, u[..., None], np.ones((*u.shape, 1))], axis=-1)
+        out = np.empty((*x0.shape[:-2], self.piece_of.size, x0.shape[-1]))
+        for lo in range(0, self.piece_of.size, _CHUNK):
             part = slice(lo, lo + _CHUNK)
-            out[part] = np.einsum('pij,pj->pi', self.piece_maps[self.piece_of[part]], aug[self.piece_owner[part]])
+            out[..., part, :] = np.einsum('pij,...pj->...pi', self.piece_maps[self.piece_of[part]],
+                                          aug[..., self.piece_owner[part], :])
         return out
 
 

@@ -139,15 +139,15 @@ class SampledPlant:
         return SampledMaps(t0, t1, part.Phi[src], part.Gamma[src], part.g[src],
                            part.piece_t[pieces] + shift, owner, part.piece_maps, part.piece_of[pieces])
 
-    def step(self, k: int, x: Array, u: float, u_prev: float = 0.0) -> Array:
+    def step(self, k: int, x: Array, u: float | Array, u_prev: float | Array = 0.0) -> Array:
         """The state at t_{k+1} from the state at t_k, the voltage of tick k and (with a delay) the
-        voltage of tick k - 1, which the shaker still gets until t_k + d."""
+        voltage of tick k - 1, which the shaker still gets until t_k + d. x (N,) with voltages in V, or the
+        states of B passages of this scenario (B, N) with their voltages (B,)."""
         m = self.maps
         if self.delay > 0.0:
-            x = m.Phi[2 * k] @ x + m.Gamma[2 * k] * u_prev + m.g[2 * k]
+            x = _affine(m.Phi[2 * k], m.Gamma[2 * k], m.g[2 * k], x, u_prev)
             k = 2 * k + 1
-        result: Array = m.Phi[k] @ x + m.Gamma[k] * u + m.g[k]
-        return result
+        return _affine(m.Phi[k], m.Gamma[k], m.g[k], x, u)
 
     def within_tick(self, k: int, x: Array, u: float, u_prev: float, times_s: Array) -> Array:
         """The states (len(times_s), N) at ``times_s`` in [t_k, t_{k+1}], from the state x at t_k and the voltages
@@ -168,15 +168,25 @@ class SampledPlant:
         return np.stack([np.interp(times_s, t_arr, s_arr[:, j]) for j in range(s_arr.shape[1])], axis=1)
 
     def between_samples(self, x: Array, u: Array) -> tuple[Array, Array]:
-        """The state at every piece end of every tick, from the tick states x (K, N) and inputs u (K,).
+        """The state at every piece end of every tick, from the tick states x (K, N) and inputs u (K,), or
+        those of B passages of this scenario (B, K, N) and (B, K).
 
         Returns:
-            ``(t, states)``: times (P,) and states (P, N); C @ state is an output between samples.
+            ``(t, states)``: times (P,) and states (P, N) (or (B, P, N)); C @ state is an output between samples.
         """
         m = self.maps
         if self.delay > 0.0:       # the states at the interval starts and the voltage each interval gets
-            u_prev = np.concatenate([[0.0], u[:-1]])
-            x_mid = np.einsum('kij,kj->ki', m.Phi[0::2], x) + m.Gamma[0::2] * u_prev[:, None] + m.g[0::2]
-            x = np.stack([x, x_mid], axis=1).reshape(-1, x.shape[1])
-            u = np.stack([u_prev, u], axis=1).ravel()
+            u_prev = np.concatenate([np.zeros((*u.shape[:-1], 1)), u[..., :-1]], axis=-1)
+            x_mid = np.einsum('kij,...kj->...ki', m.Phi[0::2], x) + m.Gamma[0::2] * u_prev[..., None] + m.g[0::2]
+            x = np.stack([x, x_mid], axis=-2).reshape(*x.shape[:-2], -1, x.shape[-1])
+            u = np.stack([u_prev, u], axis=-1).reshape(*u.shape[:-1], -1)
         return m.piece_t, m.piece_states(x, u)
+
+
+def _affine(Phi: Array, Gamma: Array, g: Array, x: Array, u: float | Array) -> Array:
+    """Phi x + Gamma u + g of one state (N,) and voltage, or of a row of states (B, N) each with its voltage (B,)."""
+    if x.ndim == 1:
+        one: Array = Phi @ x + Gamma * u + g
+        return one
+    rows: Array = x @ Phi.T + np.multiply.outer(u, Gamma) + g
+    return rows

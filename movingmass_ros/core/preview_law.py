@@ -141,11 +141,22 @@ class PreviewLaw:
         self.release = cfg.controller.preview_release_s
         self.gap: deque[float] = deque(maxlen=_BRIDGE_TICKS)   # the stale commands' voltages since the last sample (V)
 
-    def _maps(self, t_s: float) -> DelayedMaps:
-        """The filter's model over the tick starting at t_s: the plan's, or the empty beam's."""
+    def _maps(self, t_s: float) -> tuple[DelayedMaps, int]:
+        """The filter's model over the tick starting at t_s: the plan's, or the empty beam's (maps, tick)."""
         plan = self.plan
         j = plan.index(t_s) if plan is not None else None
-        return plan.maps.tick(j) if plan is not None and j is not None else self.design.empty
+        return (plan.maps, j) if plan is not None and j is not None else (self.design.empty, 0)
+
+    def steady(self, t_s: float) -> bool:
+        """Whether the sample of t_s follows the last one by one tick, with no stale command between them: the
+        filter's prediction to it is then the one tick :meth:`predicting` gives (what :meth:`predict_to` runs then)."""
+        return self.t_last is not None and not self.gap and round((t_s - self.t_last) / self.period) == 1
+
+    def predicting(self) -> tuple[DelayedMaps, int, float, float]:
+        """The one tick a :meth:`steady` sample's prediction runs: (maps, tick, u_{k-2}, u_{k-1})."""
+        assert self.t_last is not None
+        maps, j = self._maps(self.t_last)
+        return maps, j, self.u_prev2, self.u_prev
 
     def open_loop(self, reason: str) -> None:
         """Stop the feedback for ``reason`` (the shaker does not confirm the commands it gets): the
@@ -169,7 +180,7 @@ class PreviewLaw:
                        passage_id=0, schedule_mass_kg=np.nan, schedule_speed_m_s=np.nan, load_position_m=np.nan,
                        gain=np.zeros(2 * self.n + 1), state_ok=False, stale=True)
 
-    def _predict(self, t_s: float) -> None:
+    def predict_to(self, t_s: float) -> None:
         """The filter from the last sample's tick to the tick of t_s: over each tick missed between them
         (at most _BRIDGE_TICKS; a law resumed after longer predicts one tick, as from a standstill) with
         the voltage the shaker had then: the last one until the stale commands began, then theirs."""
@@ -179,9 +190,11 @@ class PreviewLaw:
         tail = list(self.gap)[-missed:] if missed else []
         held = [self.u_prev] * (missed - len(tail)) + tail
         u2, u1 = self.u_prev2, self.u_prev
-        self.filter.predict(self._maps(self.t_last), u2, u1)
+        maps, j = self._maps(self.t_last)
+        self.filter.predict(maps, u2, u1, j)
         for i, u in enumerate(held, start=1):
-            self.filter.predict(self._maps(self.t_last + i * self.period), u1, u)
+            maps, j = self._maps(self.t_last + i * self.period)
+            self.filter.predict(maps, u1, u, j)
             u2, u1 = u1, u
         self.u_prev2, self.u_prev = u2, u1
         self.gap.clear()
@@ -244,23 +257,19 @@ class PreviewLaw:
                     g = self.design.model.beam.gravity_m_s2     # the force the old plan lacked: -(m - m_old) g psi
                     self.filter.explain(-(load.mass_kg - before.mass_kg) * g * self.design.model.psi(x))
 
-    def _deflection_guard(self, plan: PreviewPlan, w: Array, valid: Flags) -> None:
+    def _deflection_guard(self, plan: PreviewPlan, seen_m: float) -> None:
         """Open the loop when a sensor sees more than ``preview_guard_deflection`` of the no-control peak
         the model predicts for ``plan`` (``PreviewPlan.none_peak_m``, from its design): whatever the model
         got wrong (the shaker's gain above all), the beam is then on its way to worse than no control, and
         no control is what opening the loop leaves (the voltage ramps to 0 V from the last one applied: a
-        step to the plan's feedforward kicked the beam harder)."""
-        if self.guard.tripped or not math.isfinite(plan.none_peak_m):
+        step to the plan's feedforward kicked the beam harder). ``seen_m``: the largest deflection of the
+        sample's valid sensors (:func:`largest_deflection`; NaN if none)."""
+        limit = self.deflection_limit * plan.none_peak_m
+        if self.guard.tripped or not math.isfinite(limit) or not seen_m > limit:
             return
-        w = np.asarray(w, dtype=float)
-        ok = np.asarray(valid, dtype=bool) & np.isfinite(w)
-        if not ok.any():
-            return
-        seen = float(np.max(np.abs(w[ok])))
-        if seen > self.deflection_limit * plan.none_peak_m:
-            self.guard.trip(f'deflection guard: {seen * 1e3:.3f} mm at a sensor, '
-                            f'{100 * seen / plan.none_peak_m:.0f} % of the no-control peak the model predicts',
-                            self.u_prev)
+        self.guard.trip(f'deflection guard: {seen_m * 1e3:.3f} mm at a sensor, '
+                        f'{100 * seen_m / plan.none_peak_m:.0f} % of the no-control peak the model predicts',
+                        self.u_prev)
 
     def step(self, t_s: float, w: Array, valid: Flags, announced: Sequence[tuple[float, Passage]] = (),
              install: bool = True, wait: bool = True) -> Command:
@@ -270,38 +279,13 @@ class PreviewLaw:
         its command said NO_LOAD or PLAN_PENDING). ``wait`` False: a plan that is due but not designed
         yet is not waited for (real time); the law it had runs on."""
         if self.t_last is not None:
-            self._predict(t_s)
+            self.predict_to(t_s)
         estimate = self.filter.update(w, valid)
         self.last_estimate = estimate
-        self.prepare(t_s, announced)
-        self._collect(t_s, wait)
-        if install:
-            self._install(t_s)
-        plan = self.plan
-        j = plan.index(t_s) if plan is not None else None
-        if plan is not None and j is not None:
-            self._deflection_guard(plan, w, valid)
-            K = plan.gains[j]
-            reason = f'{LIMITED} {self.design.bound_v:g} V' if plan.constrained else ''
-        else:
-            K = self.design.empty_gain()
-            reason = self.reason or (NO_LOAD if self.plan is None else 'after the preview horizon')
-        if self.awaited is not None and self.awaited_due(t_s):
-            reason = f'{PLAN_PENDING} (passage {self.awaited.ids[-1]})'
-        xi = np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]])
-        mode, state_ok = 'preview', True
-        u_raw = -float(K @ xi)
-        if j is None and reason.startswith(MODEL_CHECK) and self.post_passage == 'none':
-            mode, u_raw = 'none', 0.0
-        if not estimate.valid:
-            mode, reason, u_raw, state_ok = 'none', f'state invalid: {estimate.status}', 0.0, False
-        elif not np.isfinite(u_raw):
-            mode, reason, u_raw, state_ok = 'none', 'non-finite control value', 0.0, False
-        else:
-            u_raw, why = self.guard.command(u_raw)
-            mode, reason = ('none', why) if why else (mode, reason)
-        u = max(-self.u_max, min(self.u_max, float(u_raw)))
-        self.u_prev2, self.u_prev, self.t_last = self.u_prev, u, t_s
+        j, K, reason = self.gain(t_s, largest_deflection(w, valid), announced, install, wait)
+        u_raw = -float(K @ np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]]))
+        state_ok = estimate.valid and math.isfinite(u_raw)
+        u, u_raw, mode, reason = self.finish(t_s, j, reason, u_raw, estimate.valid, estimate.status)
         on = [(pid, ld) for pid, ld in zip(self.plan_ids, self.plan.loads, strict=True)
               if 0.0 <= ld.position(t_s) <= self.length] if j is not None and self.plan is not None else []
         pid, load = on[0] if on else (0, None)
@@ -313,3 +297,51 @@ class PreviewLaw:
             schedule_speed_m_s=load.speed_m_s if load is not None else np.nan,
             load_position_m=float(load.position(t_s)) if load is not None else np.nan,
             gain=np.array(K[:2 * self.n + 1], dtype=float), state_ok=state_ok)
+
+    def gain(self, t_s: float, seen_m: float, announced: Sequence[tuple[float, Passage]], install: bool = True,
+             wait: bool = True) -> tuple[int | None, Array, str]:
+        """The events of the tick at t_s (the plan asked for, taken up, the deflection guard on the sample's
+        largest deflection ``seen_m``) and the gain on [x; u_prev; delta; 1] they leave: (the plan's tick or
+        None, gain, reason). Arguments as :meth:`step`."""
+        self.prepare(t_s, announced)
+        self._collect(t_s, wait)
+        if install:
+            self._install(t_s)
+        plan = self.plan
+        j = plan.index(t_s) if plan is not None else None
+        if plan is not None and j is not None:
+            self._deflection_guard(plan, seen_m)
+            K = plan.gains[j]
+            reason = f'{LIMITED} {self.design.bound_v:g} V' if plan.constrained else ''
+        else:
+            K = self.design.empty_gain()
+            reason = self.reason or (NO_LOAD if self.plan is None else 'after the preview horizon')
+        if self.awaited is not None and self.awaited_due(t_s):
+            reason = f'{PLAN_PENDING} (passage {self.awaited.ids[-1]})'
+        return j, K, reason
+
+    def finish(self, t_s: float, j: int | None, reason: str, u_raw: float, state_ok: bool,
+               status: str) -> tuple[float, float, str, str]:
+        """The voltage of the tick at t_s from the law's ``u_raw`` (V) and :meth:`gain`'s tick and reason: 0 V for
+        a state that is not ``state_ok`` (``status`` says why) or a non-finite value, the divergence guard's, the
+        limit. Returns (voltage, voltage before the limit, mode, reason); the law moves on to the next tick."""
+        mode = 'preview'
+        if j is None and reason.startswith(MODEL_CHECK) and self.post_passage == 'none':
+            mode, u_raw = 'none', 0.0
+        if not state_ok:
+            mode, reason, u_raw = 'none', f'state invalid: {status}', 0.0
+        elif not math.isfinite(u_raw):
+            mode, reason, u_raw = 'none', 'non-finite control value', 0.0
+        else:
+            u_raw, why = self.guard.command(u_raw)
+            mode, reason = ('none', why) if why else (mode, reason)
+        u = max(-self.u_max, min(self.u_max, float(u_raw)))
+        self.u_prev2, self.u_prev, self.t_last = self.u_prev, u, t_s
+        return u, u_raw, mode, reason
+
+
+def largest_deflection(w: Array, valid: Flags) -> float:
+    """The largest |deflection| (m) of a sample's valid, finite sensors; NaN if there is none."""
+    w = np.asarray(w, dtype=float)
+    ok = np.asarray(valid, dtype=bool) & np.isfinite(w)
+    return float(np.max(np.abs(w[ok]))) if ok.any() else math.nan

@@ -39,6 +39,7 @@ from movingmass_ros.core.mass_id import MassEstimate, MassIdentifier, MassRefusa
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
 from movingmass_ros.core.preview_law import InlinePlanner, PlanRequest, PreviewLaw
+from movingmass_ros.core.preview_stack import PreviewStack
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
 from movingmass_ros.params import CONTROLS, MODES, RigConfig  # noqa: F401 (CONTROLS: the passage controls, for the commands)
@@ -219,7 +220,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     reasons: list[str] = []
     valid = np.ones(n_s, dtype=bool)
     for k in range(K):
-        t = plant.t[k]
+        t = float(plant.t[k])           # a Python float: round() of a numpy one is ten times slower
         xs[k] = x
         w_true[k] = plant.C_sensors @ x
         w_meas[k] = sensors.read(w_true[k])
@@ -256,12 +257,65 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
                     reasons.append(why)
         x = plant.step(k, x, cmd.voltage, us[k - 1] if k > 0 else 0.0)
     t_fine, states = plant.between_samples(xs, us)
+    return SimResult(cfg, scenario, control, plant.t, w_meas, w_true, t_fine, states @ plant.C_sensors.T, xs, us, uraw,
+                     q_hat, qd_hat, modes, gains, _on_beam(cfg, scenario, plant.t), reasons,
+                     _peak_beam(cfg, plant, states), identified)
+
+
+def simulate_previews(cfg: RigConfig, scenario: Scenario, runs: Sequence[tuple[Belief, int]], *, plant: SampledPlant,
+                      preview: PreviewDesign, noise_m: float | None = None,
+                      plans: dict[PlanRequest, PreviewPlan] | None = None) -> list[SimResult]:
+    """The preview passages of one scenario on one plant that differ in the controller's belief and the noise
+    seed, each ``runs`` entry (belief, seed) a passage, stepped together (``core.preview_stack``). Each result is
+    :func:`simulate`'s of ``control='preview'`` with that belief and seed (the masses announced, none identified),
+    to rounding; arguments as there."""
+    ModalEstimator.from_config(cfg)        # the sensors' layout checked as simulate checks it
+    laws = [PreviewLaw(cfg, preview, InlinePlanner(preview, plans)) for _ in runs]
+    stack = PreviewStack(laws)
+    sensors = [SimulatedSensors.from_config(cfg, noise_m, seed) for _belief, seed in runs]
+    believed = [passages_of(cfg, scenario.loads, belief) for belief, _seed in runs]
+    B, K, N, n = len(runs), plant.n_ticks, plant.model.n_states, cfg.controller.n_modes
+    n_s = len(cfg.sensors.positions_m)
+    x: Array = np.zeros((B, N))
+    xs, us, uraw = np.empty((B, K, N)), np.empty((B, K)), np.empty((B, K))
+    w_true, w_meas = np.empty((B, K, n_s)), np.empty((B, K, n_s))
+    q_hat, qd_hat = np.empty((B, K, n)), np.empty((B, K, n))
+    modes = np.empty((B, K), dtype='<U7')
+    gains = np.empty((B, K, 2 * n + 1))
+    reasons: list[list[str]] = [[] for _ in runs]
+    valid = np.ones(n_s, dtype=bool)
+    for k in range(K):
+        t = float(plant.t[k])           # a Python float: round() of a numpy one is ten times slower
+        xs[:, k] = x
+        w_true[:, k] = x @ plant.C_sensors.T
+        for i, sensor in enumerate(sensors):
+            w_meas[i, k] = sensor.read(w_true[i, k])
+        tick = stack.step(t, w_meas[:, k], valid, [[(t_gate, p) for t_gate, p in passages if t_gate <= t]
+                                                   for passages in believed])
+        us[:, k], uraw[:, k], modes[:, k], gains[:, k] = tick.voltage, tick.voltage_unsaturated, tick.mode, tick.gain
+        q_hat[:, k], qd_hat[:, k] = tick.q, tick.qdot
+        for said, reason in zip(reasons, tick.reason, strict=True):
+            if reason and (not said or said[-1] != reason):
+                said.append(reason)
+        x = plant.step(k, x, tick.voltage, us[:, k - 1] if k > 0 else np.zeros(B))
+    t_fine, states = plant.between_samples(xs, us)
     w_fine = states @ plant.C_sensors.T
-    beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS))
-    peak_beam = float(np.max(np.abs(states @ beam.T)))
+    on_beam = _on_beam(cfg, scenario, plant.t)
+    return [SimResult(cfg, scenario, 'preview', plant.t, w_meas[i], w_true[i], t_fine, w_fine[i], xs[i], us[i],
+                      uraw[i], q_hat[i], qd_hat[i], modes[i], gains[i], on_beam, reasons[i],
+                      _peak_beam(cfg, plant, states[i])) for i in range(B)]
+
+
+def _on_beam(cfg: RigConfig, scenario: Scenario, t: Array) -> Array:
+    """(K,) whether a load of ``scenario`` is on the beam at each of the ticks' times t (K,)."""
     L = cfg.beam.length_m
-    on_beam = np.zeros(K, dtype=bool)
+    on_beam = np.zeros(t.size, dtype=bool)
     for ld in scenario.loads:
-        on_beam |= (plant.t >= ld.entry_s) & (plant.t <= ld.exit_s(L))
-    return SimResult(cfg, scenario, control, plant.t, w_meas, w_true, t_fine, w_fine, xs, us, uraw, q_hat, qd_hat,
-                     modes, gains, on_beam, reasons, peak_beam, identified)
+        on_beam |= (t >= ld.entry_s) & (t <= ld.exit_s(L))
+    return on_beam
+
+
+def _peak_beam(cfg: RigConfig, plant: SampledPlant, states: Array) -> float:
+    """The largest |deflection| over the whole beam (``_BEAM_POINTS`` points) of the states (P, N), m."""
+    beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS))
+    return float(np.max(np.abs(states @ beam.T)))

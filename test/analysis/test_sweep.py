@@ -13,6 +13,9 @@ from movingmass_ros.errors import ConfigError
 # Two seeds: their passages share the group's preview plans and its one no-control reference
 GRID = Grid(masses_kg=(0.371,), speeds_m_s=(0.55,), controls=('none', 'tv', 'preview'), mass_errors=(0.0, 0.2),
             speed_errors=(-0.05,), sets=(('controller.preview_r_weight', (0.2, 0.4)),), seeds=2, noise_m=1e-6)
+ROUNDING = 1e-9
+"""A group's preview passages are stepped together (core.preview_stack), whose stacked operations round apart from
+a passage's own (test/core/test_preview_stack.py: up to 6e-13 of the peak)."""
 
 
 @pytest.fixture(scope='module')
@@ -34,11 +37,11 @@ def test_every_row_is_the_passage_simulated_alone(cfg, result):
         alone = simulate(run_cfg, scenario, row['control'], noise_m=1e-6, seed=row['seed'], belief=belief)
         none = simulate(run_cfg, scenario, 'none', noise_m=1e-6, seed=row['seed'])
         metrics, reference = alone.metrics(), none.metrics()
-        assert row['peak_m'] == list(metrics['peak_deflection_truth_on_beam'].values())
-        assert row['peak_beam_m'] == metrics['peak_deflection_beam']
+        assert row['peak_m'] == pytest.approx(list(metrics['peak_deflection_truth_on_beam'].values()), rel=ROUNDING)
+        assert row['peak_beam_m'] == pytest.approx(metrics['peak_deflection_beam'], rel=ROUNDING)
         assert row['peak_beam_pct'] == pytest.approx(100 * metrics['peak_deflection_beam']
-                                                     / reference['peak_deflection_beam'], rel=1e-12)
-        assert row['peak_voltage_v'] == metrics['peak_voltage'] and row['stable']
+                                                     / reference['peak_deflection_beam'], rel=ROUNDING)
+        assert row['peak_voltage_v'] == pytest.approx(metrics['peak_voltage'], rel=ROUNDING) and row['stable']
 
 
 def test_two_processes_give_the_same_rows(cfg, result):
@@ -83,7 +86,7 @@ def test_a_truth_axis_is_a_column_and_each_row_the_passage_on_that_plant(cfg):
     for row in result.rows:
         truth = truth_config(cfg, {'shaker.force_constant': row['truth.shaker.force_constant']})
         alone = simulate(cfg, scenario, 'preview', noise_m=1e-6, seed=row['seed'], truth=truth).metrics()
-        assert row['peak_beam_m'] == alone['peak_deflection_beam']
+        assert row['peak_beam_m'] == pytest.approx(alone['peak_deflection_beam'], rel=ROUNDING)
     pct = {r['truth.shaker.force_constant']: r['peak_beam_pct'] for r in result.rows}
     # the model's shaker; half as strong (4 V against its limit); three times: three different passages, each
     # far below no control over the beam
