@@ -19,7 +19,9 @@ from __future__ import annotations
 import atexit
 import contextlib
 import importlib
+import inspect
 import json
+import linecache
 import os
 import select
 import signal
@@ -112,6 +114,25 @@ def _serve(conn: socket.socket) -> None:
     conn.sendall(json.dumps({'pid': pid}).encode())
 
 
+def _warm() -> None:
+    """What every node process would do first on its own, done once here (80-130 ms of CPU a node measured):
+    the type support of every message and service type imported (rclpy loads it when a node first publishes or
+    subscribes to a type), inspect's table of each module's file (rclpy's logger asks inspect for the module of
+    the caller of its first message, which walks every module imported) and the package's sources in linecache
+    (the caller's lines). Neither starts a thread nor touches ROS."""
+    from rclpy.type_support import check_for_type_support
+    for name, module in list(sys.modules.items()):
+        if module is not None and name.rsplit('.', 1)[-1] in ('msg', 'srv'):
+            for value in list(vars(module).values()):
+                if isinstance(value, type) and hasattr(value, '_TYPE_SUPPORT'):
+                    check_for_type_support(value)
+    inspect.getframeinfo(sys._getframe())
+    for name, module in list(sys.modules.items()):
+        source = getattr(module, '__file__', None)
+        if name.startswith('movingmass_ros.') and source:
+            linecache.getlines(source)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m movingmass_ros.runtime.node_server SOCKET MODULE...``: import the modules, say 'ready' on
     stdout, serve until the asker closes our standard input or dies."""
@@ -119,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     prctl(PDEATHSIG, signal.SIGTERM)
     for module in modules:
         importlib.import_module(module)
+    _warm()
     server = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     server.bind(path)
     server.listen(16)
