@@ -263,7 +263,7 @@ class PreviewLaw:
         got wrong (the shaker's gain above all), the beam is then on its way to worse than no control, and
         no control is what opening the loop leaves (the voltage ramps to 0 V from the last one applied: a
         step to the plan's feedforward kicked the beam harder). ``seen_m``: the largest deflection of the
-        sample's valid sensors (:func:`largest_deflection`; NaN if none)."""
+        sample's valid sensors (:func:`largest_deflection`; -inf if none)."""
         limit = self.deflection_limit * plan.none_peak_m
         if self.guard.tripped or not math.isfinite(limit) or not seen_m > limit:
             return
@@ -282,7 +282,7 @@ class PreviewLaw:
             self.predict_to(t_s)
         estimate = self.filter.update(w, valid)
         self.last_estimate = estimate
-        j, K, reason = self.gain(t_s, largest_deflection(w, valid), announced, install, wait)
+        j, K, reason = self.gain(t_s, float(largest_deflection(w, valid)), announced, install, wait)
         u_raw = -float(K @ np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]]))
         state_ok = estimate.valid and math.isfinite(u_raw)
         u, u_raw, mode, reason = self.finish(t_s, j, reason, u_raw, estimate.valid, estimate.status)
@@ -340,8 +340,10 @@ class PreviewLaw:
         return u, u_raw, mode, reason
 
 
-def largest_deflection(w: Array, valid: Flags) -> float:
-    """The largest |deflection| (m) of a sample's valid, finite sensors; NaN if there is none."""
+def largest_deflection(w: Array, valid: Flags) -> Array:
+    """The largest |deflection| (m) of a sample's valid, finite sensors, -inf if there is none: of one sample
+    (S,), or of each of several (B, S) with the same validity (S,)."""
     w = np.asarray(w, dtype=float)
-    ok = np.asarray(valid, dtype=bool) & np.isfinite(w)
-    return float(np.max(np.abs(w[ok]))) if ok.any() else math.nan
+    with np.errstate(invalid='ignore'):
+        seen: Array = np.max(np.where(np.asarray(valid, dtype=bool) & np.isfinite(w), np.abs(w), -np.inf), axis=-1)
+    return seen

@@ -22,7 +22,7 @@ import numpy as np
 from movingmass_ros.core.arrays import Array, Flags, Mask
 from movingmass_ros.core.control import Passage
 from movingmass_ros.core.kalman import predict_rows, update_rows
-from movingmass_ros.core.preview_law import PreviewLaw
+from movingmass_ros.core.preview_law import PreviewLaw, largest_deflection
 
 
 @dataclass(frozen=True)
@@ -75,8 +75,7 @@ class PreviewStack:
         state_ok, status = self._update(w, np.asarray(valid, dtype=bool))
         n, N = self.n, self.N
         q, qdot = self.chi[:, :n].copy(), self.chi[:, n:2 * n].copy()
-        with np.errstate(invalid='ignore'):
-            seen = np.max(np.where(np.asarray(valid, dtype=bool) & np.isfinite(w), np.abs(w), -np.inf), axis=1)
+        seen = largest_deflection(w, valid)
         events = [law.gain(t_s, float(s), passages) for law, s, passages in zip(self.laws, seen, announced,
                                                                                 strict=True)]
         gains = np.stack([K for _j, K, _reason in events])
