@@ -93,8 +93,11 @@ class SampledMaps:
         out = np.empty((*x0.shape[:-2], self.piece_of.size, x0.shape[-1]))
         for lo in range(0, self.piece_of.size, _CHUNK):
             part = slice(lo, lo + _CHUNK)
-            out[..., part, :] = np.einsum('pij,...pj->...pi', self.piece_maps[self.piece_of[part]],
-                                          aug[..., self.piece_owner[part], :])
+            maps, owner = self.piece_maps[self.piece_of[part]], self.piece_owner[part]
+            if aug.ndim == 2:
+                out[part] = np.einsum('pij,pj->pi', maps, aug[owner])
+            else:                      # a matrix product a piece over the runs: 4x the einsum over (B, P)
+                out[:, part] = np.matmul(maps, aug[:, owner].transpose(1, 2, 0)).transpose(2, 0, 1)
         return out
 
 

@@ -177,7 +177,9 @@ class SampledPlant:
         m = self.maps
         if self.delay > 0.0:       # the states at the interval starts and the voltage each interval gets
             u_prev = np.concatenate([np.zeros((*u.shape[:-1], 1)), u[..., :-1]], axis=-1)
-            x_mid = np.einsum('kij,...kj->...ki', m.Phi[0::2], x) + m.Gamma[0::2] * u_prev[..., None] + m.g[0::2]
+            x_mid = (np.einsum('kij,kj->ki', m.Phi[0::2], x) if x.ndim == 2 else
+                     np.matmul(m.Phi[0::2], x.transpose(1, 2, 0)).transpose(2, 0, 1)) \
+                + m.Gamma[0::2] * u_prev[..., None] + m.g[0::2]
             x = np.stack([x, x_mid], axis=-2).reshape(*x.shape[:-2], -1, x.shape[-1])
             u = np.stack([u_prev, u], axis=-1).reshape(*u.shape[:-1], -1)
         return m.piece_t, m.piece_states(x, u)

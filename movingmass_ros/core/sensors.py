@@ -36,9 +36,22 @@ class SimulatedSensors:
 
     def read(self, w_true: Array) -> Array:
         """One sample of every sensor from the true deflections (m)."""
+        w = np.asarray(w_true, dtype=float)
+        return self.reading(w, self.rng.normal(0.0, self.noise, w.shape) if self.noise > 0.0 else None)
+
+    def noise_ahead(self, samples: int, sensors: int) -> Array | None:
+        """The noise (m) of the next ``samples`` reads of ``sensors`` sensors, (samples, sensors), drawn now: what
+        :meth:`read` would draw, read after read (the generator's stream is the same in one draw); None without
+        noise. The reads themselves are then :meth:`reading` with each row."""
+        noise: Array | None = self.rng.normal(0.0, self.noise, (samples, sensors)) if self.noise > 0.0 else None
+        return noise
+
+    def reading(self, w_true: Array, noise: Array | None) -> Array:
+        """The readings of true deflections w_true (m; one sample (S,), or several (..., S)) with this noise
+        (the same shape, m; None: none): offset added, quantised."""
         w = np.asarray(w_true, dtype=float) + self.offset
-        if self.noise > 0.0:
-            w = w + self.rng.normal(0.0, self.noise, w.shape)
+        if noise is not None:
+            w = w + noise
         if self.quantum > 0.0:
             w = self.quantum * np.round(w / self.quantum)
         result: Array = w

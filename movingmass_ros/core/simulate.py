@@ -284,12 +284,13 @@ def simulate_previews(cfg: RigConfig, scenario: Scenario, runs: Sequence[tuple[B
     gains = np.empty((B, K, 2 * n + 1))
     reasons: list[list[str]] = [[] for _ in runs]
     valid = np.ones(n_s, dtype=bool)
+    ahead = [sensor.noise_ahead(K, n_s) for sensor in sensors]     # each run's own stream, as simulate reads it
+    noise = None if ahead[0] is None else np.stack([a for a in ahead if a is not None])
     for k in range(K):
         t = float(plant.t[k])           # a Python float: round() of a numpy one is ten times slower
         xs[:, k] = x
         w_true[:, k] = x @ plant.C_sensors.T
-        for i, sensor in enumerate(sensors):
-            w_meas[i, k] = sensor.read(w_true[i, k])
+        w_meas[:, k] = sensors[0].reading(w_true[:, k], None if noise is None else noise[:, k])
         tick = stack.step(t, w_meas[:, k], valid, [[(t_gate, p) for t_gate, p in passages if t_gate <= t]
                                                    for passages in believed])
         us[:, k], uraw[:, k], modes[:, k], gains[:, k] = tick.voltage, tick.voltage_unsaturated, tick.mode, tick.gain
