@@ -18,6 +18,7 @@ References:
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -53,6 +54,14 @@ class Load:
         return self.entry_s + length_m / self.speed_m_s
 
 
+
+@functools.cache
+def _gauss_legendre() -> tuple[Array, Array]:
+    """The nodes and weights of ``_QUADRATURE_POINTS``-point Gauss-Legendre on [-1, 1] (5 ms to compute: once)."""
+    nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_POINTS)
+    nodes.flags.writeable = weights.flags.writeable = False
+    return nodes, weights
+
 class BeamModel:
     """Modal model of the beam and shaker with ``n_modes`` modes.
 
@@ -70,7 +79,7 @@ class BeamModel:
         self.wavenumbers = np.arange(1, self.n + 1) * np.pi / self.length  # i pi / L, 1/m
         # Modal integrals by quadrature (K = EI int psi'' psi''^T dx): the analytic values
         # rho A L / 2 and EI (i pi / L)^4 L / 2 are what the tests check them against.
-        nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_POINTS)
+        nodes, weights = _gauss_legendre()
         x = 0.5 * self.length * (nodes + 1.0)
         w = 0.5 * self.length * weights
         psi, ddpsi = self.psi(x), self.ddpsi(x)
