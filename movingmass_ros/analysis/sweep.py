@@ -147,14 +147,16 @@ def _peaks(cfg: RigConfig, result: SimResult) -> tuple[list[float], float, bool]
     return per_sensor, float(metrics['peak_deflection_beam']), stable
 
 
-def run_group(cfg: RigConfig, group: Group, maps_cache: str = '') -> tuple[list[dict[str, Any]], float]:
+def run_group(cfg: RigConfig, group: Group, maps_cache: str = '',
+              design: PreviewDesign | None = None) -> tuple[list[dict[str, Any]], float]:
     """The rows of a group's passages, and the time simulated for them (s: the reference once); the truth maps
-    from ``maps_cache`` (a directory, ``runtime.maps_cache``) when given."""
+    from ``maps_cache`` (a directory, ``runtime.maps_cache``) when given; ``design``: the preview design of the
+    group's configuration when it is made already (:func:`sweep` makes one per override, before it forks)."""
     cfg = cfg.updated(dict(group.overrides)) if group.overrides else cfg
     scenario = Scenario.single(cfg, group.mass_kg, group.speed_m_s)
     truth = truth_config(cfg, group.truth)          # the rig; the controller designs on cfg
     plant = cached_plant(truth, scenario, maps_cache)
-    preview = PreviewDesign(cfg) if 'preview' in group.controls else None
+    preview = (design if design is not None else PreviewDesign(cfg)) if 'preview' in group.controls else None
     schedules: dict[tuple[float, float], GainSchedule] = {}
 
     def schedule(belief: Belief) -> GainSchedule:
@@ -211,7 +213,7 @@ def _belief(errors: tuple[float, float]) -> Belief:
     return Belief(1.0 + errors[0], 1.0 + errors[1])
 
 
-def _run_one(args: tuple[RigConfig, Group, str]) -> tuple[list[dict[str, Any]], float]:
+def _run_one(args: tuple[RigConfig, Group, str, PreviewDesign | None]) -> tuple[list[dict[str, Any]], float]:
     return run_group(*args)
 
 
@@ -230,7 +232,9 @@ def sweep(cfg: RigConfig, grid: Grid, jobs: int = 1,
     rows: list[dict[str, Any]] = []
     simulated = 0.0
     done = 0
-    tasks = [(cfg, g, maps_cache) for g in work]
+    designs = [(o, PreviewDesign(cfg.updated(o) if o else cfg)) for o in grid.overrides()] \
+        if 'preview' in grid.controls else []          # made once here: the groups of an override share it
+    tasks = [(cfg, g, maps_cache, next((d for o, d in designs if o == g.overrides), None)) for g in work]
     results = cluster_map(_run_one, tasks, scheduler) if scheduler else parallel_map(_run_one, tasks, jobs)
     for group, (group_rows, group_s) in zip(work, results, strict=True):
         rows += group_rows
