@@ -134,7 +134,6 @@ class LoadKalmanFilter:
         return ModalEstimate(self.chi[:n].copy(), self.chi[n:2 * n].copy(), valid_state, used, status)
 
 
-
 def predict_rows(chi: Array, P: Array, F: Array, drive: Array, Qn: Array) -> None:
     """One tick of B filters, in place: chi (B, D) and P (B, D, D) through the transitions F (B, D, D), the known
     inputs' effect ``drive`` (B, D) added, the process noise Qn (D, D)."""

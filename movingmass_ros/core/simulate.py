@@ -19,6 +19,9 @@ its sample (``core.plant``). Every load's mass is identified from the samples ea
 ``controller.mass_id_prior_kg`` and takes the identified mass from the next tick on (the time-varying
 law's schedule, a new preview plan), with ``'announced'`` it keeps the announced one and the
 estimate is only reported.
+
+:func:`simulate_previews` runs several preview passages of one scenario (beliefs, noise seeds) stepped
+together, each as :func:`simulate` would alone (a sweep's load: ``analysis.sweep``).
 """
 
 from __future__ import annotations
@@ -269,6 +272,8 @@ def simulate_previews(cfg: RigConfig, scenario: Scenario, runs: Sequence[tuple[B
     seed, each ``runs`` entry (belief, seed) a passage, stepped together (``core.preview_stack``). Each result is
     :func:`simulate`'s of ``control='preview'`` with that belief and seed (the masses announced, none identified),
     to rounding; arguments as there."""
+    if not runs:
+        return []
     ModalEstimator.from_config(cfg)        # the sensors' layout checked as simulate checks it
     laws = [PreviewLaw(cfg, preview, InlinePlanner(preview, plans)) for _ in runs]
     stack = PreviewStack(laws)
