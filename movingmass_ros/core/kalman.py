@@ -104,8 +104,7 @@ class LoadKalmanFilter:
     def predict(self, maps: DelayedMaps, u_prev: float, u: float, tick: int = 0) -> None:
         """Over tick ``tick`` of ``maps`` (the first by default), the shaker getting u_prev then u (V, as applied)."""
         F, inputs = maps.with_forces
-        predict_rows(self._chi, self._P, F[tick:tick + 1], inputs[tick:tick + 1] @ np.array([u_prev, u, 1.0]),
-                     self.Qn)
+        predict_rows(self._chi, self._P, F[tick:tick + 1], inputs[tick:tick + 1], np.array([[u_prev, u]]), self.Qn)
 
     def measured(self) -> None:
         """The state was updated with a sample (here, or in a stack with :func:`update_rows`)."""
@@ -134,9 +133,11 @@ class LoadKalmanFilter:
         return ModalEstimate(self.chi[:n].copy(), self.chi[n:2 * n].copy(), valid_state, used, status)
 
 
-def predict_rows(chi: Array, P: Array, F: Array, drive: Array, Qn: Array) -> None:
-    """One tick of B filters, in place: chi (B, D) and P (B, D, D) through the transitions F (B, D, D), the known
-    inputs' effect ``drive`` (B, D) added, the process noise Qn (D, D)."""
+def predict_rows(chi: Array, P: Array, F: Array, inputs: Array, u: Array, Qn: Array) -> None:
+    """One tick of B filters, in place: chi (B, D) and P (B, D, D) through the transitions F (B, D, D), the input
+    matrices (B, D, 3) of [u_{k-1}, u_k, 1] (``DelayedMaps.with_forces``) with each filter's voltages u (B, 2)
+    (V, as applied), the process noise Qn (D, D)."""
+    drive = np.matmul(inputs[:, :, :2], u[:, :, None])[:, :, 0] + inputs[:, :, 2]
     chi[...] = np.matmul(F, chi[:, :, None])[:, :, 0] + drive
     P[...] = F @ P @ F.transpose(0, 2, 1) + Qn
 

@@ -284,8 +284,7 @@ class PreviewLaw:
         self.last_estimate = estimate
         j, K, reason = self.gain(t_s, float(largest_deflection(w, valid)), announced, install, wait)
         u_raw = -float(K @ np.concatenate([self.filter.x, [self.u_prev], self.filter.delta, [1.0]]))
-        state_ok = estimate.valid and math.isfinite(u_raw)
-        u, u_raw, mode, reason = self.finish(t_s, j, reason, u_raw, estimate.valid, estimate.status)
+        u, u_raw, mode, reason, state_ok = self.finish(t_s, j, reason, u_raw, estimate.valid, estimate.status)
         on = [(pid, ld) for pid, ld in zip(self.plan_ids, self.plan.loads, strict=True)
               if 0.0 <= ld.position(t_s) <= self.length] if j is not None and self.plan is not None else []
         pid, load = on[0] if on else (0, None)
@@ -321,23 +320,24 @@ class PreviewLaw:
         return j, K, reason
 
     def finish(self, t_s: float, j: int | None, reason: str, u_raw: float, state_ok: bool,
-               status: str) -> tuple[float, float, str, str]:
+               status: str) -> tuple[float, float, str, str, bool]:
         """The voltage of the tick at t_s from the law's ``u_raw`` (V) and :meth:`gain`'s tick and reason: 0 V for
         a state that is not ``state_ok`` (``status`` says why) or a non-finite value, the divergence guard's, the
-        limit. Returns (voltage, voltage before the limit, mode, reason); the law moves on to the next tick."""
+        limit. Returns (voltage, voltage before the limit, mode, reason, whether the state and its value were
+        usable); the law moves on to the next tick."""
         mode = 'preview'
         if j is None and reason.startswith(MODEL_CHECK) and self.post_passage == 'none':
             mode, u_raw = 'none', 0.0
         if not state_ok:
             mode, reason, u_raw = 'none', f'state invalid: {status}', 0.0
         elif not math.isfinite(u_raw):
-            mode, reason, u_raw = 'none', 'non-finite control value', 0.0
+            mode, reason, u_raw, state_ok = 'none', 'non-finite control value', 0.0, False
         else:
             u_raw, why = self.guard.command(u_raw)
             mode, reason = ('none', why) if why else (mode, reason)
         u = max(-self.u_max, min(self.u_max, float(u_raw)))
         self.u_prev2, self.u_prev, self.t_last = self.u_prev, u, t_s
-        return u, u_raw, mode, reason
+        return u, u_raw, mode, reason, state_ok
 
 
 def largest_deflection(w: Array, valid: Flags) -> Array:

@@ -85,8 +85,7 @@ class PreviewStack:
         done = [law.finish(t_s, j, reason, float(u), ok, why)
                 for law, (j, _K, reason), u, ok, why in zip(self.laws, events, raw, state_ok, status, strict=True)]
         return StackTick(np.array([d[0] for d in done]), np.array([d[1] for d in done]), [d[2] for d in done],
-                         [d[3] for d in done], gains[:, :2 * n + 1].copy(), q, qdot,
-                         np.array(state_ok) & np.isfinite(raw))
+                         [d[3] for d in done], gains[:, :2 * n + 1].copy(), q, qdot, np.array([d[4] for d in done]))
 
     def _predict(self, t_s: float) -> None:
         """Every filter to the tick of t_s: as one when every law's sample is :meth:`PreviewLaw.steady`."""
@@ -97,10 +96,10 @@ class PreviewStack:
                     law.predict_to(t_s)
             return
         ticks = [law.predicting() for law in laws]
-        F = np.stack([maps.with_forces[0][j] for maps, j, _u2, _u1 in ticks])
-        inputs = np.stack([maps.with_forces[1][j] for maps, j, _u2, _u1 in ticks])
-        u = np.array([(u2, u1, 1.0) for _maps, _j, u2, u1 in ticks])
-        predict_rows(self.chi, self.P, F, np.matmul(inputs, u[:, :, None])[:, :, 0], self.Qn)
+        models = [(maps.with_forces, j) for maps, j, _u2, _u1 in ticks]
+        F = np.stack([transitions[j] for (transitions, _inputs), j in models])
+        inputs = np.stack([inputs[j] for (_transitions, inputs), j in models])
+        predict_rows(self.chi, self.P, F, inputs, np.array([(u2, u1) for _maps, _j, u2, u1 in ticks]), self.Qn)
 
     def _update(self, w: Array, valid: Mask) -> tuple[list[bool], list[str]]:
         """Every filter with its sample: as one when every sensor of every sample is valid. Returns each
