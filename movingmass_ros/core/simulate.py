@@ -238,8 +238,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
             cmd = law.step(t, est, known)
         q_hat[k], qd_hat[k] = est.q, est.qdot
         us[k], uraw[k], modes[k], gains[k] = cmd.voltage, cmd.voltage_unsaturated, cmd.mode, cmd.gain
-        if cmd.reason and (not reasons or reasons[-1] != cmd.reason):
-            reasons.append(cmd.reason)
+        _say(reasons, cmd.reason)
         estimate = identifier.observe(announced, t, w_meas[k], valid, us[k - 1] if k > 0 else 0.0,
                                       cmd.voltage) if identifier is not None else None
         if isinstance(estimate, MassRefusal):
@@ -262,7 +261,7 @@ def simulate(cfg: RigConfig, scenario: Scenario, control: str, *, schedule: Gain
     t_fine, states = plant.between_samples(xs, us)
     return SimResult(cfg, scenario, control, plant.t, w_meas, w_true, t_fine, states @ plant.C_sensors.T, xs, us, uraw,
                      q_hat, qd_hat, modes, gains, _on_beam(cfg, scenario, plant.t), reasons,
-                     _peak_beam(cfg, plant, states), identified)
+                     float(_peak_beam(cfg, plant, states)), identified)
 
 
 def simulate_previews(cfg: RigConfig, scenario: Scenario, runs: Sequence[tuple[Belief, int]], *, plant: SampledPlant,
@@ -301,15 +300,20 @@ def simulate_previews(cfg: RigConfig, scenario: Scenario, runs: Sequence[tuple[B
         us[:, k], uraw[:, k], modes[:, k], gains[:, k] = tick.voltage, tick.voltage_unsaturated, tick.mode, tick.gain
         q_hat[:, k], qd_hat[:, k] = tick.q, tick.qdot
         for said, reason in zip(reasons, tick.reason, strict=True):
-            if reason and (not said or said[-1] != reason):
-                said.append(reason)
+            _say(said, reason)
         x = plant.step(k, x, tick.voltage, us[:, k - 1] if k > 0 else np.zeros(B))
     t_fine, states = plant.between_samples(xs, us)
-    w_fine = states @ plant.C_sensors.T
+    w_fine, peaks = states @ plant.C_sensors.T, _peak_beam(cfg, plant, states)
     on_beam = _on_beam(cfg, scenario, plant.t)
     return [SimResult(cfg, scenario, 'preview', plant.t, w_meas[i], w_true[i], t_fine, w_fine[i], xs[i], us[i],
-                      uraw[i], q_hat[i], qd_hat[i], modes[i], gains[i], on_beam, reasons[i],
-                      _peak_beam(cfg, plant, states[i])) for i in range(B)]
+                      uraw[i], q_hat[i], qd_hat[i], modes[i], gains[i], on_beam, reasons[i], float(peaks[i]))
+            for i in range(B)]
+
+
+def _say(reasons: list[str], reason: str) -> None:
+    """A tick's reason joins the run's reasons unless it is empty or the last one again."""
+    if reason and (not reasons or reasons[-1] != reason):
+        reasons.append(reason)
 
 
 def _on_beam(cfg: RigConfig, scenario: Scenario, t: Array) -> Array:
@@ -321,7 +325,10 @@ def _on_beam(cfg: RigConfig, scenario: Scenario, t: Array) -> Array:
     return on_beam
 
 
-def _peak_beam(cfg: RigConfig, plant: SampledPlant, states: Array) -> float:
-    """The largest |deflection| over the whole beam (``_BEAM_POINTS`` points) of the states (P, N), m."""
-    beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS))
-    return float(np.max(np.abs(states @ beam.T)))
+def _peak_beam(cfg: RigConfig, plant: SampledPlant, states: Array) -> Array:
+    """The largest |deflection| over the whole beam (``_BEAM_POINTS`` points) of the states (P, N), m; of each
+    run's states (B, P, N) as (B,), a run at a time (the beam's deflections of all runs at once would be large)."""
+    beam = plant.model.output_matrix(np.linspace(0.0, cfg.beam.length_m, _BEAM_POINTS)).T
+    runs = states.reshape(-1, *states.shape[-2:])
+    peaks: Array = np.array([np.max(np.abs(run @ beam)) for run in runs]).reshape(states.shape[:-2])
+    return peaks
