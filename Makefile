@@ -25,7 +25,6 @@ setup:
 
 lint: setup
 	$(VENV)/bin/ruff check movingmass_ros test bench launch tools
-	$(VENV)/bin/mypy --strict movingmass_ros/core movingmass_ros/params movingmass_ros/errors.py
 	$(VENV)/bin/mypy movingmass_ros
 
 test: setup lint

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from movingmass_ros import params
 from movingmass_ros.analysis.tables import format_table
-from movingmass_ros.core.simulate import CONTROLS
+from movingmass_ros.params import CONTROLS
 from movingmass_ros.progress import Progress
 from movingmass_ros.run.series import run_sim_series
 from movingmass_ros.series import SeriesPlan, default_series_id

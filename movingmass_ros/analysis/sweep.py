@@ -34,10 +34,10 @@ from movingmass_ros.core.plant import Scenario
 from movingmass_ros.core.preview import PreviewDesign, PreviewPlan
 from movingmass_ros.core.preview_law import PlanRequest
 from movingmass_ros.core.schedule import GainSchedule
-from movingmass_ros.core.simulate import CONTROLS, Belief, SimResult, gains_for, simulate, simulate_previews
+from movingmass_ros.core.simulate import Belief, SimResult, gains_for, simulate, simulate_previews
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.parallel import cluster_map, parallel_map
-from movingmass_ros.params import RigConfig
+from movingmass_ros.params import CONTROLS, RigConfig
 from movingmass_ros.runtime.maps_cache import cached_plant
 from movingmass_ros.truth import truth_config
 

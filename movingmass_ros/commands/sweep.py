@@ -14,7 +14,6 @@ from movingmass_ros import params
 from movingmass_ros.analysis.sweep import Grid, SweepResult, sweep
 from movingmass_ros.commands import summary
 from movingmass_ros.commands.common import positive
-from movingmass_ros.core.simulate import CONTROLS
 from movingmass_ros.errors import ConfigError
 from movingmass_ros.progress import Progress
 from movingmass_ros.truth import overlay_of
@@ -29,8 +28,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                                    'the no-control passage of the same load and seed), OUT/sweep.json and figures.')
     p.add_argument('--mass', type=positive, nargs='+', required=True, metavar='KG', help='masses of the load, kg')
     p.add_argument('--speed', type=positive, nargs='+', required=True, metavar='MPS', help='speeds, m/s')
-    p.add_argument('--control', choices=CONTROLS, nargs='+', required=True, metavar='C',
-                   help=f'controllers ({", ".join(CONTROLS)}); no control is always run as the reference')
+    p.add_argument('--control', choices=params.CONTROLS, nargs='+', required=True, metavar='C',
+                   help=f'controllers ({", ".join(params.CONTROLS)}); no control is always run as the reference')
     p.add_argument('--belief-mass-error', type=float, nargs='+', default=[0.0], metavar='F',
                    help='the controller believes the mass times (1 + F) (default 0; -0.2 = 20 %% light)')
     p.add_argument('--belief-speed-error', type=float, nargs='+', default=[0.0], metavar='F',

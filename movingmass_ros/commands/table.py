@@ -18,8 +18,8 @@ from movingmass_ros.commands.common import (
 )
 from movingmass_ros.core.plant import SampledPlant, Scenario
 from movingmass_ros.core.preview import PreviewDesign
-from movingmass_ros.core.simulate import CONTROLS, gains_for, simulate
-from movingmass_ros.params import RigConfig
+from movingmass_ros.core.simulate import gains_for, simulate
+from movingmass_ros.params import CONTROLS, RigConfig
 from movingmass_ros.progress import Progress
 
 

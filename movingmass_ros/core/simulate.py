@@ -45,7 +45,7 @@ from movingmass_ros.core.preview_law import InlinePlanner, PlanRequest, PreviewL
 from movingmass_ros.core.preview_stack import PreviewStack
 from movingmass_ros.core.schedule import GainSchedule
 from movingmass_ros.core.sensors import SimulatedSensors
-from movingmass_ros.params import CONTROLS, MODES, RigConfig  # noqa: F401 (CONTROLS: the passage controls, for the commands)
+from movingmass_ros.params import MODES, RigConfig
 
 _BEAM_POINTS = 61  # positions (every 1 cm) at which the deflection over the whole beam is evaluated
 
