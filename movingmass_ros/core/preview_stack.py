@@ -60,6 +60,7 @@ class PreviewStack:
         rows, dim = len(self.laws), first.N + first.n
         self.chi: Array = np.zeros((rows, dim))
         self.P: Array = np.zeros((rows, dim, dim))
+        self.xi: Array = np.ones((rows, dim + 2))       # each law's [x; u_prev; delta; 1] for its gain
         for i, law in enumerate(self.laws):
             law.filter.bind(self.chi[i:i + 1], self.P[i:i + 1])
         self.C, self.r, self.Qn = first.C, first.R, first.Qn
@@ -78,10 +79,10 @@ class PreviewStack:
         seen = largest_deflection(w, valid)
         events = [law.gain(t_s, float(s), passages) for law, s, passages in zip(self.laws, seen, announced,
                                                                                 strict=True)]
-        gains = np.stack([K for _j, K, _reason in events])
-        u_prev = np.array([law.u_prev for law in self.laws])
-        xi = np.concatenate([self.chi[:, :N], u_prev[:, None], self.chi[:, N:], np.ones((len(self.laws), 1))], axis=1)
-        raw = -np.sum(gains * xi, axis=1)
+        gains = np.array([K for _j, K, _reason in events])        # np.array of equal rows: a third of np.stack's time
+        xi = self.xi
+        xi[:, :N], xi[:, N], xi[:, N + 1:-1] = self.chi[:, :N], [law.u_prev for law in self.laws], self.chi[:, N:]
+        raw = -np.einsum('bd,bd->b', gains, xi)
         done = [law.finish(t_s, j, reason, float(u), ok, why)
                 for law, (j, _K, reason), u, ok, why in zip(self.laws, events, raw, state_ok, status, strict=True)]
         return StackTick(np.array([d[0] for d in done]), np.array([d[1] for d in done]), [d[2] for d in done],
@@ -97,8 +98,8 @@ class PreviewStack:
             return
         ticks = [law.predicting() for law in laws]
         models = [(maps.with_forces, j) for maps, j, _u2, _u1 in ticks]
-        F = np.stack([transitions[j] for (transitions, _inputs), j in models])
-        inputs = np.stack([inputs[j] for (_transitions, inputs), j in models])
+        F = np.array([transitions[j] for (transitions, _inputs), j in models])
+        inputs = np.array([inputs[j] for (_transitions, inputs), j in models])
         predict_rows(self.chi, self.P, F, inputs, np.array([(u2, u1) for _maps, _j, u2, u1 in ticks]), self.Qn)
 
     def _update(self, w: Array, valid: Mask) -> tuple[list[bool], list[str]]:
