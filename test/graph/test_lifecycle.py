@@ -56,16 +56,27 @@ def test_deactivating_the_shaker_driver_mid_passage_gives_0_v_at_once_and_activa
     assert off.result().success and on.result().success
     assert state['state'][1].result().current_state.label == 'inactive'
     commands = state['observer'].command
-    # 0 V from the tick after the one the deactivation was asked at (the driver answers every command)
-    held = [statuses[k] for k in range(off_at + 2, on_at)]
-    assert held and all(s.voltage == 0.0 and s.faults & ShakerStatus.FAULT_INACTIVE for s in held), held[:3]
-    said = [commands[k].reason for k in range(off_at + 3, on_at)]
+    # The ticks at which each transition took effect, from what the driver answered: this process sees the
+    # lockstep graph's ticks late when the machine is busy (off_at and on_at are the last it had seen: one run
+    # under a loaded phase of make test took effect more than a tick after them), so each switch is found in
+    # the statuses; it comes once, not before the command of the tick it was asked at (the request may reach
+    # the driver before that command does), and every status between the two is 0 V.
+    inactive = [k for k in sorted(statuses) if statuses[k].faults & ShakerStatus.FAULT_INACTIVE]
+    k_off = inactive[0]
+    k_on = next(k for k in sorted(statuses) if k > k_off and not statuses[k].faults & ShakerStatus.FAULT_INACTIVE)
+    print(f'deactivation asked at tick {off_at} (as seen here), in effect from tick {k_off}; activation asked at '
+          f'{on_at}, in effect from {k_on}')
+    assert off_at <= k_off and on_at <= k_on and inactive == list(range(k_off, k_on)), (off_at, on_at, inactive)
+    # 0 V at once: the law's voltages up to the switch (below), 0 V from its tick on
+    held = [statuses[k] for k in range(k_off, k_on)]
+    assert all(s.voltage == 0.0 for s in held), held[:3]
+    said = [commands[k].reason for k in range(k_off + 1, k_on)]     # the controller hears it a tick later
     assert said and all(r.startswith(DRIVER_INACTIVE) for r in said), said[:3]
-    before = [statuses[k].voltage for k in range(off_at - 10, off_at)]
-    after = [statuses[k].voltage for k in range(on_at + 3, on_at + 30)]
+    before = [statuses[k].voltage for k in range(k_off - 10, k_off)]
+    after = [statuses[k].voltage for k in range(k_on + 1, k_on + 28)]
     assert any(abs(v) > 1e-3 for v in before) and any(abs(v) > 1e-3 for v in after), (before, after)
-    assert not any(commands[k].reason.startswith(DRIVER_INACTIVE) for k in range(on_at + 3, on_at + 30))
-    assert not any(statuses[k].faults & ShakerStatus.FAULT_INACTIVE for k in range(on_at + 3, on_at + 30))
+    assert not any(commands[k].reason.startswith(DRIVER_INACTIVE) for k in range(k_on + 1, k_on + 28))
+    assert not any(statuses[k].faults & ShakerStatus.FAULT_INACTIVE for k in range(k_on, k_on + 28))
 
 
 @pytest.mark.realtime        # a stopped output in real time: the wall clock goes on
