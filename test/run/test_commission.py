@@ -46,8 +46,10 @@ def test_a_rig_whose_shaker_is_three_times_the_models_is_identified_and_controll
 def test_commissioning_refuses_to_design_on_a_model_that_does_not_fit_the_no_control_passage(ros_env,
                                                                                                tmp_path):
     """The model guard on the identified model: a limit below the fit's NRMSE refuses preview, says why,
-    runs no controlled passage, exit 1."""
-    code, out = _commission(ros_env, tmp_path, '--set', 'controller.preview_model_nrmse=1e-6')
+    runs no controlled passage, exit 1. (A 15 s excitation, as at the rig's test: the refusal does not depend on
+    how well the model was identified.)"""
+    code, out = _commission(ros_env, tmp_path, '--set', 'controller.preview_model_nrmse=1e-6', '--set',
+                            'controller.excitation_duration_s=15.0', '--set', 'controller.excitation_period_s=5.0')
     assert code == 1 and 'worse than controller.preview_model_nrmse' in out['refused'], out['refused']
     assert [p['control'] for p in out['passages']] == ['none'] and out['relative_percent'] == {}
     assert 'no preview designed' in (tmp_path / 'day1' / 'report.md').read_text()
