@@ -54,13 +54,13 @@ class Load:
         return self.entry_s + length_m / self.speed_m_s
 
 
-
 @functools.cache
 def _gauss_legendre() -> tuple[Array, Array]:
     """The nodes and weights of ``_QUADRATURE_POINTS``-point Gauss-Legendre on [-1, 1] (5 ms to compute: once)."""
     nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_POINTS)
     nodes.flags.writeable = weights.flags.writeable = False
     return nodes, weights
+
 
 class BeamModel:
     """Modal model of the beam and shaker with ``n_modes`` modes.

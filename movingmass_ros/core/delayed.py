@@ -54,11 +54,6 @@ class DelayedMaps:
         inputs[:, :N, 0], inputs[:, :N, 1], inputs[:, :N, 2] = self.G0, self.G1, self.g
         return F, inputs
 
-    def tick(self, j: int) -> DelayedMaps:
-        """The maps of tick j alone (a one-tick DelayedMaps)."""
-        return DelayedMaps(self.t[j:j + 1], self.Phi[j:j + 1], self.G0[j:j + 1], self.G1[j:j + 1],
-                           self.E[j:j + 1], self.g[j:j + 1])
-
 
 def delayed_maps(model: BeamModel, loads: Sequence[Load], t_s: Array, period_s: float, delay_s: float,
                  max_step_s: float, order: int = 4) -> DelayedMaps:

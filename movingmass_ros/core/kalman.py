@@ -22,6 +22,8 @@ sweep are filtered together (``core.preview_stack``) by the same operations a si
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from movingmass_ros.core.arrays import Array, Flags
@@ -146,7 +148,15 @@ def update_rows(chi: Array, P: Array, C: Array, y: Array, r: float) -> None:
     """The samples y (B, S) of B filters that see them through the same output matrix C (S, D), each sample's
     noise variance r (m^2), in place (the Joseph form: P stays symmetric positive semi-definite)."""
     CP = C @ P
-    gain = np.linalg.solve(CP @ C.T + r * np.eye(C.shape[0]), CP).transpose(0, 2, 1)
+    gain = np.linalg.solve(CP @ C.T + r * _identity(C.shape[0]), CP).transpose(0, 2, 1)
     chi += np.matmul(gain, (y - chi @ C.T)[:, :, None])[:, :, 0]
-    IKC = np.eye(C.shape[1]) - gain @ C
+    IKC = _identity(C.shape[1]) - gain @ C
     P[...] = IKC @ P @ IKC.transpose(0, 2, 1) + r * gain @ gain.transpose(0, 2, 1)
+
+
+@functools.cache
+def _identity(size: int) -> Array:
+    """The identity of ``size`` (read-only): made once for each size, not at every tick."""
+    eye = np.eye(size)
+    eye.flags.writeable = False
+    return eye

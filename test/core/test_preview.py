@@ -78,7 +78,7 @@ def test_the_kalman_filter_gives_the_batch_least_squares_estimate(cfg, design):
     valid[7, 1] = False                             # a sensor missing in one sample
     for k in range(t.size):
         if k > 0:
-            kf.predict(maps.tick(k - 1), u[k - 2] if k > 1 else 0.0, u[k - 1])
+            kf.predict(maps, u[k - 2] if k > 1 else 0.0, u[k - 1], k - 1)
         kf.update(y[k], valid[k])
     # the batch problem in theta = [chi_0, w_0 .. w_{K-2}], w_k on qdot and delta only
     D = N + n
